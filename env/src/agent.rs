@@ -1,0 +1,97 @@
+//! The `Agent` trait (observation in, action out) and the two trivial agents.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::action::{Action, ActionMode, JointVelocityAction};
+use crate::error::{EnvError, Result};
+use crate::observation::Observation;
+use crate::physics::Physics;
+
+/// Maps observations to actions. `physics` is the privileged simulator state: scripted
+/// experts read it, learned policies must not.
+pub trait Agent {
+    /// The agent's name, as `--agent` spells it.
+    fn name(&self) -> &str;
+    /// Called at the start of each episode with the episode's seed.
+    fn reset(&mut self, _seed: u64) {}
+    /// The action for the current observation.
+    fn act(&mut self, obs: &Observation, physics: &Physics) -> Result<Action>;
+}
+
+/// Sends the zero action: the base stands, the arm holds, the gripper stays open.
+#[derive(Debug, Clone)]
+pub struct ZeroAgent {
+    mode: ActionMode,
+}
+
+impl ZeroAgent {
+    /// A zero agent for `mode`.
+    pub fn new(mode: ActionMode) -> Self {
+        Self { mode }
+    }
+}
+
+impl Agent for ZeroAgent {
+    fn name(&self) -> &str {
+        "zero"
+    }
+
+    fn act(&mut self, _obs: &Observation, _physics: &Physics) -> Result<Action> {
+        match self.mode {
+            ActionMode::JointVelocity => {
+                Ok(Action::JointVelocity(JointVelocityAction { gripper: 1.0, ..Default::default() }))
+            }
+        }
+    }
+}
+
+/// Draws each action uniformly within `scale` times the action bounds, seeded per episode.
+#[derive(Debug, Clone)]
+pub struct RandomAgent {
+    mode: ActionMode,
+    scale: f64,
+    rng: ChaCha8Rng,
+}
+
+impl RandomAgent {
+    /// A random agent for `mode`; `scale` in (0, 1] shrinks the bounds.
+    pub fn new(mode: ActionMode, scale: f64) -> Result<Self> {
+        if !(scale > 0.0 && scale <= 1.0) {
+            return Err(EnvError::InvalidConfig {
+                field: "scale",
+                value: scale.to_string(),
+                expected: "expected (0, 1]".into(),
+            });
+        }
+        Ok(Self { mode, scale, rng: ChaCha8Rng::seed_from_u64(0) })
+    }
+}
+
+impl Agent for RandomAgent {
+    fn name(&self) -> &str {
+        "random"
+    }
+
+    fn reset(&mut self, seed: u64) {
+        self.rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_a9e7);
+    }
+
+    fn act(&mut self, _obs: &Observation, _physics: &Physics) -> Result<Action> {
+        match self.mode {
+            ActionMode::JointVelocity => {
+                let (lower, upper) = JointVelocityAction::bounds();
+                let values: Vec<f64> = lower
+                    .iter()
+                    .zip(&upper)
+                    .map(|(lo, hi)| {
+                        let mid = 0.5 * (lo + hi);
+                        let half = 0.5 * (hi - lo) * self.scale;
+                        mid + half * self.rng.random_range(-1.0..=1.0)
+                    })
+                    .collect();
+                Action::from_flat(self.mode, &values)
+            }
+        }
+    }
+}

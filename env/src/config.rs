@@ -1,0 +1,199 @@
+//! `EnvConfig`: everything that defines an environment, with documented defaults, loadable
+//! from TOML or JSON and validated before use.
+
+use std::path::PathBuf;
+
+use crate::action::ActionMode;
+use crate::assets::{ModelSource, SceneId};
+use crate::error::{EnvError, Result};
+use crate::objects::ObjectKind;
+use crate::render::{GlBackend, VisualProfile};
+use crate::robot::CAMERAS;
+
+/// Ranges of the seeded reset randomisation (uniform, symmetric about the nominal pose).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ResetNoise {
+    /// Base start position, each axis (m). Default 0.1.
+    pub base_xy: f64,
+    /// Base start yaw (rad). Default 0.1.
+    pub base_yaw: f64,
+    /// Arm joints around the ready pose (rad). Default 0.05.
+    pub arm: f64,
+    /// Object position on its support, each axis (m). Default 0.04.
+    pub object_xy: f64,
+    /// Object yaw (rad). Default 0.3.
+    pub object_yaw: f64,
+}
+
+impl Default for ResetNoise {
+    fn default() -> Self {
+        Self { base_xy: 0.1, base_yaw: 0.1, arm: 0.05, object_xy: 0.04, object_yaw: 0.3 }
+    }
+}
+
+/// The configuration of an [`crate::Env`].
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EnvConfig {
+    /// Scene to simulate. Default `two_table`.
+    pub scene: SceneId,
+    /// An MJCF file to load instead of the embedded scene (it must keep the scene's names).
+    pub mjcf: Option<PathBuf>,
+    /// The graspable object in use. Default `banana`.
+    pub object: ObjectKind,
+    /// Action interpretation. Default `joint_velocity`.
+    pub action_mode: ActionMode,
+    /// Physics time step (s). Default 0.002.
+    pub physics_dt: f64,
+    /// Controller period (s), a multiple of `physics_dt`. Default 0.01 (100 Hz).
+    pub control_dt: f64,
+    /// Env step period (s), a multiple of `control_dt`. Default 0.1 (10 Hz).
+    pub env_dt: f64,
+    /// Cameras to render, in observation order. Default wrist, front, rear.
+    pub cameras: Vec<String>,
+    /// Image width (px). Default 128.
+    pub image_width: usize,
+    /// Image height (px). Default 128.
+    pub image_height: usize,
+    /// Render camera images into observations. Default true.
+    pub render: bool,
+    /// Add depth images (m) to the camera images. Default false.
+    pub depth: bool,
+    /// Add the lidar scans to observations. Default false.
+    pub lidar: bool,
+    /// Beams per lidar fan. Default 91.
+    pub lidar_beams: usize,
+    /// Visual profile. Default `fast`.
+    pub profile: VisualProfile,
+    /// OpenGL backend; default: `MUJOCO_GL`, else EGL.
+    pub gl_backend: Option<GlBackend>,
+    /// Steps after which an episode is truncated. Default 600 (60 s at 10 Hz).
+    pub max_episode_steps: usize,
+    /// Reset randomisation.
+    pub reset_noise: ResetNoise,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        Self {
+            scene: SceneId::TwoTable,
+            mjcf: None,
+            object: ObjectKind::Banana,
+            action_mode: ActionMode::JointVelocity,
+            physics_dt: 0.002,
+            control_dt: 0.01,
+            env_dt: 0.1,
+            cameras: CAMERAS.iter().map(|c| c.to_string()).collect(),
+            image_width: 128,
+            image_height: 128,
+            render: true,
+            depth: false,
+            lidar: false,
+            lidar_beams: 91,
+            profile: VisualProfile::Fast,
+            gl_backend: None,
+            max_episode_steps: 600,
+            reset_noise: ResetNoise::default(),
+        }
+    }
+}
+
+impl EnvConfig {
+    /// Where the model comes from.
+    pub fn model_source(&self) -> ModelSource {
+        match &self.mjcf {
+            Some(path) => ModelSource::File(path.clone()),
+            None => ModelSource::Embedded(self.scene),
+        }
+    }
+
+    /// Physics steps per controller tick and controller ticks per env step.
+    pub fn substeps(&self) -> Result<(usize, usize)> {
+        self.validate()?;
+        Ok((ratio(self.control_dt, self.physics_dt), ratio(self.env_dt, self.control_dt)))
+    }
+
+    /// Checks every field; the error names the first invalid one.
+    pub fn validate(&self) -> Result<()> {
+        let invalid = |field: &'static str, value: String, expected: &str| {
+            Err(EnvError::InvalidConfig { field, value, expected: expected.to_owned() })
+        };
+        for (field, value) in
+            [("physics_dt", self.physics_dt), ("control_dt", self.control_dt), ("env_dt", self.env_dt)]
+        {
+            if !(value.is_finite() && value > 0.0 && value <= 10.0) {
+                return invalid(field, value.to_string(), "expected a period in (0, 10] seconds");
+            }
+        }
+        if !is_multiple(self.control_dt, self.physics_dt) {
+            return invalid(
+                "control_dt",
+                self.control_dt.to_string(),
+                &format!("expected a whole multiple of physics_dt = {}", self.physics_dt),
+            );
+        }
+        if !is_multiple(self.env_dt, self.control_dt) {
+            return invalid(
+                "env_dt",
+                self.env_dt.to_string(),
+                &format!("expected a whole multiple of control_dt = {}", self.control_dt),
+            );
+        }
+        if self.cameras.is_empty() && self.render {
+            return invalid("cameras", "[]".into(), "expected at least one camera when render = true");
+        }
+        if self.image_width == 0 || self.image_height == 0 {
+            return invalid(
+                "image_width/image_height",
+                format!("{}x{}", self.image_width, self.image_height),
+                "expected positive sizes",
+            );
+        }
+        if self.lidar && self.lidar_beams == 0 {
+            return invalid("lidar_beams", "0".into(), "expected at least one beam per fan");
+        }
+        if self.max_episode_steps == 0 {
+            return invalid("max_episode_steps", "0".into(), "expected at least one step");
+        }
+        let n = &self.reset_noise;
+        for (field, value) in [
+            ("reset_noise.base_xy", n.base_xy),
+            ("reset_noise.base_yaw", n.base_yaw),
+            ("reset_noise.arm", n.arm),
+            ("reset_noise.object_xy", n.object_xy),
+            ("reset_noise.object_yaw", n.object_yaw),
+        ] {
+            if !(value.is_finite() && (0.0..=1.0).contains(&value)) {
+                return invalid(field, value.to_string(), "expected a range in [0, 1]");
+            }
+        }
+        Ok(())
+    }
+
+    /// Reads a config from a TOML (`.toml`) or JSON file.
+    pub fn from_file(path: &std::path::Path) -> Result<Self> {
+        let text =
+            std::fs::read_to_string(path).map_err(|e| EnvError::Io { path: path.to_owned(), reason: e.to_string() })?;
+        let parsed: Self = if path.extension().is_some_and(|e| e == "json") {
+            serde_json::from_str(&text).map_err(|e| EnvError::Io { path: path.to_owned(), reason: e.to_string() })?
+        } else {
+            toml_from_str(&text).map_err(|reason| EnvError::Io { path: path.to_owned(), reason })?
+        };
+        parsed.validate()?;
+        Ok(parsed)
+    }
+}
+
+fn toml_from_str(text: &str) -> std::result::Result<EnvConfig, String> {
+    toml::from_str(text).map_err(|e| e.to_string())
+}
+
+fn ratio(a: f64, b: f64) -> usize {
+    (a / b).round() as usize
+}
+
+fn is_multiple(a: f64, b: f64) -> bool {
+    let r = a / b;
+    r.round() >= 1.0 && (r - r.round()).abs() < 1e-6
+}

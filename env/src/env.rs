@@ -1,0 +1,230 @@
+//! `Env`: reset and step a scene with the DARKO robot, gym style.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::action::{Action, JointVelocityAction};
+use crate::collision::CollisionRules;
+use crate::config::EnvConfig;
+use crate::error::{EnvError, Result};
+use crate::layout::SceneLayout;
+use crate::lidar;
+use crate::observation::{Info, Observation, Step};
+use crate::physics::Physics;
+use crate::render::{CameraImage, GlBackend, Renderer};
+use crate::reset;
+
+/// Progress of the current episode.
+#[derive(Debug, Clone, Default)]
+struct Episode {
+    step: usize,
+    collided: bool,
+    ended: bool,
+}
+
+/// A simulated scene with the robot, stepped at the env rate with validated actions.
+pub struct Env {
+    config: EnvConfig,
+    physics: Physics,
+    layout: SceneLayout,
+    collision_rules: CollisionRules,
+    physics_steps_per_tick: usize,
+    ticks_per_step: usize,
+    renderer: Option<Renderer>,
+    episode: Option<Episode>,
+}
+
+impl std::fmt::Debug for Env {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Env")
+            .field("scene", &self.config.scene)
+            .field("physics", &self.physics)
+            .field("renderer", &self.renderer)
+            .finish()
+    }
+}
+
+impl Env {
+    /// Loads the scene, applies the visual profile and, if rendering, opens the GL context.
+    pub fn new(config: EnvConfig) -> Result<Self> {
+        let (physics_steps_per_tick, ticks_per_step) = config.substeps()?;
+        let source = config.model_source();
+        let mut model = source.load()?;
+        config.profile.apply(&mut model);
+        let mut physics = Physics::new(model, &source.display_name())?;
+        physics.set_timestep(config.physics_dt);
+        let cameras = config
+            .cameras
+            .iter()
+            .map(|name| physics.robot().camera(name).map(|id| (name.clone(), id)))
+            .collect::<Result<Vec<_>>>()?;
+        let renderer = if config.render {
+            let backend = match config.gl_backend {
+                Some(backend) => backend,
+                None => GlBackend::from_env()?,
+            };
+            Some(Renderer::new(
+                physics.model(),
+                backend,
+                &cameras,
+                config.image_width,
+                config.image_height,
+                config.depth,
+            )?)
+        } else {
+            None
+        };
+        Ok(Self {
+            layout: SceneLayout::of(config.scene),
+            collision_rules: CollisionRules::scene_default(),
+            config,
+            physics,
+            physics_steps_per_tick,
+            ticks_per_step,
+            renderer,
+            episode: None,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &EnvConfig {
+        &self.config
+    }
+
+    /// The simulation.
+    pub fn physics(&self) -> &Physics {
+        &self.physics
+    }
+
+    /// The simulation, mutable: changes take effect on the next step or observation.
+    pub fn physics_mut(&mut self) -> &mut Physics {
+        &mut self.physics
+    }
+
+    /// Physics steps per env step.
+    pub fn physics_steps_per_env_step(&self) -> usize {
+        self.physics_steps_per_tick * self.ticks_per_step
+    }
+
+    /// The renderer's backend, when rendering.
+    pub fn gl_backend(&self) -> Option<GlBackend> {
+        self.renderer.as_ref().map(Renderer::backend)
+    }
+
+    /// Starts an episode from the start state that `seed` draws.
+    pub fn reset(&mut self, seed: u64) -> Result<(Observation, Info)> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        reset::randomize(&mut self.physics, &self.config, &self.layout, &mut rng)?;
+        self.episode = Some(Episode::default());
+        let obs = self.observe()?;
+        let info = Info { time: self.physics.time(), ..Info::default() };
+        Ok((obs, info))
+    }
+
+    /// Advances one env step. A malformed action is rejected before anything changes; an
+    /// out-of-range one is clipped and reported in `info.action_clipped`.
+    pub fn step(&mut self, action: &Action) -> Result<Step> {
+        match &self.episode {
+            None => return Err(EnvError::InvalidState("step called before reset".into())),
+            Some(e) if e.ended => {
+                return Err(EnvError::InvalidState("the episode has ended; call reset".into()));
+            }
+            Some(_) => {}
+        }
+        if action.mode() != self.config.action_mode {
+            return Err(EnvError::InvalidState(format!(
+                "action of mode '{}' sent to an env in mode '{}'",
+                action.mode().name(),
+                self.config.action_mode.name()
+            )));
+        }
+        action.check_finite()?;
+        let (action, action_clipped) = action.clipped();
+
+        let mut collision_pairs = Vec::new();
+        let mut truncation = None;
+        for _ in 0..self.ticks_per_step {
+            let Action::JointVelocity(command) = &action;
+            self.apply_joint_velocity(command);
+            self.physics.step(self.physics_steps_per_tick);
+            if let Some(reason) = self.physics.divergence() {
+                truncation = Some(reason);
+                break;
+            }
+            for pair in self.collision_rules.collisions(&self.physics) {
+                if !collision_pairs.contains(&pair) {
+                    collision_pairs.push(pair);
+                }
+            }
+        }
+        self.physics.forward();
+
+        let episode = self.episode.as_mut().expect("checked above");
+        episode.step += 1;
+        let collision = !collision_pairs.is_empty();
+        episode.collided |= collision;
+        if truncation.is_none() && episode.step >= self.config.max_episode_steps {
+            truncation = Some(format!("time limit of {} steps", self.config.max_episode_steps));
+        }
+        let truncated = truncation.is_some();
+        episode.ended = truncated;
+        let info = Info {
+            step: episode.step,
+            time: self.physics.time(),
+            success: false,
+            collision,
+            collided: episode.collided,
+            collision_pairs,
+            phase: None,
+            action_clipped,
+            truncation,
+        };
+        let obs = self.observe()?;
+        Ok(Step { obs, reward: 0.0, terminated: false, truncated, info })
+    }
+
+    /// Renders the configured cameras from the current state (an error when rendering is off).
+    pub fn render(&mut self) -> Result<Vec<CameraImage>> {
+        match &mut self.renderer {
+            Some(renderer) => renderer.render(self.physics.data_mut()),
+            None => Err(EnvError::InvalidState("rendering is off in this env (config.render = false)".into())),
+        }
+    }
+
+    /// The observation of the current state.
+    pub fn observe(&mut self) -> Result<Observation> {
+        let images = match &mut self.renderer {
+            Some(renderer) => renderer.render(self.physics.data_mut())?,
+            None => Vec::new(),
+        };
+        let lidar = self.config.lidar.then(|| lidar::scan(&mut self.physics, self.config.lidar_beams));
+        let p = &self.physics;
+        Ok(Observation {
+            images,
+            ee_pose: p.ee_pose(),
+            cam_angle: p.cam_angle(),
+            base_pose: p.base_pose(),
+            arm_qpos: p.arm_qpos(),
+            gripper: p.gripper_opening(),
+            lidar,
+        })
+    }
+
+    /// Writes a joint-level command into the actuators; the base twist is turned from the base
+    /// frame into world-frame slide velocities at the current heading.
+    fn apply_joint_velocity(&mut self, command: &JointVelocityAction) {
+        let robot = self.physics.robot().clone();
+        let yaw = self.physics.base_pose()[2];
+        let (s, c) = yaw.sin_cos();
+        let [vx, vy, wz] = command.base;
+        let ctrl = self.physics.data_mut().ctrl_mut();
+        ctrl[robot.base_act[0].id] = c * vx - s * vy;
+        ctrl[robot.base_act[1].id] = s * vx + c * vy;
+        ctrl[robot.base_act[2].id] = wz;
+        for (act, qd) in robot.arm_act.iter().zip(command.arm) {
+            ctrl[act.id] = qd;
+        }
+        ctrl[robot.gripper_act.id] = command.gripper * m4d_controllers::panda::FINGER_TRAVEL;
+        ctrl[robot.cam_pan_act.id] = command.cam_pan;
+    }
+}

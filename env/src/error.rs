@@ -1,0 +1,52 @@
+//! The env crate's error type: one enum with structured variants.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in the environment layer.
+///
+/// Physics blow-ups are not errors: they truncate the episode and are reported in
+/// [`crate::Info::truncation`].
+#[derive(Debug, thiserror::Error)]
+pub enum EnvError {
+    /// The MJCF file does not exist or cannot be read.
+    #[error("cannot read MJCF file {path}: {reason}")]
+    MjcfUnreadable { path: PathBuf, reason: String },
+    /// MuJoCo rejected the model.
+    #[error("MuJoCo could not load {source_name}: {message}")]
+    MjcfInvalid { source_name: String, message: String },
+    /// The model lacks an element the robot or a scene needs.
+    #[error("{source_name}: missing {kind} named '{name}'")]
+    MissingElement { source_name: String, kind: &'static str, name: String },
+    /// A name (scene, camera, profile, agent, ...) is not one of the valid ones.
+    #[error("unknown {kind} '{value}'; valid: {}", valid.join(", "))]
+    UnknownName { kind: &'static str, value: String, valid: Vec<String> },
+    /// An action holds a NaN or infinite value.
+    #[error("action field '{field}'[{index}] is {value}, expected a finite number")]
+    NonFiniteAction { field: &'static str, index: usize, value: f64 },
+    /// A flat action vector has the wrong length for the action mode.
+    #[error("action for mode '{mode}' has {got} values, expected {expected} ({layout})")]
+    ActionLength { mode: &'static str, got: usize, expected: usize, layout: &'static str },
+    /// A configuration value is out of its valid range.
+    #[error("config field '{field}' = {value}: {expected}")]
+    InvalidConfig { field: &'static str, value: String, expected: String },
+    /// The requested image is larger than the model's offscreen buffer.
+    #[error(
+        "image size {width}x{height} exceeds the offscreen buffer {max_width}x{max_height} of the model (<visual><global offwidth offheight>)"
+    )]
+    ImageTooLarge { width: usize, height: usize, max_width: usize, max_height: usize },
+    /// `MUJOCO_GL` names a backend this build does not offer.
+    #[error("MUJOCO_GL='{value}' is not supported; valid: egl, osmesa")]
+    UnknownGlBackend { value: String },
+    /// The OpenGL context could not be created or made current.
+    #[error("{backend} rendering is not available: {reason}")]
+    GlUnavailable { backend: &'static str, reason: String },
+    /// `step` was called before `reset`, or after the episode ended.
+    #[error("{0}")]
+    InvalidState(String),
+    /// An I/O error while writing output.
+    #[error("{path}: {reason}")]
+    Io { path: PathBuf, reason: String },
+}
+
+/// Shorthand for results of this crate.
+pub type Result<T, E = EnvError> = std::result::Result<T, E>;

@@ -1,0 +1,31 @@
+//! MuJoCo simulation of the DARKO mobile manipulator (holonomic base, Franka Panda, parallel
+//! gripper, three cameras, two lidars) in the two-table and kitchen scenes, with gym-style
+//! `Env::reset` / `Env::step` and headless multi-camera rendering.
+
+pub mod action;
+pub mod agent;
+pub mod assets;
+pub mod collision;
+pub mod config;
+pub mod env;
+pub mod error;
+pub mod layout;
+pub mod lidar;
+pub mod objects;
+pub mod observation;
+pub mod physics;
+pub mod render;
+pub mod reset;
+pub mod robot;
+pub mod summary;
+
+pub use action::{Action, ActionMode, JointVelocityAction};
+pub use agent::{Agent, RandomAgent, ZeroAgent};
+pub use assets::{ModelSource, SceneId};
+pub use config::{EnvConfig, ResetNoise};
+pub use env::Env;
+pub use error::{EnvError, Result};
+pub use objects::ObjectKind;
+pub use observation::{Info, Observation, Step};
+pub use physics::{ContactPair, Physics, PhysicsState, Pose};
+pub use render::{CameraImage, GlBackend, Renderer, VisualProfile};

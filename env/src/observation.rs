@@ -1,0 +1,105 @@
+//! Observations (the paper's eq. 1: three RGB views, EE pose, camera angle, base pose, plus
+//! arm joints and gripper) and the per-step `Info`.
+
+use sha2::{Digest, Sha256};
+
+use crate::physics::{ContactPair, Pose};
+use crate::render::CameraImage;
+
+/// What the agent sees after a reset or a step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observation {
+    /// One RGB image per configured camera, in the configured order (empty when rendering is off).
+    pub images: Vec<CameraImage>,
+    /// Tool centre point pose in the world.
+    pub ee_pose: Pose,
+    /// Rear camera pan angle phi_cam (rad).
+    pub cam_angle: f64,
+    /// Base pose in the world: x, y (m), yaw (rad).
+    pub base_pose: [f64; 3],
+    /// Arm joint positions (rad).
+    pub arm_qpos: [f64; 7],
+    /// Gripper opening: 0 closed, 1 open.
+    pub gripper: f64,
+    /// Ranges (m) of both lidar fans, front then rear, when lidar is enabled.
+    pub lidar: Option<Vec<f32>>,
+}
+
+impl Observation {
+    /// The proprioceptive part as one vector: ee_pose (7), cam_angle, base_pose (3), arm_qpos (7),
+    /// gripper.
+    pub fn proprio(&self) -> Vec<f64> {
+        let mut v = Vec::with_capacity(19);
+        v.extend_from_slice(&self.ee_pose.to_array());
+        v.push(self.cam_angle);
+        v.extend_from_slice(&self.base_pose);
+        v.extend_from_slice(&self.arm_qpos);
+        v.push(self.gripper);
+        v
+    }
+
+    /// SHA-256 of every value (images, depth and lidar included), as hex: equal digests mean
+    /// bit-identical observations.
+    pub fn digest(&self) -> String {
+        let mut hasher = Sha256::new();
+        for value in self.proprio() {
+            hasher.update(value.to_le_bytes());
+        }
+        for image in &self.images {
+            hasher.update(image.camera.as_bytes());
+            hasher.update((image.width as u64).to_le_bytes());
+            hasher.update((image.height as u64).to_le_bytes());
+            hasher.update(&image.rgb);
+            for d in image.depth.iter().flatten() {
+                hasher.update(d.to_le_bytes());
+            }
+        }
+        for r in self.lidar.iter().flatten() {
+            hasher.update(r.to_le_bytes());
+        }
+        hasher.finalize().iter().map(|b| format!("{b:02x}")).collect()
+    }
+
+    /// The image of a camera, if it was rendered.
+    pub fn image(&self, camera: &str) -> Option<&CameraImage> {
+        self.images.iter().find(|i| i.camera == camera)
+    }
+}
+
+/// Diagnostics of a reset or a step.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct Info {
+    /// Env steps since the reset.
+    pub step: usize,
+    /// Simulation time (s).
+    pub time: f64,
+    /// Whether the task's success predicate holds (always false without a task).
+    pub success: bool,
+    /// Whether the robot touched the scene outside the allowed contacts during this step.
+    pub collision: bool,
+    /// Whether that happened at any step of the episode.
+    pub collided: bool,
+    /// The offending contacts of this step.
+    pub collision_pairs: Vec<ContactPair>,
+    /// The task phase, when a task defines phases.
+    pub phase: Option<String>,
+    /// Action fields that were out of range and clipped.
+    pub action_clipped: Vec<&'static str>,
+    /// Why the episode was truncated (time limit, physics divergence), if it was.
+    pub truncation: Option<String>,
+}
+
+/// The result of `Env::step`.
+#[derive(Debug, Clone)]
+pub struct Step {
+    /// The new observation.
+    pub obs: Observation,
+    /// The task reward (0 without a task).
+    pub reward: f64,
+    /// The episode ended in a terminal state (success or failure of the task).
+    pub terminated: bool,
+    /// The episode was cut short (time limit or physics divergence); see `info.truncation`.
+    pub truncated: bool,
+    /// Diagnostics.
+    pub info: Info,
+}

@@ -1,0 +1,347 @@
+//! `Physics`: the compiled model and its state, with named accessors for the robot, the
+//! objects and the scene.
+
+use mujoco_rs::prelude::*;
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
+
+use crate::error::{EnvError, Result};
+use crate::objects::ObjectKind;
+use crate::robot::RobotIndex;
+use m4d_controllers::panda::FINGER_TRAVEL;
+
+/// The MuJoCo state type used throughout: the data owns its model.
+pub type SimData = MjData<Box<MjModel>>;
+
+/// A pose in the world frame: position and unit quaternion (w, x, y, z).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Pose {
+    /// Position (m).
+    pub pos: [f64; 3],
+    /// Orientation as a unit quaternion (w, x, y, z).
+    pub quat: [f64; 4],
+}
+
+impl Pose {
+    /// Position followed by quaternion, the layout of the `ee_pose` observation.
+    pub fn to_array(&self) -> [f64; 7] {
+        let [x, y, z] = self.pos;
+        let [w, qx, qy, qz] = self.quat;
+        [x, y, z, w, qx, qy, qz]
+    }
+}
+
+/// A contact between two geoms, by name.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct ContactPair {
+    /// First geom.
+    pub geom1: String,
+    /// Second geom.
+    pub geom2: String,
+}
+
+/// A copy of the full simulation state, for snapshots and exact restores.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PhysicsState {
+    values: Box<[f64]>,
+}
+
+/// MuJoCo warnings that mean the simulation has diverged.
+const DIVERGENCE_WARNINGS: [(MjtWarning, &str); 3] = [
+    (MjtWarning::mjWARN_BADQACC, "bad acceleration (qacc not finite or too large)"),
+    (MjtWarning::mjWARN_BADQVEL, "bad velocity (qvel not finite or too large)"),
+    (MjtWarning::mjWARN_BADQPOS, "bad position (qpos not finite or too large)"),
+];
+
+/// Geom group that renderers hide (MuJoCo's default visual options show groups 0 to 2).
+pub const HIDDEN_GEOM_GROUP: i32 = 5;
+
+/// The simulation of one scene.
+pub struct Physics {
+    data: SimData,
+    robot: RobotIndex,
+    source_name: String,
+    /// The geom groups as authored, restored when a hidden body is shown again.
+    authored_geom_groups: Vec<i32>,
+}
+
+impl std::fmt::Debug for Physics {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Physics").field("source", &self.source_name).field("time", &self.data.time()).finish()
+    }
+}
+
+impl Physics {
+    /// Wraps a compiled model; fails if the model lacks a robot element.
+    pub fn new(model: MjModel, source_name: &str) -> Result<Self> {
+        let robot = RobotIndex::new(&model, source_name)?;
+        for object in ObjectKind::ALL {
+            if model.name_to_id(MjtObjBase::mjOBJ_JOINT, object.name()).is_none() {
+                return Err(EnvError::MissingElement {
+                    source_name: source_name.to_owned(),
+                    kind: "free joint",
+                    name: object.name().to_owned(),
+                });
+            }
+        }
+        let authored_geom_groups = model.geom_group().to_vec();
+        let mut data = MjData::new(Box::new(model));
+        data.forward();
+        Ok(Self { data, robot, source_name: source_name.to_owned(), authored_geom_groups })
+    }
+
+    /// The model.
+    pub fn model(&self) -> &MjModel {
+        self.data.model()
+    }
+
+    /// The MuJoCo state.
+    pub fn data(&self) -> &SimData {
+        &self.data
+    }
+
+    /// The MuJoCo state, mutable (for tasks, tests and renderers).
+    pub fn data_mut(&mut self) -> &mut SimData {
+        &mut self.data
+    }
+
+    /// Indices of the robot's elements.
+    pub fn robot(&self) -> &RobotIndex {
+        &self.robot
+    }
+
+    /// Name of the model source, for messages.
+    pub fn source_name(&self) -> &str {
+        &self.source_name
+    }
+
+    /// Simulation time (s).
+    pub fn time(&self) -> f64 {
+        self.data.time()
+    }
+
+    /// Physics time step (s).
+    pub fn timestep(&self) -> f64 {
+        self.model().opt().timestep
+    }
+
+    /// Sets the physics time step (s).
+    pub fn set_timestep(&mut self, dt: f64) {
+        self.data.model_opt_mut().timestep = dt;
+    }
+
+    /// Resets to the model's default state (zero time, zero controls, warnings cleared).
+    pub fn reset(&mut self) {
+        self.data.reset();
+    }
+
+    /// Advances `n` physics steps.
+    pub fn step(&mut self, n: usize) {
+        for _ in 0..n {
+            self.data.step();
+        }
+    }
+
+    /// Recomputes every derived quantity (poses, contacts) for the current state.
+    pub fn forward(&mut self) {
+        self.data.forward();
+    }
+
+    /// Base pose in the world: x, y (m) and yaw (rad).
+    pub fn base_pose(&self) -> [f64; 3] {
+        let q = self.data.qpos();
+        self.robot.base.map(|j| q[j.qpos])
+    }
+
+    /// Places the base at x, y, yaw and zeroes its velocity.
+    pub fn set_base_pose(&mut self, pose: [f64; 3]) {
+        let base = self.robot.base;
+        for (joint, value) in base.iter().zip(pose) {
+            self.data.qpos_mut()[joint.qpos] = value;
+            self.data.qvel_mut()[joint.dof] = 0.0;
+        }
+    }
+
+    /// Arm joint positions (rad).
+    pub fn arm_qpos(&self) -> [f64; 7] {
+        let q = self.data.qpos();
+        self.robot.arm.map(|j| q[j.qpos])
+    }
+
+    /// Arm joint velocities (rad/s).
+    pub fn arm_qvel(&self) -> [f64; 7] {
+        let v = self.data.qvel();
+        self.robot.arm.map(|j| v[j.dof])
+    }
+
+    /// Sets the arm joints and the servos' position targets to `q`, at rest.
+    pub fn set_arm_qpos(&mut self, q: [f64; 7]) {
+        let (arm, arm_act) = (self.robot.arm, self.robot.arm_act);
+        for i in 0..7 {
+            self.data.qpos_mut()[arm[i].qpos] = q[i];
+            self.data.qvel_mut()[arm[i].dof] = 0.0;
+            if let Some(act) = arm_act[i].act {
+                self.data.act_mut()[act] = q[i];
+            }
+        }
+    }
+
+    /// Gripper opening as a fraction: 0 closed, 1 fully open (0.08 m between the fingers).
+    pub fn gripper_opening(&self) -> f64 {
+        let q = self.data.qpos();
+        let [left, right] = self.robot.fingers;
+        (q[left.qpos] + q[right.qpos]) / (2.0 * FINGER_TRAVEL)
+    }
+
+    /// Sets both fingers and the gripper servo target to `opening` (fraction, 0 to 1).
+    pub fn set_gripper_opening(&mut self, opening: f64) {
+        let travel = opening.clamp(0.0, 1.0) * FINGER_TRAVEL;
+        for finger in self.robot.fingers {
+            self.data.qpos_mut()[finger.qpos] = travel;
+            self.data.qvel_mut()[finger.dof] = 0.0;
+        }
+        let id = self.robot.gripper_act.id;
+        self.data.ctrl_mut()[id] = travel;
+    }
+
+    /// Rear camera pan angle phi_cam (rad).
+    pub fn cam_angle(&self) -> f64 {
+        self.data.qpos()[self.robot.cam_pan.qpos]
+    }
+
+    /// Sets the rear camera pan angle and its servo target.
+    pub fn set_cam_angle(&mut self, angle: f64) {
+        let (joint, act) = (self.robot.cam_pan, self.robot.cam_pan_act);
+        self.data.qpos_mut()[joint.qpos] = angle;
+        self.data.qvel_mut()[joint.dof] = 0.0;
+        if let Some(a) = act.act {
+            self.data.act_mut()[a] = angle;
+        }
+    }
+
+    /// Pose of a site in the world (valid after `forward` or a step).
+    pub fn site_pose(&self, site: usize) -> Pose {
+        let pos = self.data.site_xpos()[site];
+        Pose { pos, quat: mat_to_quat(&self.data.site_xmat()[site]) }
+    }
+
+    /// Tool centre point pose in the world.
+    pub fn ee_pose(&self) -> Pose {
+        self.site_pose(self.robot.ee_site)
+    }
+
+    /// Id of a named element, or an error naming it.
+    pub fn id_of(&self, kind: &'static str, obj: MjtObjBase, name: &str) -> Result<usize> {
+        self.model().name_to_id(obj, name).ok_or_else(|| EnvError::MissingElement {
+            source_name: self.source_name.clone(),
+            kind,
+            name: name.to_owned(),
+        })
+    }
+
+    /// Pose of a body with a free joint named `joint`.
+    pub fn free_body_pose(&self, joint: usize) -> Pose {
+        let adr = self.model().jnt_qposadr()[joint] as usize;
+        let q = &self.data.qpos()[adr..adr + 7];
+        Pose { pos: [q[0], q[1], q[2]], quat: [q[3], q[4], q[5], q[6]] }
+    }
+
+    /// Places a body with a free joint at `pose`, at rest.
+    pub fn set_free_body_pose(&mut self, joint: usize, pose: Pose) {
+        let qadr = self.model().jnt_qposadr()[joint] as usize;
+        let vadr = self.model().jnt_dofadr()[joint] as usize;
+        self.data.qpos_mut()[qadr..qadr + 3].copy_from_slice(&pose.pos);
+        self.data.qpos_mut()[qadr + 3..qadr + 7].copy_from_slice(&pose.quat);
+        self.data.qvel_mut()[vadr..vadr + 6].fill(0.0);
+    }
+
+    /// Moves a mocap body.
+    pub fn set_mocap_pose(&mut self, body: usize, pose: Pose) {
+        let mocap = self.model().body_mocapid()[body];
+        if mocap >= 0 {
+            self.data.mocap_pos_mut()[mocap as usize] = pose.pos;
+            self.data.mocap_quat_mut()[mocap as usize] = pose.quat;
+        }
+    }
+
+    /// Shows or hides a body's geoms in renderings (collisions are unaffected). Bodies waiting
+    /// off stage are hidden, which saves the rasteriser their triangles.
+    pub fn set_body_visible(&mut self, body: usize, visible: bool) {
+        let adr = self.model().body_geomadr()[body];
+        let num = self.model().body_geomnum()[body].max(0) as usize;
+        if adr < 0 {
+            return;
+        }
+        let geoms = adr as usize..adr as usize + num;
+        let groups: Vec<i32> =
+            geoms.clone().map(|g| if visible { self.authored_geom_groups[g] } else { HIDDEN_GEOM_GROUP }).collect();
+        // SAFETY: only the visibility group of existing geoms changes; no size, index or address
+        // table of the model is touched, so the data stays consistent with it.
+        let model = unsafe { self.data.model_mut() };
+        model.geom_group_mut()[geoms].copy_from_slice(&groups);
+    }
+
+    /// Whether geom `geom` belongs to the robot.
+    pub fn is_robot_geom(&self, geom: usize) -> bool {
+        let body = self.model().geom_bodyid()[geom] as usize;
+        self.model().body_rootid()[body] as usize == self.robot.base_body
+    }
+
+    /// Name of a geom, or `geom<id>` when it has none.
+    pub fn geom_name(&self, geom: usize) -> String {
+        self.model()
+            .id_to_name(MjtObjBase::mjOBJ_GEOM, geom)
+            .map(str::to_owned)
+            .unwrap_or_else(|| format!("geom{geom}"))
+    }
+
+    /// Geom id pairs of the active contacts.
+    pub fn contact_geoms(&self) -> Vec<(usize, usize)> {
+        self.data.contact().iter().filter(|c| c.exclude == 0).map(|c| (c.geom1 as usize, c.geom2 as usize)).collect()
+    }
+
+    /// A description of the divergence, if the state is no longer usable: a NaN or infinite
+    /// value, or a MuJoCo warning that it reset an unstable state.
+    pub fn divergence(&self) -> Option<String> {
+        let warnings = self.data.warning();
+        for (warning, what) in DIVERGENCE_WARNINGS {
+            let stat = &warnings[warning as usize];
+            if stat.number > 0 {
+                return Some(format!(
+                    "physics diverged: MuJoCo warning {what} (dof {}) at t = {:.3} s",
+                    stat.lastinfo,
+                    self.time()
+                ));
+            }
+        }
+        let bad = |values: &[f64]| values.iter().position(|v| !v.is_finite());
+        if let Some(i) = bad(self.data.qpos()) {
+            return Some(format!("physics diverged: qpos[{i}] is not finite at t = {:.3} s", self.time()));
+        }
+        if let Some(i) = bad(self.data.qvel()) {
+            return Some(format!("physics diverged: qvel[{i}] is not finite at t = {:.3} s", self.time()));
+        }
+        None
+    }
+
+    /// Copies the full state (time, positions, velocities, activations, controls, mocap).
+    pub fn snapshot(&self) -> PhysicsState {
+        PhysicsState { values: self.data.state(MjtState::mjSTATE_INTEGRATION as u32) }
+    }
+
+    /// Restores a state taken with [`Physics::snapshot`] and recomputes derived quantities.
+    pub fn restore(&mut self, state: &PhysicsState) -> Result<()> {
+        self.data
+            .set_state(&state.values, MjtState::mjSTATE_INTEGRATION as u32)
+            .map_err(|e| EnvError::InvalidState(format!("cannot restore physics state: {e}")))?;
+        self.data.forward();
+        Ok(())
+    }
+}
+
+/// Row-major 3x3 rotation matrix to unit quaternion (w, x, y, z) with w >= 0.
+pub fn mat_to_quat(m: &[f64; 9]) -> [f64; 4] {
+    let rotation = Rotation3::from_matrix_unchecked(Matrix3::from_row_slice(m));
+    let q = UnitQuaternion::from_rotation_matrix(&rotation);
+    let sign = if q.w < 0.0 { -1.0 } else { 1.0 };
+    [sign * q.w, sign * q.i, sign * q.j, sign * q.k]
+}

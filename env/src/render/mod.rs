@@ -1,0 +1,12 @@
+//! Headless multi-camera rendering: one offscreen OpenGL context per renderer, EGL first and
+//! OSMesa as the software fallback, selected by `MUJOCO_GL` like MuJoCo's Python bindings.
+
+mod backend;
+mod egl;
+mod osmesa;
+mod profile;
+mod renderer;
+
+pub use backend::{GlBackend, GlContext};
+pub use profile::VisualProfile;
+pub use renderer::{CameraImage, Renderer};

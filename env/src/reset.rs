@@ -1,0 +1,70 @@
+//! Seeded reset randomisation: robot start, arm pose and object pose.
+
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+use m4d_controllers::panda;
+use mujoco_rs::prelude::MjtObjBase;
+
+use crate::config::EnvConfig;
+use crate::error::Result;
+use crate::layout::SceneLayout;
+use crate::objects::ObjectKind;
+use crate::physics::{Physics, Pose};
+
+fn jitter(rng: &mut ChaCha8Rng, range: f64) -> f64 {
+    if range > 0.0 { rng.random_range(-range..=range) } else { 0.0 }
+}
+
+/// Unit quaternion (w, x, y, z) of a rotation by `yaw` about the world z axis.
+pub fn yaw_quat(yaw: f64) -> [f64; 4] {
+    let (s, c) = (yaw / 2.0).sin_cos();
+    [c, 0.0, 0.0, s]
+}
+
+/// Puts the robot and the objects at a random start drawn from `rng`, then recomputes poses.
+pub fn randomize(physics: &mut Physics, config: &EnvConfig, layout: &SceneLayout, rng: &mut ChaCha8Rng) -> Result<()> {
+    let noise = &config.reset_noise;
+    physics.reset();
+    let [x, y, yaw] = layout.robot_start;
+    physics.set_base_pose([
+        x + jitter(rng, noise.base_xy),
+        y + jitter(rng, noise.base_xy),
+        yaw + jitter(rng, noise.base_yaw),
+    ]);
+    let mut arm = panda::READY;
+    for (i, q) in arm.iter_mut().enumerate() {
+        *q = (*q + jitter(rng, noise.arm)).clamp(panda::Q_MIN[i], panda::Q_MAX[i]);
+    }
+    physics.set_arm_qpos(arm);
+    physics.set_gripper_opening(1.0);
+    physics.set_cam_angle(0.0);
+    for object in ObjectKind::ALL {
+        let joint = physics.id_of("free joint", MjtObjBase::mjOBJ_JOINT, object.name())?;
+        let pose = if object == config.object {
+            let [ox, oy, surface] = layout.object_start;
+            Pose {
+                pos: [
+                    ox + jitter(rng, noise.object_xy),
+                    oy + jitter(rng, noise.object_xy),
+                    surface + object.rest_height(),
+                ],
+                quat: yaw_quat(layout.object_yaw + jitter(rng, noise.object_yaw)),
+            }
+        } else {
+            Pose { pos: object.parking_spot(), quat: [1.0, 0.0, 0.0, 0.0] }
+        };
+        physics.set_free_body_pose(joint, pose);
+        let body = physics.id_of("body", MjtObjBase::mjOBJ_BODY, object.name())?;
+        physics.set_body_visible(body, object == config.object);
+    }
+    // Obstacles wait off stage unless a task places them.
+    for index in 0.. {
+        let Some(body) = physics.model().name_to_id(MjtObjBase::mjOBJ_BODY, &format!("obstacle_{index}")) else {
+            break;
+        };
+        physics.set_body_visible(body, false);
+    }
+    physics.forward();
+    Ok(())
+}

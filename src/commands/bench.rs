@@ -1,0 +1,168 @@
+//! `m4d bench`: stepping overhead against bare `mj_step` and rendering throughput, each
+//! measured against its baseline in the same run, written as a JSON report.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Result;
+use m4d_env::{Action, Env, EnvConfig, JointVelocityAction, Physics, VisualProfile};
+use serde::Serialize;
+
+use crate::output;
+
+/// Arguments of `m4d bench`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Where to write the JSON report.
+    #[arg(long, default_value = "out/bench.json")]
+    pub out: PathBuf,
+    /// Fewer repetitions (for smoke tests; the numbers are noisier).
+    #[arg(long)]
+    pub quick: bool,
+    /// Image sizes of the rendering benchmark.
+    #[arg(long, value_delimiter = ',', default_value = "96,128,224")]
+    pub sizes: Vec<usize>,
+}
+
+#[derive(Serialize)]
+struct StepReport {
+    rounds: usize,
+    env_steps_per_round: usize,
+    physics_steps_per_env_step: usize,
+    env_step_us_median: f64,
+    bare_mj_steps_us_median: f64,
+    overhead_ratio_median: f64,
+    overhead_percent: f64,
+}
+
+#[derive(Serialize)]
+struct RenderReport {
+    profile: &'static str,
+    size: usize,
+    cameras: usize,
+    sets: usize,
+    sets_per_second: f64,
+    ms_per_set: f64,
+}
+
+#[derive(Serialize)]
+struct Report {
+    cpus: usize,
+    gl_backend: String,
+    env_step: StepReport,
+    render: Vec<RenderReport>,
+}
+
+fn median(values: &mut [f64]) -> f64 {
+    values.sort_by(f64::total_cmp);
+    values[values.len() / 2]
+}
+
+/// `Env::step` without rendering against the `mj_step` calls it makes, alternating rounds on
+/// two copies of the same scene started from the same state.
+fn bench_step(quick: bool) -> Result<StepReport> {
+    let config = EnvConfig { render: false, ..EnvConfig::default() };
+    let mut env = Env::new(config.clone())?;
+    let source = config.model_source();
+    let mut bare = Physics::new(source.load()?, &source.display_name())?;
+    let (rounds, per_round) = if quick { (3, 20) } else { (15, 100) };
+    let substeps = env.physics_steps_per_env_step();
+    let action = Action::JointVelocity(JointVelocityAction { gripper: 1.0, ..Default::default() });
+    let (mut env_times, mut bare_times, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
+    for round in 0..=rounds {
+        env.reset(round as u64)?;
+        bare.restore(&env.physics().snapshot())?;
+        let start = Instant::now();
+        for _ in 0..per_round {
+            env.step(&action)?;
+        }
+        let env_time = start.elapsed().as_secs_f64();
+        let start = Instant::now();
+        bare.step(per_round * substeps);
+        let bare_time = start.elapsed().as_secs_f64();
+        if round > 0 {
+            env_times.push(env_time / per_round as f64 * 1e6);
+            bare_times.push(bare_time / per_round as f64 * 1e6);
+            ratios.push(env_time / bare_time);
+        }
+    }
+    let ratio = median(&mut ratios);
+    Ok(StepReport {
+        rounds,
+        env_steps_per_round: per_round,
+        physics_steps_per_env_step: substeps,
+        env_step_us_median: median(&mut env_times),
+        bare_mj_steps_us_median: median(&mut bare_times),
+        overhead_ratio_median: ratio,
+        overhead_percent: (ratio - 1.0) * 100.0,
+    })
+}
+
+/// Three-camera sets per second at one size and profile.
+fn bench_render(profile: VisualProfile, size: usize, quick: bool) -> Result<(RenderReport, String)> {
+    let config = EnvConfig { image_width: size, image_height: size, profile, ..EnvConfig::default() };
+    let cameras = config.cameras.len();
+    let mut env = Env::new(config)?;
+    env.reset(0)?;
+    for _ in 0..3 {
+        env.render()?;
+    }
+    let budget = if quick { 0.3 } else { 2.0 };
+    let start = Instant::now();
+    let mut sets = 0;
+    while start.elapsed().as_secs_f64() < budget || sets < 5 {
+        env.render()?;
+        sets += 1;
+    }
+    let seconds = start.elapsed().as_secs_f64();
+    let backend = env.gl_backend().map(|b| b.name().to_owned()).unwrap_or_default();
+    Ok((
+        RenderReport {
+            profile: profile.name(),
+            size,
+            cameras,
+            sets,
+            sets_per_second: sets as f64 / seconds,
+            ms_per_set: seconds * 1e3 / sets as f64,
+        },
+        backend,
+    ))
+}
+
+/// Runs `m4d bench`.
+pub fn run(args: Args) -> Result<()> {
+    let env_step = bench_step(args.quick)?;
+    println!(
+        "Env::step (no rendering): {:.1} us vs {} bare mj_step calls {:.1} us: ratio {:.3} ({:+.1} %)",
+        env_step.env_step_us_median,
+        env_step.physics_steps_per_env_step,
+        env_step.bare_mj_steps_us_median,
+        env_step.overhead_ratio_median,
+        env_step.overhead_percent
+    );
+    let mut render = Vec::new();
+    let mut gl_backend = String::new();
+    for profile in VisualProfile::ALL {
+        for &size in &args.sizes {
+            let (report, backend) = bench_render(profile, size, args.quick)?;
+            println!(
+                "render {:>7} {:>3} px: {:>6.1} three-camera sets/s ({:.1} ms/set)",
+                report.profile, size, report.sets_per_second, report.ms_per_set
+            );
+            render.push(report);
+            gl_backend = backend;
+        }
+    }
+    let report = Report {
+        cpus: std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+        gl_backend,
+        env_step,
+        render,
+    };
+    if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        output::ensure_dir(parent)?;
+    }
+    output::write_json(&args.out, &report)?;
+    println!("{}", args.out.display());
+    Ok(())
+}

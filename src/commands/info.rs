@@ -1,0 +1,87 @@
+//! `m4d info`: what the shipped scenes contain and how the robot is driven.
+
+use anyhow::Result;
+use m4d_env::summary::SceneSummary;
+use m4d_env::{ActionMode, JointVelocityAction, ObjectKind, SceneId, VisualProfile};
+use serde::Serialize;
+
+/// Arguments of `m4d info`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Serialize)]
+struct Mode {
+    name: &'static str,
+    layout: &'static str,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+}
+
+#[derive(Serialize)]
+struct Report {
+    version: &'static str,
+    scenes: Vec<SceneSummary>,
+    action_modes: Vec<Mode>,
+    objects: Vec<&'static str>,
+    visual_profiles: Vec<&'static str>,
+    gl_backends: Vec<&'static str>,
+}
+
+/// Runs `m4d info`.
+pub fn run(args: Args) -> Result<()> {
+    let scenes = SceneId::ALL.iter().map(|s| SceneSummary::of(*s)).collect::<Result<Vec<_>, _>>()?;
+    let action_modes = ActionMode::ALL
+        .iter()
+        .map(|mode| {
+            let (lower, upper) = match mode {
+                ActionMode::JointVelocity => JointVelocityAction::bounds(),
+            };
+            Mode { name: mode.name(), layout: mode.layout(), lower, upper }
+        })
+        .collect();
+    let report = Report {
+        version: env!("CARGO_PKG_VERSION"),
+        scenes,
+        action_modes,
+        objects: ObjectKind::ALL.iter().map(|o| o.name()).collect(),
+        visual_profiles: VisualProfile::ALL.iter().map(|p| p.name()).collect(),
+        gl_backends: vec!["egl", "osmesa"],
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
+    println!("m4diffuser {}", report.version);
+    for scene in &report.scenes {
+        println!(
+            "\nscene {} ({}): {} bodies, {} geoms, offscreen buffer {}x{}",
+            scene.name, scene.file, scene.bodies, scene.geoms, scene.offscreen_buffer[0], scene.offscreen_buffer[1]
+        );
+        let cams: Vec<String> = scene.cameras.iter().map(|c| format!("{} ({:.0} deg)", c.name, c.fovy_deg)).collect();
+        println!("  cameras: {}", cams.join(", "));
+        println!("  joints:");
+        for j in &scene.joints {
+            match j.range {
+                Some([lo, hi]) => println!("    {:<14} {:<6} [{lo:.4}, {hi:.4}]", j.name, j.kind),
+                None => println!("    {:<14} {:<6}", j.name, j.kind),
+            }
+        }
+        println!("  actuators:");
+        for a in &scene.actuators {
+            println!("    {:<14} ctrl [{:.4}, {:.4}]", a.name, a.ctrl_range[0], a.ctrl_range[1]);
+        }
+    }
+    println!("\naction modes:");
+    for m in &report.action_modes {
+        println!("  {}: {}", m.name, m.layout);
+        println!("    lower {:?}\n    upper {:?}", m.lower, m.upper);
+    }
+    println!("\nobjects: {}", report.objects.join(", "));
+    println!("visual profiles: {}", report.visual_profiles.join(", "));
+    println!("GL backends (MUJOCO_GL): {}", report.gl_backends.join(", "));
+    Ok(())
+}

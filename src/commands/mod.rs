@@ -1,0 +1,47 @@
+//! One module per subcommand.
+
+pub mod bench;
+pub mod info;
+pub mod render;
+pub mod rollout;
+
+use m4d_env::{EnvConfig, ObjectKind, SceneId, VisualProfile};
+
+/// Options shared by the commands that build an env.
+#[derive(clap::Args, Debug, Clone)]
+pub struct SceneArgs {
+    /// Scene: two_table or kitchen.
+    #[arg(long, default_value = "two_table")]
+    pub scene: String,
+    /// Load this MJCF file instead of the embedded scene (it must keep the scene's names).
+    #[arg(long)]
+    pub mjcf: Option<std::path::PathBuf>,
+    /// Object in use: banana, croissant or eggplant.
+    #[arg(long, default_value = "banana")]
+    pub object: String,
+    /// Image size in pixels (square).
+    #[arg(long, default_value_t = 128)]
+    pub size: usize,
+    /// Visual profile: fast or quality.
+    #[arg(long, default_value = "fast")]
+    pub profile: String,
+    /// Cameras to render, comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "wrist,front,rear")]
+    pub cameras: Vec<String>,
+}
+
+impl SceneArgs {
+    /// The env config these options describe.
+    pub fn config(&self) -> anyhow::Result<EnvConfig> {
+        Ok(EnvConfig {
+            scene: SceneId::parse(&self.scene)?,
+            mjcf: self.mjcf.clone(),
+            object: ObjectKind::parse(&self.object)?,
+            cameras: self.cameras.clone(),
+            image_width: self.size,
+            image_height: self.size,
+            profile: VisualProfile::parse(&self.profile)?,
+            ..EnvConfig::default()
+        })
+    }
+}

@@ -1,0 +1,47 @@
+//! `m4d`: the command line of m4diffuser.
+
+mod commands;
+mod output;
+
+use clap::{Parser, Subcommand};
+
+/// Whole-body mobile manipulation with the simulated DARKO robot.
+#[derive(Parser)]
+#[command(name = "m4d", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Scenes, cameras, joints, actuators and action modes.
+    Info(commands::info::Args),
+    /// Render every robot camera of a scene to PNG files.
+    Render(commands::render::Args),
+    /// Run one episode with a simple agent and record it.
+    Rollout(commands::rollout::Args),
+    /// Measure stepping and rendering speed and write a JSON report.
+    Bench(commands::bench::Args),
+}
+
+fn main() -> std::process::ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_env("M4D_LOG").unwrap_or_else(|_| "warn".into()))
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Info(args) => commands::info::run(args),
+        Command::Render(args) => commands::render::run(args),
+        Command::Rollout(args) => commands::rollout::run(args),
+        Command::Bench(args) => commands::bench::run(args),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
