@@ -56,8 +56,12 @@ pub struct EnvConfig {
     pub image_width: usize,
     /// Image height (px). Default 128.
     pub image_height: usize,
-    /// Render camera images into observations. Default true.
+    /// Open a renderer for the cameras (needed for images in observations and `Env::render`).
+    /// Default true.
     pub render: bool,
+    /// With `render`, put the camera images into every observation; with `false`, the renderer
+    /// only serves `Env::render` (e.g. for videos every few steps). Default true.
+    pub observe_images: bool,
     /// Add depth images (m) to the camera images. Default false.
     pub depth: bool,
     /// Add the lidar scans to observations. Default false.
@@ -88,6 +92,7 @@ impl Default for EnvConfig {
             image_width: 128,
             image_height: 128,
             render: true,
+            observe_images: true,
             depth: false,
             lidar: false,
             lidar_beams: 91,

@@ -194,8 +194,8 @@ impl Env {
     /// The observation of the current state.
     pub fn observe(&mut self) -> Result<Observation> {
         let images = match &mut self.renderer {
-            Some(renderer) => renderer.render(self.physics.data_mut())?,
-            None => Vec::new(),
+            Some(renderer) if self.config.observe_images => renderer.render(self.physics.data_mut())?,
+            _ => Vec::new(),
         };
         let lidar = self.config.lidar.then(|| lidar::scan(&mut self.physics, self.config.lidar_beams));
         let p = &self.physics;
@@ -213,18 +213,20 @@ impl Env {
     /// Writes a joint-level command into the actuators; the base twist is turned from the base
     /// frame into world-frame slide velocities at the current heading.
     fn apply_joint_velocity(&mut self, command: &JointVelocityAction) {
-        let robot = self.physics.robot().clone();
+        let robot = self.physics.robot();
+        let (base_act, arm_act, gripper, cam_pan) =
+            (robot.base_act, robot.arm_act, robot.gripper_act.id, robot.cam_pan_act.id);
         let yaw = self.physics.base_pose()[2];
         let (s, c) = yaw.sin_cos();
         let [vx, vy, wz] = command.base;
         let ctrl = self.physics.data_mut().ctrl_mut();
-        ctrl[robot.base_act[0].id] = c * vx - s * vy;
-        ctrl[robot.base_act[1].id] = s * vx + c * vy;
-        ctrl[robot.base_act[2].id] = wz;
-        for (act, qd) in robot.arm_act.iter().zip(command.arm) {
+        ctrl[base_act[0].id] = c * vx - s * vy;
+        ctrl[base_act[1].id] = s * vx + c * vy;
+        ctrl[base_act[2].id] = wz;
+        for (act, qd) in arm_act.iter().zip(command.arm) {
             ctrl[act.id] = qd;
         }
-        ctrl[robot.gripper_act.id] = command.gripper * m4d_controllers::panda::FINGER_TRAVEL;
-        ctrl[robot.cam_pan_act.id] = command.cam_pan;
+        ctrl[gripper] = command.gripper * m4d_controllers::panda::FINGER_TRAVEL;
+        ctrl[cam_pan] = command.cam_pan;
     }
 }

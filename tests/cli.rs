@@ -1,0 +1,128 @@
+//! End-to-end tests of the `m4d` command line.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn m4d(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_m4d")).args(args).output().expect("run m4d")
+}
+
+fn stderr(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+fn png_size(path: &Path) -> (u32, u32) {
+    image::image_dimensions(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+#[test]
+fn info_json_lists_scenes_cameras_joints_and_action_modes() {
+    let output = m4d(&["info", "--json"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let report: serde_json::Value = serde_json::from_slice(&output.stdout).expect("JSON");
+    let scenes = report["scenes"].as_array().unwrap();
+    assert_eq!(scenes.len(), 2);
+    for scene in scenes {
+        let cameras: Vec<&str> =
+            scene["cameras"].as_array().unwrap().iter().map(|c| c["name"].as_str().unwrap()).collect();
+        for camera in ["wrist", "front", "rear"] {
+            assert!(cameras.contains(&camera), "{cameras:?}");
+        }
+        let joints = scene["joints"].as_array().unwrap();
+        assert!(joints.iter().any(|j| j["name"] == "cam_pan" && j["kind"] == "hinge"));
+    }
+    assert_eq!(report["action_modes"][0]["name"], "joint_velocity");
+    assert_eq!(report["action_modes"][0]["upper"].as_array().unwrap().len(), 12);
+}
+
+#[test]
+fn render_writes_one_png_per_camera() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("frames");
+    let output = m4d(&["render", "--scene", "kitchen", "--size", "96", "--out", out.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    for camera in ["wrist", "front", "rear"] {
+        assert_eq!(png_size(&out.join(format!("{camera}.png"))), (96, 96));
+    }
+}
+
+#[test]
+fn rollout_records_states_digests_frames_and_a_contact_sheet() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str| {
+        let out = dir.path().join(name);
+        let output = m4d(&[
+            "rollout",
+            "--agent",
+            "random",
+            "--seed",
+            "4",
+            "--steps",
+            "6",
+            "--size",
+            "64",
+            "--render",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(output.status.success(), "{}", stderr(&output));
+        out
+    };
+    let (a, b) = (run("a"), run("b"));
+    let episode: serde_json::Value = serde_json::from_slice(&std::fs::read(a.join("episode.json")).unwrap()).unwrap();
+    let steps = episode["steps"].as_array().unwrap();
+    assert_eq!(steps.len(), 6);
+    assert_eq!(steps[0]["action"].as_array().unwrap().len(), 12);
+    assert_eq!(steps[5]["obs_digest"].as_str().unwrap().len(), 64);
+    assert_eq!(png_size(&a.join("frames/0006_rear.png")), (64, 64));
+    let (w, h) = png_size(&a.join("contact_sheet.png"));
+    assert!(w > 3 * 64 && h > 64);
+    assert_eq!(
+        std::fs::read(a.join("episode.json")).unwrap(),
+        std::fs::read(b.join("episode.json")).unwrap(),
+        "same seed, same episode"
+    );
+}
+
+#[test]
+fn bad_names_and_backends_are_reported_with_the_valid_choices() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let output = m4d(&["render", "--scene", "garage", "--out", out]);
+    assert!(!output.status.success());
+    assert!(stderr(&output).contains("valid: two_table, kitchen"), "{}", stderr(&output));
+    let output = m4d(&["rollout", "--agent", "teleport", "--out", out]);
+    assert!(stderr(&output).contains("valid: zero, random"), "{}", stderr(&output));
+    let output = Command::new(env!("CARGO_BIN_EXE_m4d"))
+        .args(["render", "--out", out])
+        .env("MUJOCO_GL", "vulkan")
+        .output()
+        .unwrap();
+    assert!(!output.status.success());
+    assert!(stderr(&output).contains("MUJOCO_GL='vulkan' is not supported; valid: egl, osmesa"), "{}", stderr(&output));
+    let output = m4d(&["render", "--size", "2000", "--out", out]);
+    assert!(stderr(&output).contains("exceeds the offscreen buffer 640x640"), "{}", stderr(&output));
+}
+
+#[test]
+fn osmesa_rendering_works_from_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let output = Command::new(env!("CARGO_BIN_EXE_m4d"))
+        .args(["render", "--size", "64", "--out", dir.path().to_str().unwrap()])
+        .env("MUJOCO_GL", "osmesa")
+        .output()
+        .unwrap();
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert_eq!(png_size(&dir.path().join("wrist.png")), (64, 64));
+}
+
+#[test]
+fn bench_quick_writes_a_report_with_ratios() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("bench.json");
+    let output = m4d(&["bench", "--quick", "--sizes", "64", "--out", out.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    assert!(report["env_step"]["overhead_ratio_median"].as_f64().unwrap() > 0.5);
+    assert_eq!(report["render"].as_array().unwrap().len(), 2);
+}
