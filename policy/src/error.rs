@@ -1,0 +1,23 @@
+//! The policy crate's error type.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in the policy layer.
+#[derive(Debug, thiserror::Error)]
+pub enum PolicyError {
+    /// Input data has the wrong shape.
+    #[error("{what}: expected {expected} values, got {got}")]
+    Shape { what: String, expected: usize, got: usize },
+    /// Input data holds a NaN or infinite value.
+    #[error("{what}: value {index} is {value}, expected a finite number")]
+    NonFinite { what: String, index: usize, value: f64 },
+    /// A file could not be read, written or parsed.
+    #[error("{path}: {reason}")]
+    File { path: PathBuf, reason: String },
+    /// A field of a saved file is invalid.
+    #[error("{path}: field '{field}' {reason}")]
+    InvalidField { path: PathBuf, field: &'static str, reason: String },
+}
+
+/// Shorthand for results of this crate.
+pub type Result<T, E = PolicyError> = std::result::Result<T, E>;

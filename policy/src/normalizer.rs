@@ -1,0 +1,171 @@
+//! Min-max normalisation of low-dimensional data to [-1, 1], fitted on a dataset and saved with
+//! each checkpoint (Diffusion Policy's convention for states and actions).
+
+use std::path::Path;
+
+use crate::error::{PolicyError, Result};
+
+/// Ranges below this are treated as constant dimensions, mapped to 0 and restored exactly.
+const MIN_RANGE: f64 = 1e-9;
+
+/// Per-dimension minimum and maximum; `normalize` maps [min, max] onto [-1, 1].
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MinMaxNormalizer {
+    /// Per-dimension minimum of the fitted data.
+    pub min: Vec<f64>,
+    /// Per-dimension maximum of the fitted data.
+    pub max: Vec<f64>,
+}
+
+fn check_finite(what: &str, values: &[f64]) -> Result<()> {
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(PolicyError::NonFinite { what: what.to_owned(), index, value: values[index] }),
+        None => Ok(()),
+    }
+}
+
+impl MinMaxNormalizer {
+    /// Fits the ranges of `rows`, each of the same length.
+    pub fn fit<'a>(rows: impl IntoIterator<Item = &'a [f64]>) -> Result<Self> {
+        let mut rows = rows.into_iter().enumerate();
+        let (_, first) =
+            rows.next().ok_or_else(|| PolicyError::Shape { what: "normalizer data".into(), expected: 1, got: 0 })?;
+        check_finite("normalizer data row 0", first)?;
+        let (mut min, mut max) = (first.to_vec(), first.to_vec());
+        for (i, row) in rows {
+            if row.len() != min.len() {
+                return Err(PolicyError::Shape {
+                    what: format!("normalizer data row {i}"),
+                    expected: min.len(),
+                    got: row.len(),
+                });
+            }
+            check_finite(&format!("normalizer data row {i}"), row)?;
+            for (d, &v) in row.iter().enumerate() {
+                min[d] = min[d].min(v);
+                max[d] = max[d].max(v);
+            }
+        }
+        Ok(Self { min, max })
+    }
+
+    /// Number of dimensions.
+    pub fn dim(&self) -> usize {
+        self.min.len()
+    }
+
+    fn check_len(&self, what: &str, values: &[f64]) -> Result<()> {
+        if values.len() == self.dim() {
+            Ok(())
+        } else {
+            Err(PolicyError::Shape { what: what.to_owned(), expected: self.dim(), got: values.len() })
+        }
+    }
+
+    /// Maps `values` from the data range to [-1, 1] (constant dimensions to 0).
+    pub fn normalize(&self, values: &[f64]) -> Result<Vec<f64>> {
+        self.check_len("normalize input", values)?;
+        Ok(values
+            .iter()
+            .enumerate()
+            .map(|(d, &v)| {
+                let range = self.max[d] - self.min[d];
+                if range < MIN_RANGE { 0.0 } else { 2.0 * (v - self.min[d]) / range - 1.0 }
+            })
+            .collect())
+    }
+
+    /// Maps values in [-1, 1] back to the data range (constant dimensions to their value).
+    pub fn denormalize(&self, values: &[f64]) -> Result<Vec<f64>> {
+        self.check_len("denormalize input", values)?;
+        Ok(values
+            .iter()
+            .enumerate()
+            .map(|(d, &v)| {
+                let range = self.max[d] - self.min[d];
+                if range < MIN_RANGE { self.min[d] } else { self.min[d] + 0.5 * (v + 1.0) * range }
+            })
+            .collect())
+    }
+
+    /// Reads a normalizer saved with [`MinMaxNormalizer::save`], validating it.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| PolicyError::File { path: path.to_owned(), reason: e.to_string() })?;
+        let normalizer: Self = serde_json::from_str(&text)
+            .map_err(|e| PolicyError::File { path: path.to_owned(), reason: e.to_string() })?;
+        let invalid = |field, reason: String| PolicyError::InvalidField { path: path.to_owned(), field, reason };
+        if normalizer.min.len() != normalizer.max.len() {
+            return Err(invalid(
+                "max",
+                format!("has {} values, min has {}", normalizer.max.len(), normalizer.min.len()),
+            ));
+        }
+        if let Some(d) = (0..normalizer.dim()).find(|&d| !(normalizer.min[d] <= normalizer.max[d])) {
+            return Err(invalid(
+                "min",
+                format!("[{d}] = {} exceeds max[{d}] = {}", normalizer.min[d], normalizer.max[d]),
+            ));
+        }
+        Ok(normalizer)
+    }
+
+    /// Writes the normalizer as JSON through a temporary file and a rename.
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let text = serde_json::to_string_pretty(self).expect("plain numbers serialize");
+        let temp = path.with_extension("json.tmp");
+        let io = |e: std::io::Error| PolicyError::File { path: path.to_owned(), reason: e.to_string() };
+        std::fs::write(&temp, text).map_err(io)?;
+        std::fs::rename(&temp, path).map_err(io)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn data() -> Vec<Vec<f64>> {
+        vec![vec![0.0, -2.0, 5.0], vec![1.0, 2.0, 5.0], vec![0.5, 0.0, 5.0]]
+    }
+
+    #[test]
+    fn maps_the_data_range_onto_minus_one_to_one() {
+        let rows = data();
+        let n = MinMaxNormalizer::fit(rows.iter().map(Vec::as_slice)).unwrap();
+        assert_eq!(n.normalize(&[0.0, -2.0, 5.0]).unwrap(), vec![-1.0, -1.0, 0.0]);
+        assert_eq!(n.normalize(&[1.0, 2.0, 5.0]).unwrap(), vec![1.0, 1.0, 0.0]);
+        assert_eq!(n.normalize(&[0.5, 0.0, 5.0]).unwrap(), vec![0.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn round_trips_values_and_files() {
+        let rows = data();
+        let n = MinMaxNormalizer::fit(rows.iter().map(Vec::as_slice)).unwrap();
+        let x = [0.25, 1.5, 5.0];
+        let back = n.denormalize(&n.normalize(&x).unwrap()).unwrap();
+        for (a, b) in x.iter().zip(&back) {
+            assert!((a - b).abs() < 1e-12);
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("normalizer.json");
+        n.save(&path).unwrap();
+        assert_eq!(MinMaxNormalizer::load(&path).unwrap(), n);
+    }
+
+    #[test]
+    fn rejects_bad_input_naming_it() {
+        let rows = [vec![0.0, 1.0], vec![0.0]];
+        let error = MinMaxNormalizer::fit(rows.iter().map(Vec::as_slice)).unwrap_err().to_string();
+        assert!(error.contains("row 1") && error.contains("expected 2"), "{error}");
+        let rows = [vec![0.0, f64::NAN]];
+        assert!(MinMaxNormalizer::fit(rows.iter().map(Vec::as_slice)).unwrap_err().to_string().contains("NaN"));
+        let n = MinMaxNormalizer { min: vec![0.0], max: vec![1.0] };
+        assert!(n.normalize(&[0.0, 1.0]).is_err());
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bad.json");
+        std::fs::write(&path, r#"{"min": [2.0], "max": [1.0]}"#).unwrap();
+        let error = MinMaxNormalizer::load(&path).unwrap_err().to_string();
+        assert!(error.contains("bad.json") && error.contains("'min'"), "{error}");
+    }
+}
