@@ -1,8 +1,21 @@
 //! Whole-body kinematics and control for the DARKO mobile manipulator.
 //!
-//! This crate knows nothing of MuJoCo: it holds the robot's published parameters and, as the
-//! controller work lands, the kinematics model and QP formulations that turn end-effector goals
-//! into base and joint velocities.
+//! This crate knows nothing of MuJoCo: it takes a configuration and a goal and returns base and
+//! joint velocities. It holds the robot's published parameters, an analytic kinematic model, the
+//! position-based servoing law, the safety constraints, the holistic (slack) and reduced QP
+//! formulations with their manipulability preferences, and the QP solvers behind one trait.
 
+pub mod constraints;
+pub mod controller;
 pub mod darko;
+pub mod formulation;
+pub mod kinematics;
+pub mod manipulability;
 pub mod panda;
+pub mod qp;
+pub mod servo;
+pub mod solvers;
+
+pub use controller::{ControlOutput, ControllerConfig, Preset, WholeBodyController};
+pub use kinematics::{DOF, DarkoKinematics, Jacobian, JointVector, Kinematics, Twist};
+pub use qp::{QpProblem, QpSolution, QpSolver, SolveStatus};

@@ -1,0 +1,378 @@
+//! The whole-body controller: servo the TCP towards a goal pose (or follow a twist), build the
+//! QP of the chosen formulation with its preferences and constraints, solve it, and return
+//! base and joint velocities. Named presets give the paper's four variants.
+
+use std::time::Instant;
+
+use nalgebra::{Isometry3, Vector3};
+
+use crate::constraints::{self, CollisionPoint, ConstraintConfig};
+use crate::formulation::{CostTerms, Formulation};
+use crate::kinematics::{ARM_START, DOF, DarkoKinematics, JointVector, KinematicState, Kinematics, Twist};
+use crate::manipulability::{icn, icn_gradient_analytic, icn_gradient_fd, yoshikawa_gradient};
+use crate::qp::{QpSolver, SolveStatus};
+use crate::servo::{ServoConfig, ServoOutput};
+use crate::solvers::SolverKind;
+
+/// A weight that is constant or, as in Haviland's holistic controller, inversely proportional
+/// to the spatial error (cheap while far from the goal, stiff close to it).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum WeightSchedule {
+    /// The same weight everywhere.
+    Constant {
+        /// The weight.
+        value: f64,
+    },
+    /// `scale / max(e, min_error)`, `e` the spatial error (m).
+    InverseError {
+        /// Numerator.
+        scale: f64,
+        /// Floor on the error, which caps the weight.
+        min_error: f64,
+    },
+}
+
+impl WeightSchedule {
+    /// The weight at spatial error `e`.
+    pub fn at(&self, e: f64) -> f64 {
+        match *self {
+            WeightSchedule::Constant { value } => value,
+            WeightSchedule::InverseError { scale, min_error } => scale / e.max(min_error),
+        }
+    }
+
+    fn validate(&self, name: &str) -> Result<(), String> {
+        let ok = match *self {
+            WeightSchedule::Constant { value } => value > 0.0 && value.is_finite(),
+            WeightSchedule::InverseError { scale, min_error } => scale > 0.0 && min_error > 0.0 && scale.is_finite(),
+        };
+        if ok { Ok(()) } else { Err(format!("{name}: weights must be positive and finite, got {self:?}")) }
+    }
+}
+
+/// How the ICN gradient is computed.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum IcnGradient {
+    /// Centred finite differences with step `delta` (rad), as in eq. (14).
+    FiniteDifference {
+        /// Step of the differences.
+        delta: f64,
+    },
+    /// From the kinematic Hessian and the Jacobian's singular vectors.
+    Analytic,
+}
+
+/// The ICN preference: `-gain * grad ICN(q)` added to the linear term.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IcnPreference {
+    /// Gain on the gradient.
+    pub gain: f64,
+    /// Gradient method.
+    pub gradient: IcnGradient,
+}
+
+/// The paper's four controller variants.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Preset {
+    /// Holistic QP with slack and Haviland's error-dependent weights.
+    Baseline,
+    /// The reduced QP (slack eliminated) with a constant task weight.
+    ElimSlacks,
+    /// The baseline with the ICN preference.
+    BaselineIcn,
+    /// Reduced QP with the ICN preference: ReM-QP.
+    RemQp,
+}
+
+impl Preset {
+    /// Every preset, in the paper's order.
+    pub const ALL: [Preset; 4] = [Preset::Baseline, Preset::ElimSlacks, Preset::BaselineIcn, Preset::RemQp];
+
+    /// The preset's name as `--controllers` spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Baseline => "baseline",
+            Preset::ElimSlacks => "elim-slacks",
+            Preset::BaselineIcn => "baseline-icn",
+            Preset::RemQp => "rem-qp",
+        }
+    }
+
+    /// The paper's label of the variant.
+    pub fn label(self) -> &'static str {
+        match self {
+            Preset::Baseline => "Baseline",
+            Preset::ElimSlacks => "Elim. Slacks",
+            Preset::BaselineIcn => "Baseline+ICN",
+            Preset::RemQp => "Ours (ReM-QP)",
+        }
+    }
+
+    /// Parses a preset name; the error lists the valid ones.
+    pub fn parse(name: &str) -> Result<Self, String> {
+        Self::ALL.into_iter().find(|p| p.name() == name).ok_or_else(|| {
+            format!("unknown controller '{name}'; valid: {}", Self::ALL.map(|p| p.name()).join(", "))
+        })
+    }
+}
+
+/// Every weight and gain of the controller, with documented defaults (the `rem-qp` preset).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerConfig {
+    /// Holistic (with slack) or reduced.
+    pub formulation: Formulation,
+    /// The servoing law.
+    pub servo: ServoConfig,
+    /// Regularisation weight of each arm joint velocity (Haviland: 0.01).
+    pub arm_weight: f64,
+    /// Regularisation weight of the base velocities.
+    pub base_weight: WeightSchedule,
+    /// Weight of the task error (the slack weight of the holistic form).
+    pub task_weight: WeightSchedule,
+    /// Gain of the Yoshikawa manipulability preference of the arm (Haviland: 1).
+    pub manipulability_gain: f64,
+    /// Gain of the base heading preference towards the TCP (Haviland: 0.5).
+    pub heading_gain: f64,
+    /// The ICN preference, if any.
+    pub icn: Option<IcnPreference>,
+    /// Limits and dampers.
+    pub constraints: ConstraintConfig,
+    /// QP solver.
+    pub solver: SolverKind,
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        Self::preset(Preset::RemQp)
+    }
+}
+
+const HAVILAND_INVERSE_ERROR: WeightSchedule = WeightSchedule::InverseError { scale: 1.0, min_error: 0.01 };
+const STIFF_TASK: WeightSchedule = WeightSchedule::Constant { value: 10.0 };
+const ICN: IcnPreference = IcnPreference { gain: 1.0, gradient: IcnGradient::FiniteDifference { delta: 1e-4 } };
+
+impl ControllerConfig {
+    /// The configuration of a named variant.
+    pub fn preset(preset: Preset) -> Self {
+        let holistic = Formulation::Holistic { slack_bound: Some(10.0) };
+        let (formulation, task_weight, icn) = match preset {
+            Preset::Baseline => (holistic, HAVILAND_INVERSE_ERROR, None),
+            Preset::ElimSlacks => (Formulation::Reduced, STIFF_TASK, None),
+            Preset::BaselineIcn => (holistic, HAVILAND_INVERSE_ERROR, Some(ICN)),
+            Preset::RemQp => (Formulation::Reduced, STIFF_TASK, Some(ICN)),
+        };
+        Self {
+            formulation,
+            servo: ServoConfig::default(),
+            arm_weight: 0.01,
+            base_weight: HAVILAND_INVERSE_ERROR,
+            task_weight,
+            manipulability_gain: 1.0,
+            heading_gain: 0.5,
+            icn,
+            constraints: ConstraintConfig::default(),
+            solver: SolverKind::ActiveSet,
+        }
+    }
+
+    /// Checks every field; the message names the first invalid one.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.arm_weight > 0.0 && self.arm_weight.is_finite()) {
+            return Err(format!("arm_weight = {}: expected a positive weight", self.arm_weight));
+        }
+        self.base_weight.validate("base_weight")?;
+        self.task_weight.validate("task_weight")?;
+        for (name, gain) in [("manipulability_gain", self.manipulability_gain), ("heading_gain", self.heading_gain)] {
+            if !(gain >= 0.0 && gain.is_finite()) {
+                return Err(format!("{name} = {gain}: expected a gain >= 0"));
+            }
+        }
+        if let Some(icn) = &self.icn {
+            if !(icn.gain >= 0.0 && icn.gain.is_finite()) {
+                return Err(format!("icn.gain = {}: expected a gain >= 0", icn.gain));
+            }
+            if let IcnGradient::FiniteDifference { delta } = icn.gradient
+                && !(delta > 0.0 && delta < 0.1)
+            {
+                return Err(format!("icn.gradient.delta = {delta}: expected (0, 0.1) rad"));
+            }
+        }
+        if let Formulation::Holistic { slack_bound: Some(b) } = self.formulation
+            && !(b > 0.0)
+        {
+            return Err(format!("formulation.slack_bound = {b}: expected a positive bound"));
+        }
+        let servo = &self.servo;
+        for (name, v) in [
+            ("servo.gain_linear", servo.gain_linear),
+            ("servo.gain_angular", servo.gain_angular),
+            ("servo.max_linear", servo.max_linear),
+            ("servo.max_angular", servo.max_angular),
+            ("servo.arrival_position", servo.arrival_position),
+            ("servo.arrival_angle", servo.arrival_angle),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(format!("{name} = {v}: expected a positive value"));
+            }
+        }
+        self.constraints.validate()
+    }
+}
+
+/// The result of one control tick.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControlOutput {
+    /// Commanded velocities `[xdot, ydot, yawdot (world), q1dot..q7dot]`; zero when the solve
+    /// failed (the safe command).
+    pub qdot: JointVector,
+    /// How the QP solve ended.
+    pub status: SolveStatus,
+    /// The servo's error and twist (for twist ticks: the twist, zero errors).
+    pub servo: ServoOutput,
+    /// The ICN of the whole-body Jacobian at this configuration.
+    pub icn: f64,
+    /// Time to build the problem (kinematics, preferences, constraints), seconds.
+    pub build_seconds: f64,
+    /// Time to solve it, seconds.
+    pub solve_seconds: f64,
+}
+
+/// Running counts of a controller's solves.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct ControllerStats {
+    /// Ticks run.
+    pub ticks: usize,
+    /// Ticks whose solve failed (safe command sent).
+    pub failures: usize,
+    /// Sum of solve times, seconds.
+    pub solve_seconds: f64,
+    /// Longest solve, seconds.
+    pub max_solve_seconds: f64,
+}
+
+/// The whole-body controller of DARKO.
+pub struct WholeBodyController {
+    config: ControllerConfig,
+    kinematics: DarkoKinematics,
+    solver: Box<dyn QpSolver + Send>,
+    stats: ControllerStats,
+}
+
+impl std::fmt::Debug for WholeBodyController {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("WholeBodyController").field("config", &self.config).field("solver", &self.solver.name()).finish()
+    }
+}
+
+impl WholeBodyController {
+    /// A controller with a validated configuration.
+    pub fn new(config: ControllerConfig) -> Result<Self, String> {
+        config.validate()?;
+        let solver = config.solver.build();
+        Ok(Self { config, kinematics: DarkoKinematics::default(), solver, stats: ControllerStats::default() })
+    }
+
+    /// A controller of a named variant.
+    pub fn from_preset(preset: Preset) -> Self {
+        Self::new(ControllerConfig::preset(preset)).expect("presets are valid")
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &ControllerConfig {
+        &self.config
+    }
+
+    /// The kinematic model.
+    pub fn kinematics(&self) -> &DarkoKinematics {
+        &self.kinematics
+    }
+
+    /// Solve counts so far.
+    pub fn stats(&self) -> &ControllerStats {
+        &self.stats
+    }
+
+    /// Clears the solve counts.
+    pub fn reset_stats(&mut self) {
+        self.stats = ControllerStats::default();
+    }
+
+    /// Velocities that drive the TCP towards `goal` from configuration `q`.
+    pub fn tick_to_goal(&mut self, q: &JointVector, goal: &Isometry3<f64>, collisions: &[CollisionPoint]) -> ControlOutput {
+        let start = Instant::now();
+        let state = self.kinematics.state(q);
+        let servo = self.config.servo.servo(&state.ee, goal);
+        self.solve(q, &state, servo, collisions, start)
+    }
+
+    /// Velocities that make the TCP follow the world-frame `twist` from configuration `q`.
+    pub fn tick_twist(&mut self, q: &JointVector, twist: &Twist, collisions: &[CollisionPoint]) -> ControlOutput {
+        let start = Instant::now();
+        let state = self.kinematics.state(q);
+        let servo = ServoOutput { twist: *twist, position_error: 0.0, angle_error: 0.0, spatial_error: twist.fixed_rows::<3>(0).abs().sum(), arrived: false };
+        self.solve(q, &state, servo, collisions, start)
+    }
+
+    /// The cost terms at `q` for spatial error `e`.
+    pub fn cost_terms(&self, q: &JointVector, state: &KinematicState, spatial_error: f64) -> CostTerms {
+        let config = &self.config;
+        let mut velocity_weights = JointVector::from_element(config.arm_weight);
+        let base = config.base_weight.at(spatial_error);
+        velocity_weights.fixed_rows_mut::<3>(0).fill(base);
+        let mut linear = JointVector::zeros();
+        let needs_hessian = config.manipulability_gain > 0.0 || matches!(config.icn, Some(IcnPreference { gradient: IcnGradient::Analytic, .. }));
+        let hessian = needs_hessian.then(|| state.hessian());
+        if let Some(h) = &hessian
+            && config.manipulability_gain > 0.0
+        {
+            let gradient = yoshikawa_gradient(state, h);
+            for i in 0..7 {
+                linear[ARM_START + i] -= config.manipulability_gain * gradient[i];
+            }
+        }
+        if config.heading_gain > 0.0 {
+            // turn the base towards the TCP: -k atan2(y, x) of the TCP in the base frame
+            let offset = state.ee.translation.vector - Vector3::new(q[0], q[1], 0.0);
+            let (s, c) = q[2].sin_cos();
+            let (x, y) = (c * offset.x + s * offset.y, -s * offset.x + c * offset.y);
+            linear[2] -= config.heading_gain * y.atan2(x);
+        }
+        if let Some(preference) = &config.icn {
+            let gradient = match (preference.gradient, &hessian) {
+                (IcnGradient::Analytic, Some(h)) => icn_gradient_analytic(state, h),
+                (IcnGradient::Analytic, None) => icn_gradient_analytic(state, &state.hessian()),
+                (IcnGradient::FiniteDifference { delta }, _) => icn_gradient_fd(&self.kinematics, q, delta),
+            };
+            linear -= gradient * preference.gain;
+        }
+        CostTerms { velocity_weights, task_weight: config.task_weight.at(spatial_error), linear }
+    }
+
+    fn solve(&mut self, q: &JointVector, state: &KinematicState, servo: ServoOutput, collisions: &[CollisionPoint], start: Instant) -> ControlOutput {
+        let cost = self.cost_terms(q, state, servo.spatial_error);
+        let limits = constraints::build(&self.config.constraints, q, collisions);
+        let problem = self.config.formulation.build(&state.jacobian, &servo.twist, &cost, &limits);
+        let built = Instant::now();
+        let solution = self.solver.solve(&problem);
+        let solve_seconds = built.elapsed().as_secs_f64();
+        let mut status = solution.status;
+        let mut qdot = JointVector::zeros();
+        if status.is_solved() {
+            qdot.copy_from_slice(&solution.x.as_slice()[..DOF]);
+            if qdot.iter().any(|v| !v.is_finite()) {
+                status = SolveStatus::NumericalError("solver returned a non-finite velocity".into());
+                qdot = JointVector::zeros();
+            }
+        }
+        self.stats.ticks += 1;
+        self.stats.failures += usize::from(!status.is_solved());
+        self.stats.solve_seconds += solve_seconds;
+        self.stats.max_solve_seconds = self.stats.max_solve_seconds.max(solve_seconds);
+        ControlOutput { qdot, status, servo, icn: icn(&state.jacobian), build_seconds: (built - start).as_secs_f64(), solve_seconds }
+    }
+}
