@@ -27,7 +27,10 @@ impl Damper {
 
     fn validate(&self, name: &str) -> Result<(), String> {
         if !(self.stop >= 0.0 && self.influence > self.stop && self.gain > 0.0) {
-            return Err(format!("{name}: expected 0 <= stop < influence and gain > 0, got stop {}, influence {}, gain {}", self.stop, self.influence, self.gain));
+            return Err(format!(
+                "{name}: expected 0 <= stop < influence and gain > 0, got stop {}, influence {}, gain {}",
+                self.stop, self.influence, self.gain
+            ));
         }
         Ok(())
     }

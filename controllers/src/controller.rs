@@ -114,9 +114,10 @@ impl Preset {
 
     /// Parses a preset name; the error lists the valid ones.
     pub fn parse(name: &str) -> Result<Self, String> {
-        Self::ALL.into_iter().find(|p| p.name() == name).ok_or_else(|| {
-            format!("unknown controller '{name}'; valid: {}", Self::ALL.map(|p| p.name()).join(", "))
-        })
+        Self::ALL
+            .into_iter()
+            .find(|p| p.name() == name)
+            .ok_or_else(|| format!("unknown controller '{name}'; valid: {}", Self::ALL.map(|p| p.name()).join(", ")))
     }
 }
 
@@ -265,7 +266,10 @@ pub struct WholeBodyController {
 
 impl std::fmt::Debug for WholeBodyController {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("WholeBodyController").field("config", &self.config).field("solver", &self.solver.name()).finish()
+        f.debug_struct("WholeBodyController")
+            .field("config", &self.config)
+            .field("solver", &self.solver.name())
+            .finish()
     }
 }
 
@@ -303,7 +307,12 @@ impl WholeBodyController {
     }
 
     /// Velocities that drive the TCP towards `goal` from configuration `q`.
-    pub fn tick_to_goal(&mut self, q: &JointVector, goal: &Isometry3<f64>, collisions: &[CollisionPoint]) -> ControlOutput {
+    pub fn tick_to_goal(
+        &mut self,
+        q: &JointVector,
+        goal: &Isometry3<f64>,
+        collisions: &[CollisionPoint],
+    ) -> ControlOutput {
         let start = Instant::now();
         let state = self.kinematics.state(q);
         let servo = self.config.servo.servo(&state.ee, goal);
@@ -314,7 +323,13 @@ impl WholeBodyController {
     pub fn tick_twist(&mut self, q: &JointVector, twist: &Twist, collisions: &[CollisionPoint]) -> ControlOutput {
         let start = Instant::now();
         let state = self.kinematics.state(q);
-        let servo = ServoOutput { twist: *twist, position_error: 0.0, angle_error: 0.0, spatial_error: twist.fixed_rows::<3>(0).abs().sum(), arrived: false };
+        let servo = ServoOutput {
+            twist: *twist,
+            position_error: 0.0,
+            angle_error: 0.0,
+            spatial_error: twist.fixed_rows::<3>(0).abs().sum(),
+            arrived: false,
+        };
         self.solve(q, &state, servo, collisions, start)
     }
 
@@ -325,7 +340,8 @@ impl WholeBodyController {
         let base = config.base_weight.at(spatial_error);
         velocity_weights.fixed_rows_mut::<3>(0).fill(base);
         let mut linear = JointVector::zeros();
-        let needs_hessian = config.manipulability_gain > 0.0 || matches!(config.icn, Some(IcnPreference { gradient: IcnGradient::Analytic, .. }));
+        let needs_hessian = config.manipulability_gain > 0.0
+            || matches!(config.icn, Some(IcnPreference { gradient: IcnGradient::Analytic, .. }));
         let hessian = needs_hessian.then(|| state.hessian());
         if let Some(h) = &hessian
             && config.manipulability_gain > 0.0
@@ -353,7 +369,14 @@ impl WholeBodyController {
         CostTerms { velocity_weights, task_weight: config.task_weight.at(spatial_error), linear }
     }
 
-    fn solve(&mut self, q: &JointVector, state: &KinematicState, servo: ServoOutput, collisions: &[CollisionPoint], start: Instant) -> ControlOutput {
+    fn solve(
+        &mut self,
+        q: &JointVector,
+        state: &KinematicState,
+        servo: ServoOutput,
+        collisions: &[CollisionPoint],
+        start: Instant,
+    ) -> ControlOutput {
         let cost = self.cost_terms(q, state, servo.spatial_error);
         let limits = constraints::build(&self.config.constraints, q, collisions);
         let problem = self.config.formulation.build(&state.jacobian, &servo.twist, &cost, &limits);
@@ -373,6 +396,13 @@ impl WholeBodyController {
         self.stats.failures += usize::from(!status.is_solved());
         self.stats.solve_seconds += solve_seconds;
         self.stats.max_solve_seconds = self.stats.max_solve_seconds.max(solve_seconds);
-        ControlOutput { qdot, status, servo, icn: icn(&state.jacobian), build_seconds: (built - start).as_secs_f64(), solve_seconds }
+        ControlOutput {
+            qdot,
+            status,
+            servo,
+            icn: icn(&state.jacobian),
+            build_seconds: (built - start).as_secs_f64(),
+            solve_seconds,
+        }
     }
 }

@@ -45,7 +45,13 @@ impl Formulation {
     }
 
     /// The QP for task `twist` with Jacobian `jacobian` under `constraints`.
-    pub fn build(&self, jacobian: &Jacobian, twist: &Twist, cost: &CostTerms, constraints: &VelocityConstraints) -> QpProblem {
+    pub fn build(
+        &self,
+        jacobian: &Jacobian,
+        twist: &Twist,
+        cost: &CostTerms,
+        constraints: &VelocityConstraints,
+    ) -> QpProblem {
         let j = DMatrix::from_column_slice(6, DOF, jacobian.as_slice());
         let nu = DVector::from_column_slice(twist.as_slice());
         let q_diag = DMatrix::from_diagonal(&DVector::from_column_slice(cost.velocity_weights.as_slice()));
@@ -83,7 +89,16 @@ impl Formulation {
                 let mut upper = DVector::from_element(n, bound);
                 lower.rows_mut(0, DOF).copy_from(&constraints.lower);
                 upper.rows_mut(0, DOF).copy_from(&constraints.upper);
-                QpProblem { hessian, linear, eq_matrix, eq_rhs: nu, ineq_matrix, ineq_rhs: constraints.rhs.clone(), lower, upper }
+                QpProblem {
+                    hessian,
+                    linear,
+                    eq_matrix,
+                    eq_rhs: nu,
+                    ineq_matrix,
+                    ineq_rhs: constraints.rhs.clone(),
+                    lower,
+                    upper,
+                }
             }
         }
     }

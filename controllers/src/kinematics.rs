@@ -187,7 +187,11 @@ mod tests {
                 qp[k] += h;
                 qm[k] -= h;
                 let numeric = (model.jacobian(&qp) - model.jacobian(&qm)) / (2.0 * h);
-                assert!((numeric - hessian[k]).norm() < 1e-6, "seed {seed} dJ/dq{k}: error {}", (numeric - hessian[k]).norm());
+                assert!(
+                    (numeric - hessian[k]).norm() < 1e-6,
+                    "seed {seed} dJ/dq{k}: error {}",
+                    (numeric - hessian[k]).norm()
+                );
             }
         }
     }

@@ -40,10 +40,14 @@ pub fn icn(jacobian: &Jacobian) -> f64 {
     if max <= 0.0 { 0.0 } else { (min.max(0.0) / max).sqrt() }
 }
 
-/// The ICN gradient by centred finite differences (eq. 14), over every coordinate.
+/// The ICN gradient by centred finite differences (eq. 14).
+///
+/// Only the arm joints are differenced: the base pose enters the world-frame Jacobian through
+/// rotations on both sides (`J' = R6 J M` with orthogonal `R6` and `M`), which leave the
+/// singular values unchanged, so the base entries are exactly zero.
 pub fn icn_gradient_fd(model: &impl Kinematics, q: &JointVector, delta: f64) -> JointVector {
     let mut gradient = JointVector::zeros();
-    for i in 0..DOF {
+    for i in ARM_START..DOF {
         let (mut plus, mut minus) = (*q, *q);
         plus[i] += delta;
         minus[i] -= delta;
@@ -95,7 +99,12 @@ mod tests {
             let analytic = icn_gradient_analytic(&state, &state.hessian());
             let numeric = icn_gradient_fd(&model, &q, 1e-6);
             assert!((analytic - numeric).norm() < 1e-6, "config {k}: {analytic} vs {numeric}");
-            assert!(numeric.fixed_rows::<3>(0).norm() < 1e-8, "ICN does not depend on the base pose");
+            assert!(analytic.fixed_rows::<3>(0).norm() < 1e-9, "ICN does not depend on the base pose");
+            let mut moved = q;
+            moved[0] += 1.3;
+            moved[1] -= 0.7;
+            moved[2] += 2.1;
+            assert!((icn(&model.jacobian(&moved)) - icn(&state.jacobian)).abs() < 1e-12);
         }
     }
 

@@ -84,7 +84,9 @@ impl QpProblem {
         finite("eq_rhs", self.eq_rhs.as_slice())?;
         finite("ineq_matrix", self.ineq_matrix.as_slice())?;
         finite("ineq_rhs", self.ineq_rhs.as_slice())?;
-        if let Some(i) = (0..n).find(|&i| self.lower[i].is_nan() || self.upper[i].is_nan() || self.lower[i] > self.upper[i]) {
+        if let Some(i) =
+            (0..n).find(|&i| self.lower[i].is_nan() || self.upper[i].is_nan() || self.lower[i] > self.upper[i])
+        {
             return Err(format!("bounds of x[{i}] are [{}, {}]", self.lower[i], self.upper[i]));
         }
         Ok(())

@@ -30,7 +30,14 @@ pub struct ServoConfig {
 
 impl Default for ServoConfig {
     fn default() -> Self {
-        Self { gain_linear: 1.5, gain_angular: 1.95, max_linear: 0.5, max_angular: 1.0, arrival_position: 0.01, arrival_angle: 0.05 }
+        Self {
+            gain_linear: 1.5,
+            gain_angular: 1.95,
+            max_linear: 0.5,
+            max_angular: 1.0,
+            arrival_position: 0.01,
+            arrival_angle: 0.05,
+        }
     }
 }
 
@@ -81,7 +88,8 @@ mod tests {
     fn the_twist_points_at_the_goal_and_saturates() {
         let servo = ServoConfig::default();
         let current = Isometry3::identity();
-        let goal = Isometry3::from_parts(Vector3::new(0.1, 0.0, 0.0).into(), UnitQuaternion::from_euler_angles(0.0, 0.0, 0.2));
+        let goal =
+            Isometry3::from_parts(Vector3::new(0.1, 0.0, 0.0).into(), UnitQuaternion::from_euler_angles(0.0, 0.0, 0.2));
         let out = servo.servo(&current, &goal);
         assert!((out.twist[0] - 0.15).abs() < 1e-12 && out.twist[1].abs() < 1e-12);
         assert!((out.twist[5] - 0.39).abs() < 1e-12);

@@ -184,14 +184,23 @@ impl QpSolver for ActiveSetSolver {
             return QpSolution::failed(SolveStatus::NumericalError(message), n, 0);
         }
         let Some(cholesky) = problem.hessian.clone().cholesky() else {
-            return QpSolution::failed(SolveStatus::NumericalError("the Hessian is not positive definite".into()), n, 0);
+            return QpSolution::failed(
+                SolveStatus::NumericalError("the Hessian is not positive definite".into()),
+                n,
+                0,
+            );
         };
         let l_inverse = match cholesky.l().solve_lower_triangular(&DMatrix::identity(n, n)) {
             Some(inverse) => inverse,
             None => return QpSolution::failed(SolveStatus::NumericalError("singular Cholesky factor".into()), n, 0),
         };
         let constraints = Constraints::of(problem);
-        let mut active = ActiveSet { j: l_inverse.transpose(), r: DMatrix::zeros(n, n), indices: Vec::new(), multipliers: Vec::new() };
+        let mut active = ActiveSet {
+            j: l_inverse.transpose(),
+            r: DMatrix::zeros(n, n),
+            indices: Vec::new(),
+            multipliers: Vec::new(),
+        };
         let mut x = -cholesky.solve(&problem.linear);
         let mut iterations = 0;
 
@@ -250,7 +259,8 @@ impl QpSolver for ActiveSetSolver {
                 }
                 // full step: the violated constraint becomes active
                 let curvature = z.dot(&normal);
-                let full = (curvature > 1e-14 * normal.norm_squared().max(1.0)).then(|| -constraints.slack(p, &x) / curvature);
+                let full =
+                    (curvature > 1e-14 * normal.norm_squared().max(1.0)).then(|| -constraints.slack(p, &x) / curvature);
                 let t = match (partial, full) {
                     (None, None) => return QpSolution::failed(SolveStatus::Infeasible, n, iterations),
                     (Some((_, tp)), None) => tp,
@@ -266,7 +276,11 @@ impl QpSolver for ActiveSetSolver {
                 added_multiplier += t;
                 if full.is_some_and(|tf| t >= tf) {
                     if !active.add(p, d, added_multiplier) {
-                        return QpSolution::failed(SolveStatus::NumericalError("degenerate constraint set".into()), n, iterations);
+                        return QpSolution::failed(
+                            SolveStatus::NumericalError("degenerate constraint set".into()),
+                            n,
+                            iterations,
+                        );
                     }
                     break;
                 }
@@ -316,7 +330,8 @@ mod tests {
 
     #[test]
     fn an_indefinite_hessian_is_a_status_not_a_panic() {
-        let problem = QpProblem::unconstrained(DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -1.0]), DVector::zeros(2));
+        let problem =
+            QpProblem::unconstrained(DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -1.0]), DVector::zeros(2));
         assert!(matches!(ActiveSetSolver::default().solve(&problem).status, SolveStatus::NumericalError(_)));
     }
 }

@@ -78,10 +78,11 @@ impl QpSolver for ClarabelSolver {
             Err(e) => return QpSolution::failed(SolveStatus::NumericalError(e.to_string()), n, 0),
         };
         let p = to_csc(&problem.hessian, true);
-        let mut solver = match DefaultSolver::new(&p, problem.linear.as_slice(), &to_csc(&a, false), &b, &cones, settings) {
-            Ok(s) => s,
-            Err(e) => return QpSolution::failed(SolveStatus::NumericalError(e.to_string()), n, 0),
-        };
+        let mut solver =
+            match DefaultSolver::new(&p, problem.linear.as_slice(), &to_csc(&a, false), &b, &cones, settings) {
+                Ok(s) => s,
+                Err(e) => return QpSolution::failed(SolveStatus::NumericalError(e.to_string()), n, 0),
+            };
         solver.solve();
         let iterations = solver.info.iterations as usize;
         let status = match solver.solution.status {
