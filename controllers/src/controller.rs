@@ -154,28 +154,32 @@ impl Default for ControllerConfig {
 }
 
 const HAVILAND_INVERSE_ERROR: WeightSchedule = WeightSchedule::InverseError { scale: 1.0, min_error: 0.01 };
-const STIFF_TASK: WeightSchedule = WeightSchedule::Constant { value: 10.0 };
-const ICN: IcnPreference = IcnPreference { gain: 1.0, gradient: IcnGradient::FiniteDifference { delta: 1e-4 } };
+/// How much stiffer than the baseline the reduced presets weigh the task and the preferences
+/// against the velocity regularisation: with equal weights the reduced form would only be a
+/// faster way to solve the same problem (see `formulation`).
+const REDUCED_STIFFNESS: f64 = 10.0;
 
 impl ControllerConfig {
     /// The configuration of a named variant.
+    ///
+    /// The holistic presets use Haviland's weights: arm 0.01, base and slack `1/e`, slack bounded
+    /// by 10, manipulability gain 1, heading gain 0.5. The reduced presets eliminate the slack and
+    /// weigh the task and every preference `REDUCED_STIFFNESS` times more against the same
+    /// velocity regularisation. The ICN presets add `-k grad ICN` with `k` = 1 (holistic) or 10
+    /// (reduced), the gradient by centred differences with a 1e-4 rad step.
     pub fn preset(preset: Preset) -> Self {
-        let holistic = Formulation::Holistic { slack_bound: Some(10.0) };
-        let (formulation, task_weight, icn) = match preset {
-            Preset::Baseline => (holistic, HAVILAND_INVERSE_ERROR, None),
-            Preset::ElimSlacks => (Formulation::Reduced, STIFF_TASK, None),
-            Preset::BaselineIcn => (holistic, HAVILAND_INVERSE_ERROR, Some(ICN)),
-            Preset::RemQp => (Formulation::Reduced, STIFF_TASK, Some(ICN)),
-        };
+        let reduced = matches!(preset, Preset::ElimSlacks | Preset::RemQp);
+        let with_icn = matches!(preset, Preset::BaselineIcn | Preset::RemQp);
+        let stiffness = if reduced { REDUCED_STIFFNESS } else { 1.0 };
         Self {
-            formulation,
+            formulation: if reduced { Formulation::Reduced } else { Formulation::Holistic { slack_bound: Some(10.0) } },
             servo: ServoConfig::default(),
             arm_weight: 0.01,
             base_weight: HAVILAND_INVERSE_ERROR,
-            task_weight,
-            manipulability_gain: 1.0,
-            heading_gain: 0.5,
-            icn,
+            task_weight: WeightSchedule::InverseError { scale: stiffness, min_error: 0.01 },
+            manipulability_gain: stiffness,
+            heading_gain: 0.5 * stiffness,
+            icn: with_icn.then_some(IcnPreference { gain: stiffness, gradient: IcnGradient::FiniteDifference { delta: 1e-4 } }),
             constraints: ConstraintConfig::default(),
             solver: SolverKind::ActiveSet,
         }

@@ -3,7 +3,7 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::action::{Action, ActionMode, JointVelocityAction};
+use crate::action::{Action, ActionMode, EeGoalAction, EeTwistAction, JointVelocityAction};
 use crate::error::{EnvError, Result};
 use crate::observation::Observation;
 use crate::physics::Physics;
@@ -19,7 +19,8 @@ pub trait Agent {
     fn act(&mut self, obs: &Observation, physics: &Physics) -> Result<Action>;
 }
 
-/// Sends the zero action: the base stands, the arm holds, the gripper stays open.
+/// Sends the zero action: the base stands, the arm holds (in `ee_goal` mode: the goal is the
+/// current TCP pose), the gripper stays open.
 #[derive(Debug, Clone)]
 pub struct ZeroAgent {
     mode: ActionMode,
@@ -37,12 +38,15 @@ impl Agent for ZeroAgent {
         "zero"
     }
 
-    fn act(&mut self, _obs: &Observation, _physics: &Physics) -> Result<Action> {
-        match self.mode {
-            ActionMode::JointVelocity => {
-                Ok(Action::JointVelocity(JointVelocityAction { gripper: 1.0, ..Default::default() }))
+    fn act(&mut self, _obs: &Observation, physics: &Physics) -> Result<Action> {
+        Ok(match self.mode {
+            ActionMode::JointVelocity => Action::JointVelocity(JointVelocityAction { gripper: 1.0, ..Default::default() }),
+            ActionMode::EeTwist => Action::EeTwist(EeTwistAction { gripper: 1.0, ..Default::default() }),
+            // holding the current TCP pose is the zero of the goal space
+            ActionMode::EeGoal => {
+                Action::EeGoal(EeGoalAction { pose: physics.ee_pose(), gripper: 1.0, cam_pan: physics.cam_angle() })
             }
-        }
+        })
     }
 }
 
@@ -77,21 +81,24 @@ impl Agent for RandomAgent {
         self.rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_a9e7);
     }
 
-    fn act(&mut self, _obs: &Observation, _physics: &Physics) -> Result<Action> {
-        match self.mode {
-            ActionMode::JointVelocity => {
-                let (lower, upper) = JointVelocityAction::bounds();
-                let values: Vec<f64> = lower
-                    .iter()
-                    .zip(&upper)
-                    .map(|(lo, hi)| {
-                        let mid = 0.5 * (lo + hi);
-                        let half = 0.5 * (hi - lo) * self.scale;
-                        mid + half * self.rng.random_range(-1.0..=1.0)
-                    })
-                    .collect();
-                Action::from_flat(self.mode, &values)
+    fn act(&mut self, _obs: &Observation, physics: &Physics) -> Result<Action> {
+        let (lower, upper) = self.mode.bounds();
+        let mut values: Vec<f64> = lower
+            .iter()
+            .zip(&upper)
+            .map(|(lo, hi)| {
+                let mid = 0.5 * (lo + hi);
+                let half = 0.5 * (hi - lo) * self.scale;
+                mid + half * self.rng.random_range(-1.0..=1.0)
+            })
+            .collect();
+        if self.mode == ActionMode::EeGoal {
+            // a goal within reach: the current TCP position moved by up to 0.3 m
+            let ee = physics.ee_pose();
+            for k in 0..3 {
+                values[k] = ee.pos[k] + 0.3 * self.scale * self.rng.random_range(-1.0..=1.0);
             }
         }
+        Action::from_flat(self.mode, &values)
     }
 }

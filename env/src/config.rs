@@ -9,6 +9,7 @@ use crate::error::{EnvError, Result};
 use crate::objects::ObjectKind;
 use crate::render::{GlBackend, VisualProfile};
 use crate::robot::CAMERAS;
+use m4d_controllers::ControllerConfig;
 
 /// Ranges of the seeded reset randomisation (uniform, symmetric about the nominal pose).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -44,6 +45,9 @@ pub struct EnvConfig {
     pub object: ObjectKind,
     /// Action interpretation. Default `joint_velocity`.
     pub action_mode: ActionMode,
+    /// The whole-body controller that executes `ee_goal` and `ee_twist` actions. Default: the
+    /// `rem-qp` preset.
+    pub controller: ControllerConfig,
     /// Physics time step (s). Default 0.002.
     pub physics_dt: f64,
     /// Controller period (s), a multiple of `physics_dt`. Default 0.01 (100 Hz).
@@ -85,6 +89,7 @@ impl Default for EnvConfig {
             mjcf: None,
             object: ObjectKind::Banana,
             action_mode: ActionMode::JointVelocity,
+            controller: ControllerConfig::default(),
             physics_dt: 0.002,
             control_dt: 0.01,
             env_dt: 0.1,
@@ -160,6 +165,9 @@ impl EnvConfig {
         }
         if self.max_episode_steps == 0 {
             return invalid("max_episode_steps", "0".into(), "expected at least one step");
+        }
+        if let Err(message) = self.controller.validate() {
+            return invalid("controller", message, "expected a valid controller configuration");
         }
         let n = &self.reset_noise;
         for (field, value) in [

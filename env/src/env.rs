@@ -3,13 +3,15 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+use m4d_controllers::{ControlOutput, JointVector, WholeBodyController, darko, panda};
+
 use crate::action::{Action, JointVelocityAction};
 use crate::collision::CollisionRules;
 use crate::config::EnvConfig;
 use crate::error::{EnvError, Result};
 use crate::layout::SceneLayout;
 use crate::lidar;
-use crate::observation::{Info, Observation, Step};
+use crate::observation::{ControllerInfo, Info, Observation, Step};
 use crate::physics::Physics;
 use crate::render::{CameraImage, GlBackend, Renderer};
 use crate::reset;
@@ -31,8 +33,12 @@ pub struct Env {
     physics_steps_per_tick: usize,
     ticks_per_step: usize,
     renderer: Option<Renderer>,
+    controller: WholeBodyController,
     episode: Option<Episode>,
 }
+
+/// Gain of the camera pan servo that turns an `ee_goal` pan angle into a rate (1/s).
+const CAM_PAN_GAIN: f64 = 4.0;
 
 impl std::fmt::Debug for Env {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -74,7 +80,10 @@ impl Env {
         } else {
             None
         };
+        let controller = WholeBodyController::new(config.controller.clone())
+            .map_err(|message| EnvError::InvalidConfig { field: "controller", value: message, expected: "a valid controller configuration".into() })?;
         Ok(Self {
+            controller,
             layout: SceneLayout::of(config.scene),
             collision_rules: CollisionRules::scene_default(),
             config,
@@ -138,14 +147,29 @@ impl Env {
                 self.config.action_mode.name()
             )));
         }
-        action.check_finite()?;
+        action.check()?;
         let (action, action_clipped) = action.clipped();
 
         let mut collision_pairs = Vec::new();
         let mut truncation = None;
+        let mut controller_info: Option<ControllerInfo> = None;
         for _ in 0..self.ticks_per_step {
-            let Action::JointVelocity(command) = &action;
-            self.apply_joint_velocity(command);
+            match &action {
+                Action::JointVelocity(command) => self.apply_joint_velocity(command),
+                Action::EeGoal(goal) => {
+                    let q = self.physics.whole_body_q();
+                    let out = self.controller.tick_to_goal(&q, &goal.pose.to_isometry(), &[]);
+                    let pan_rate = (CAM_PAN_GAIN * (goal.cam_pan - self.physics.cam_angle())).clamp(-darko::CAM_PAN_VEL_MAX, darko::CAM_PAN_VEL_MAX);
+                    self.apply_whole_body(&out.qdot, goal.gripper, pan_rate);
+                    record_tick(controller_info.get_or_insert_with(ControllerInfo::default), &out);
+                }
+                Action::EeTwist(command) => {
+                    let q = self.physics.whole_body_q();
+                    let out = self.controller.tick_twist(&q, &m4d_controllers::Twist::from(command.twist), &[]);
+                    self.apply_whole_body(&out.qdot, command.gripper, command.cam_pan);
+                    record_tick(controller_info.get_or_insert_with(ControllerInfo::default), &out);
+                }
+            }
             self.physics.step(self.physics_steps_per_tick);
             if let Some(reason) = self.physics.divergence() {
                 truncation = Some(reason);
@@ -178,6 +202,10 @@ impl Env {
             phase: None,
             action_clipped,
             truncation,
+            controller: controller_info.map(|mut c| {
+                c.solve_us_mean /= c.ticks.max(1) as f64;
+                c
+            }),
         };
         let obs = self.observe()?;
         Ok(Step { obs, reward: 0.0, terminated: false, truncated, info })
@@ -210,6 +238,27 @@ impl Env {
         })
     }
 
+    /// The whole-body controller that executes `ee_goal` and `ee_twist` actions.
+    pub fn controller(&self) -> &WholeBodyController {
+        &self.controller
+    }
+
+    /// Writes a whole-body command (world-frame base velocities and arm joint velocities) into
+    /// the actuators.
+    fn apply_whole_body(&mut self, qdot: &JointVector, gripper: f64, cam_pan_rate: f64) {
+        let robot = self.physics.robot();
+        let (base_act, arm_act, gripper_act, cam_pan) = (robot.base_act, robot.arm_act, robot.gripper_act.id, robot.cam_pan_act.id);
+        let ctrl = self.physics.data_mut().ctrl_mut();
+        for (k, act) in base_act.iter().enumerate() {
+            ctrl[act.id] = qdot[k];
+        }
+        for (i, act) in arm_act.iter().enumerate() {
+            ctrl[act.id] = qdot[3 + i];
+        }
+        ctrl[gripper_act] = gripper * panda::FINGER_TRAVEL;
+        ctrl[cam_pan] = cam_pan_rate;
+    }
+
     /// Writes a joint-level command into the actuators; the base twist is turned from the base
     /// frame into world-frame slide velocities at the current heading.
     fn apply_joint_velocity(&mut self, command: &JointVelocityAction) {
@@ -226,7 +275,23 @@ impl Env {
         for (act, qd) in arm_act.iter().zip(command.arm) {
             ctrl[act.id] = qd;
         }
-        ctrl[gripper] = command.gripper * m4d_controllers::panda::FINGER_TRAVEL;
+        ctrl[gripper] = command.gripper * panda::FINGER_TRAVEL;
         ctrl[cam_pan] = command.cam_pan;
     }
+}
+
+/// Adds one control tick to the step's controller account (the mean is divided at the end).
+fn record_tick(info: &mut ControllerInfo, out: &ControlOutput) {
+    info.ticks += 1;
+    if !out.status.is_solved() {
+        info.failures += 1;
+        info.last_failure = Some(format!("{:?}", out.status));
+    }
+    info.position_error = out.servo.position_error;
+    info.angle_error = out.servo.angle_error;
+    info.arrived = out.servo.arrived;
+    info.icn = out.icn;
+    let us = out.solve_seconds * 1e6;
+    info.solve_us_mean += us;
+    info.solve_us_max = info.solve_us_max.max(us);
 }

@@ -23,6 +23,9 @@ pub enum EnvError {
     /// An action holds a NaN or infinite value.
     #[error("action field '{field}'[{index}] is {value}, expected a finite number")]
     NonFiniteAction { field: &'static str, index: usize, value: f64 },
+    /// An action value is finite but unusable.
+    #[error("action field '{field}': {reason}")]
+    InvalidAction { field: &'static str, reason: String },
     /// A flat action vector has the wrong length for the action mode.
     #[error("action for mode '{mode}' has {got} values, expected {expected} ({layout})")]
     ActionLength { mode: &'static str, got: usize, expected: usize, layout: &'static str },

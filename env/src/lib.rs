@@ -19,13 +19,13 @@ pub mod reset;
 pub mod robot;
 pub mod summary;
 
-pub use action::{Action, ActionMode, JointVelocityAction};
+pub use action::{Action, ActionMode, EeGoalAction, EeTwistAction, JointVelocityAction};
 pub use agent::{Agent, RandomAgent, ZeroAgent};
 pub use assets::{ModelSource, SceneId};
 pub use config::{EnvConfig, ResetNoise};
 pub use env::Env;
 pub use error::{EnvError, Result};
 pub use objects::ObjectKind;
-pub use observation::{Info, Observation, Step};
+pub use observation::{ControllerInfo, Info, Observation, Step};
 pub use physics::{ContactPair, Physics, PhysicsState, Pose};
 pub use render::{CameraImage, GlBackend, Renderer, VisualProfile};

@@ -87,6 +87,31 @@ pub struct Info {
     pub action_clipped: Vec<&'static str>,
     /// Why the episode was truncated (time limit, physics divergence), if it was.
     pub truncation: Option<String>,
+    /// The whole-body controller's account of this step, for `ee_goal` and `ee_twist` actions.
+    pub controller: Option<ControllerInfo>,
+}
+
+/// What the whole-body controller did during one env step.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct ControllerInfo {
+    /// Control ticks run.
+    pub ticks: usize,
+    /// Ticks whose QP solve failed; the safe command (zero velocity) was sent on those.
+    pub failures: usize,
+    /// Status of the last failed solve, if any.
+    pub last_failure: Option<String>,
+    /// Distance of the TCP to the goal at the last tick (m; 0 for twists).
+    pub position_error: f64,
+    /// Angle of the TCP to the goal at the last tick (rad; 0 for twists).
+    pub angle_error: f64,
+    /// Whether the servo reported arrival at the last tick.
+    pub arrived: bool,
+    /// ICN of the whole-body Jacobian at the last tick.
+    pub icn: f64,
+    /// Mean and longest QP solve time of the step (microseconds).
+    pub solve_us_mean: f64,
+    /// Longest QP solve time of the step (microseconds).
+    pub solve_us_max: f64,
 }
 
 /// The result of `Env::step`.

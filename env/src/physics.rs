@@ -161,6 +161,12 @@ impl Physics {
         }
     }
 
+    /// Whole-body coordinates `[x, y, yaw, q1..q7]` as the controllers see them.
+    pub fn whole_body_q(&self) -> m4d_controllers::JointVector {
+        let (base, arm) = (self.base_pose(), self.arm_qpos());
+        m4d_controllers::JointVector::from_iterator(base.into_iter().chain(arm))
+    }
+
     /// Arm joint positions (rad).
     pub fn arm_qpos(&self) -> [f64; 7] {
         let q = self.data.qpos();
@@ -335,6 +341,25 @@ impl Physics {
             .map_err(|e| EnvError::InvalidState(format!("cannot restore physics state: {e}")))?;
         self.data.forward();
         Ok(())
+    }
+}
+
+impl Pose {
+    /// The pose as an isometry.
+    pub fn to_isometry(&self) -> nalgebra::Isometry3<f64> {
+        let [w, x, y, z] = self.quat;
+        nalgebra::Isometry3::from_parts(
+            nalgebra::Translation3::new(self.pos[0], self.pos[1], self.pos[2]),
+            UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)),
+        )
+    }
+
+    /// The pose of an isometry (quaternion with w >= 0).
+    pub fn from_isometry(iso: &nalgebra::Isometry3<f64>) -> Self {
+        let q = iso.rotation;
+        let sign = if q.w < 0.0 { -1.0 } else { 1.0 };
+        let t = iso.translation.vector;
+        Pose { pos: [t.x, t.y, t.z], quat: [sign * q.w, sign * q.i, sign * q.j, sign * q.k] }
     }
 }
 

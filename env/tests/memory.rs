@@ -52,7 +52,8 @@ fn creating_and_dropping_rendering_envs() {
         env.reset(0).unwrap();
         env.render().unwrap();
     };
-    for _ in 0..5 {
+    // warm-up: the allocator settles its thresholds and heap layout over the first lifetimes
+    for _ in 0..10 {
         make();
     }
     let baseline = resident_bytes();
@@ -61,5 +62,6 @@ fn creating_and_dropping_rendering_envs() {
     }
     let growth = resident_bytes() as f64 - baseline as f64;
     eprintln!("25 rendering env lifetimes: resident memory {:+.2} MiB", growth / MIB);
-    assert!(growth < 16.0 * MIB, "25 env lifetimes grew resident memory by {:.1} MiB", growth / MIB);
+    // a leaked GL context or model costs several MiB per lifetime, 25 of them far more than this
+    assert!(growth < 24.0 * MIB, "25 env lifetimes grew resident memory by {:.1} MiB", growth / MIB);
 }

@@ -7,7 +7,6 @@
 <mujoco model="common">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="5"/>
-  <size memory="16M"/>
   <statistic center="1.5 1.5 0.6" extent="5"/>
   <visual>
     <global offwidth="640" offheight="640" azimuth="-130" elevation="-30"/>

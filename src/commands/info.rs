@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use m4d_env::summary::SceneSummary;
-use m4d_env::{ActionMode, JointVelocityAction, ObjectKind, SceneId, VisualProfile};
+use m4d_env::{ActionMode, ObjectKind, SceneId, VisualProfile};
 use serde::Serialize;
 
 /// Arguments of `m4d info`.
@@ -37,9 +37,7 @@ pub fn run(args: Args) -> Result<()> {
     let action_modes = ActionMode::ALL
         .iter()
         .map(|mode| {
-            let (lower, upper) = match mode {
-                ActionMode::JointVelocity => JointVelocityAction::bounds(),
-            };
+            let (lower, upper) = mode.bounds();
             Mode { name: mode.name(), layout: mode.layout(), lower, upper }
         })
         .collect();
