@@ -24,12 +24,15 @@ pub enum WeightSchedule {
         /// The weight.
         value: f64,
     },
-    /// `scale / max(e, min_error)`, `e` the spatial error (m).
+    /// `scale / clamp(e, min_error, max_error)`, `e` the spatial error (m).
     InverseError {
         /// Numerator.
         scale: f64,
         /// Floor on the error, which caps the weight.
         min_error: f64,
+        /// Ceiling on the error, which keeps the weight from vanishing far from the goal (where
+        /// the preferences would otherwise outweigh the task).
+        max_error: f64,
     },
 }
 
@@ -38,14 +41,16 @@ impl WeightSchedule {
     pub fn at(&self, e: f64) -> f64 {
         match *self {
             WeightSchedule::Constant { value } => value,
-            WeightSchedule::InverseError { scale, min_error } => scale / e.max(min_error),
+            WeightSchedule::InverseError { scale, min_error, max_error } => scale / e.clamp(min_error, max_error),
         }
     }
 
     fn validate(&self, name: &str) -> Result<(), String> {
         let ok = match *self {
             WeightSchedule::Constant { value } => value > 0.0 && value.is_finite(),
-            WeightSchedule::InverseError { scale, min_error } => scale > 0.0 && min_error > 0.0 && scale.is_finite(),
+            WeightSchedule::InverseError { scale, min_error, max_error } => {
+                scale > 0.0 && scale.is_finite() && min_error > 0.0 && max_error >= min_error
+            }
         };
         if ok { Ok(()) } else { Err(format!("{name}: weights must be positive and finite, got {self:?}")) }
     }
@@ -153,20 +158,29 @@ impl Default for ControllerConfig {
     }
 }
 
-const HAVILAND_INVERSE_ERROR: WeightSchedule = WeightSchedule::InverseError { scale: 1.0, min_error: 0.01 };
+/// Haviland's `1/e` weight, with the error clamped to [0.01, 1] m.
+const HAVILAND_INVERSE_ERROR: WeightSchedule = WeightSchedule::InverseError { scale: 1.0, min_error: 0.01, max_error: 1.0 };
 /// How much stiffer than the baseline the reduced presets weigh the task and the preferences
 /// against the velocity regularisation: with equal weights the reduced form would only be a
 /// faster way to solve the same problem (see `formulation`).
 const REDUCED_STIFFNESS: f64 = 10.0;
+/// Gains of the preferences at the holistic stiffness. Haviland's published gains (1 and 0.5)
+/// let the preferences outweigh the task far from the goal in this simulation, and the TCP
+/// sags by decimetres while carrying; a tenth of the manipulability gain and 0.3 of the heading
+/// gain keep the carry level. The ICN gain is 1.
+const MANIPULABILITY_GAIN: f64 = 0.1;
+const HEADING_GAIN: f64 = 0.15;
+const ICN_GAIN: f64 = 1.0;
 
 impl ControllerConfig {
     /// The configuration of a named variant.
     ///
-    /// The holistic presets use Haviland's weights: arm 0.01, base and slack `1/e`, slack bounded
-    /// by 10, manipulability gain 1, heading gain 0.5. The reduced presets eliminate the slack and
-    /// weigh the task and every preference `REDUCED_STIFFNESS` times more against the same
-    /// velocity regularisation. The ICN presets add `-k grad ICN` with `k` = 1 (holistic) or 10
-    /// (reduced), the gradient by centred differences with a 1e-4 rad step.
+    /// The holistic presets use Haviland's weights: arm 0.01, base and slack `1/e` (the spatial
+    /// error `e` clamped to [0.01, 1] m), slack bounded by 10, with manipulability gain 0.1 and
+    /// heading gain 0.15. The reduced presets eliminate the slack and weigh the task and every
+    /// preference `REDUCED_STIFFNESS` times more against the same velocity regularisation. The
+    /// ICN presets add `-k grad ICN` with `k` = 1 (holistic) or 10 (reduced), the gradient by
+    /// centred differences with a 1e-4 rad step.
     pub fn preset(preset: Preset) -> Self {
         let reduced = matches!(preset, Preset::ElimSlacks | Preset::RemQp);
         let with_icn = matches!(preset, Preset::BaselineIcn | Preset::RemQp);
@@ -176,10 +190,10 @@ impl ControllerConfig {
             servo: ServoConfig::default(),
             arm_weight: 0.01,
             base_weight: HAVILAND_INVERSE_ERROR,
-            task_weight: WeightSchedule::InverseError { scale: stiffness, min_error: 0.01 },
-            manipulability_gain: stiffness,
-            heading_gain: 0.5 * stiffness,
-            icn: with_icn.then_some(IcnPreference { gain: stiffness, gradient: IcnGradient::FiniteDifference { delta: 1e-4 } }),
+            task_weight: WeightSchedule::InverseError { scale: stiffness, min_error: 0.01, max_error: 1.0 },
+            manipulability_gain: MANIPULABILITY_GAIN * stiffness,
+            heading_gain: HEADING_GAIN * stiffness,
+            icn: with_icn.then_some(IcnPreference { gain: ICN_GAIN * stiffness, gradient: IcnGradient::FiniteDifference { delta: 1e-4 } }),
             constraints: ConstraintConfig::default(),
             solver: SolverKind::ActiveSet,
         }

@@ -48,6 +48,9 @@ pub struct EnvConfig {
     /// The whole-body controller that executes `ee_goal` and `ee_twist` actions. Default: the
     /// `rem-qp` preset.
     pub controller: ControllerConfig,
+    /// Give the controller collision dampers between the base chassis and the furniture and
+    /// obstacles near it. Default true.
+    pub collision_dampers: bool,
     /// Physics time step (s). Default 0.002.
     pub physics_dt: f64,
     /// Controller period (s), a multiple of `physics_dt`. Default 0.01 (100 Hz).
@@ -90,6 +93,7 @@ impl Default for EnvConfig {
             object: ObjectKind::Banana,
             action_mode: ActionMode::JointVelocity,
             controller: ControllerConfig::default(),
+            collision_dampers: true,
             physics_dt: 0.002,
             control_dt: 0.01,
             env_dt: 0.1,

@@ -13,6 +13,7 @@ use crate::layout::SceneLayout;
 use crate::lidar;
 use crate::observation::{ControllerInfo, Info, Observation, Step};
 use crate::physics::Physics;
+use crate::proximity::ProximityWatch;
 use crate::render::{CameraImage, GlBackend, Renderer};
 use crate::reset;
 
@@ -34,6 +35,7 @@ pub struct Env {
     ticks_per_step: usize,
     renderer: Option<Renderer>,
     controller: WholeBodyController,
+    proximity: Option<ProximityWatch>,
     episode: Option<Episode>,
 }
 
@@ -82,8 +84,10 @@ impl Env {
         };
         let controller = WholeBodyController::new(config.controller.clone())
             .map_err(|message| EnvError::InvalidConfig { field: "controller", value: message, expected: "a valid controller configuration".into() })?;
+        let proximity = config.collision_dampers.then(|| ProximityWatch::new(&physics));
         Ok(Self {
             controller,
+            proximity,
             layout: SceneLayout::of(config.scene),
             collision_rules: CollisionRules::scene_default(),
             config,
@@ -158,14 +162,16 @@ impl Env {
                 Action::JointVelocity(command) => self.apply_joint_velocity(command),
                 Action::EeGoal(goal) => {
                     let q = self.physics.whole_body_q();
-                    let out = self.controller.tick_to_goal(&q, &goal.pose.to_isometry(), &[]);
+                    let near = self.nearby_obstacles();
+                    let out = self.controller.tick_to_goal(&q, &goal.pose.to_isometry(), &near);
                     let pan_rate = (CAM_PAN_GAIN * (goal.cam_pan - self.physics.cam_angle())).clamp(-darko::CAM_PAN_VEL_MAX, darko::CAM_PAN_VEL_MAX);
                     self.apply_whole_body(&out.qdot, goal.gripper, pan_rate);
                     record_tick(controller_info.get_or_insert_with(ControllerInfo::default), &out);
                 }
                 Action::EeTwist(command) => {
                     let q = self.physics.whole_body_q();
-                    let out = self.controller.tick_twist(&q, &m4d_controllers::Twist::from(command.twist), &[]);
+                    let near = self.nearby_obstacles();
+                    let out = self.controller.tick_twist(&q, &m4d_controllers::Twist::from(command.twist), &near);
                     self.apply_whole_body(&out.qdot, command.gripper, command.cam_pan);
                     record_tick(controller_info.get_or_insert_with(ControllerInfo::default), &out);
                 }
@@ -236,6 +242,15 @@ impl Env {
             gripper: p.gripper_opening(),
             lidar,
         })
+    }
+
+    /// Collision damper points of the base near obstacles (none when the dampers are off).
+    fn nearby_obstacles(&mut self) -> Vec<m4d_controllers::constraints::CollisionPoint> {
+        let influence = self.controller.config().constraints.collision_damper.influence;
+        match &self.proximity {
+            Some(watch) => watch.points(&mut self.physics, influence),
+            None => Vec::new(),
+        }
     }
 
     /// The whole-body controller that executes `ee_goal` and `ee_twist` actions.

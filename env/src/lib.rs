@@ -14,10 +14,12 @@ pub mod lidar;
 pub mod objects;
 pub mod observation;
 pub mod physics;
+pub mod proximity;
 pub mod render;
 pub mod reset;
 pub mod robot;
 pub mod summary;
+pub mod wbc;
 
 pub use action::{Action, ActionMode, EeGoalAction, EeTwistAction, JointVelocityAction};
 pub use agent::{Agent, RandomAgent, ZeroAgent};

@@ -38,6 +38,24 @@ impl ObjectKind {
         }
     }
 
+    /// Where to grasp the object, in its body frame: on the axis of its thickest part (m).
+    pub fn grasp_point(self) -> [f64; 3] {
+        match self {
+            ObjectKind::Banana => [0.0, -0.0145, 0.0],
+            ObjectKind::Croissant => [0.0, -0.029, 0.0],
+            ObjectKind::Eggplant => [-0.01, 0.0, 0.0],
+        }
+    }
+
+    /// Width across the grasp (m), at most the gripper's 0.08 m opening.
+    pub fn grasp_width(self) -> f64 {
+        match self {
+            ObjectKind::Banana => 0.036,
+            ObjectKind::Croissant => 0.056,
+            ObjectKind::Eggplant => 0.064,
+        }
+    }
+
     /// Where the object waits while another one is in use: on the floor far from everything.
     pub fn parking_spot(self) -> [f64; 3] {
         let index = Self::ALL.iter().position(|k| *k == self).unwrap_or(0) as f64;

@@ -15,7 +15,8 @@
       <geom contype="1" conaffinity="1" condim="3" friction="1 0.005 0.0001" solref="0.01 1"/>
       <joint damping="0" armature="0"/>
       <default class="arm">
-        <joint damping="10" armature="0.1"/>
+        <!-- damping near critical for the servo gains below: 100 on the shoulder and elbow, 20 on the wrist -->
+        <joint damping="100" armature="0.1"/>
         <geom type="capsule" material="panda_white"/>
         <default class="arm_dark">
           <geom material="panda_dark"/>
@@ -100,14 +101,14 @@
                 <geom name="link4_hub" type="cylinder" size="0.06 0.06" mass="3.588"/>
                 <geom name="link4_c" fromto="0 0 0 -0.0825 0.1 0" size="0.055" mass="0"/>
                 <body name="link5" pos="-0.0825 0.384 0" quat="1 -1 0 0" gravcomp="1">
-                  <joint name="joint5" axis="0 0 1" range="-2.8973 2.8973"/>
+                  <joint name="joint5" axis="0 0 1" damping="20" range="-2.8973 2.8973"/>
                   <geom name="link5_c" fromto="0 0 -0.26 0 0 -0.08" size="0.05" mass="1.226"/>
                   <geom name="link5_wrist" fromto="0 0.08 -0.06 0 0.08 0" size="0.04" mass="0"/>
                   <body name="link6" quat="1 1 0 0" gravcomp="1">
-                    <joint name="joint6" axis="0 0 1" range="-0.0175 3.7525"/>
+                    <joint name="joint6" axis="0 0 1" damping="20" range="-0.0175 3.7525"/>
                     <geom name="link6_c" fromto="0 0 -0.03 0.088 0 -0.03" size="0.045" mass="1.667"/>
                     <body name="link7" pos="0.088 0 0" quat="1 1 0 0" gravcomp="1">
-                      <joint name="joint7" axis="0 0 1" range="-2.8973 2.8973"/>
+                      <joint name="joint7" axis="0 0 1" damping="20" range="-2.8973 2.8973"/>
                       <geom name="link7_c" type="cylinder" size="0.045 0.04" pos="0 0 0.03" mass="0.736" class="arm_dark"/>
                       <!-- hand: 0.107 m beyond link 7 (the flange), rotated -pi/4 about the flange z axis -->
                       <body name="hand" pos="0 0 0.107" quat="0.9238795325112867 0 0 -0.3826834323650898" gravcomp="1">

@@ -1,0 +1,68 @@
+//! Distances from the robot's base to the scene's furniture and obstacles, turned into the
+//! collision dampers of the whole-body controller.
+
+use m4d_controllers::constraints::CollisionPoint;
+use m4d_controllers::kinematics::DOF;
+use mujoco_rs::prelude::MjtObjBase;
+use nalgebra::{SMatrix, Vector3};
+
+use crate::physics::Physics;
+
+/// Robot geoms whose distance to obstacles is constrained: the base chassis.
+const ROBOT_GEOMS: [&str; 1] = ["chassis"];
+/// Scene geoms that count as obstacles for the base, by name prefix.
+const OBSTACLE_PREFIXES: [&str; 8] = ["table", "obstacle_", "counter", "microwave_", "stove", "back_wall", "container_", "pot_"];
+
+/// The geom pairs to watch.
+#[derive(Debug, Clone, Default)]
+pub struct ProximityWatch {
+    robot: Vec<usize>,
+    obstacles: Vec<usize>,
+}
+
+impl ProximityWatch {
+    /// Finds the chassis and every obstacle geom of the scene.
+    pub fn new(physics: &Physics) -> Self {
+        let model = physics.model();
+        let robot = ROBOT_GEOMS.iter().filter_map(|n| model.name_to_id(MjtObjBase::mjOBJ_GEOM, n)).collect();
+        let obstacles = (0..model.ffi().ngeom as usize)
+            .filter(|&g| !physics.is_robot_geom(g))
+            .filter(|&g| {
+                let contacts = model.geom_contype()[g] != 0 || model.geom_conaffinity()[g] != 0;
+                contacts && model.id_to_name(MjtObjBase::mjOBJ_GEOM, g).is_some_and(|n| OBSTACLE_PREFIXES.iter().any(|p| n.starts_with(p)))
+            })
+            .collect();
+        Self { robot, obstacles }
+    }
+
+    /// The robot-obstacle pairs closer than `influence`, with the robot point's Jacobian over
+    /// the whole-body coordinates.
+    pub fn points(&self, physics: &mut Physics, influence: f64) -> Vec<CollisionPoint> {
+        let base_body = physics.robot().base_body;
+        let dofs: Vec<usize> = {
+            let robot = physics.robot();
+            robot.base.iter().chain(&robot.arm).map(|j| j.dof).collect()
+        };
+        let nv = physics.model().ffi().nv as usize;
+        let mut points = Vec::new();
+        for &robot_geom in &self.robot {
+            let body = physics.model().geom_bodyid()[robot_geom] as usize;
+            for &obstacle in &self.obstacles {
+                let mut fromto = [0.0; 6];
+                let distance = physics.data_mut().geom_distance(robot_geom, obstacle, influence, Some(&mut fromto));
+                if distance >= influence {
+                    continue;
+                }
+                let on_robot = Vector3::new(fromto[0], fromto[1], fromto[2]);
+                let on_obstacle = Vector3::new(fromto[3], fromto[4], fromto[5]);
+                let gap = on_robot - on_obstacle;
+                // penetrating pairs report the segment the other way round
+                let normal = if gap.norm() > 1e-9 { gap.normalize() * distance.signum() } else { continue };
+                let (jacp, _) = physics.data().jac(true, false, &[on_robot.x, on_robot.y, on_robot.z], body.max(base_body));
+                let jacobian = SMatrix::<f64, 3, DOF>::from_fn(|row, k| jacp[row * nv + dofs[k]]);
+                points.push(CollisionPoint { normal, distance, jacobian });
+            }
+        }
+        points
+    }
+}

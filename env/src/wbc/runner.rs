@@ -1,0 +1,156 @@
+//! Runs one benchmark episode with one controller preset and measures it.
+
+use m4d_controllers::{ControllerConfig, Preset};
+use mujoco_rs::prelude::MjtObjBase;
+
+use crate::action::{Action, ActionMode};
+use crate::config::EnvConfig;
+use crate::env::Env;
+use crate::error::Result;
+use crate::objects::ObjectKind;
+use crate::physics::Physics;
+
+use super::metrics::{EpisodeMetrics, MotionStats, Phase};
+use super::script::{Stage, WbcScript};
+
+/// Settings of a benchmark run.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WbcOptions {
+    /// The object moved. Default banana.
+    pub object: ObjectKind,
+    /// A phase that lasts longer than this fails the episode (s). Default 90.
+    pub phase_timeout: f64,
+    /// Keep one trajectory sample every this many control ticks. Default 10.
+    pub trajectory_stride: usize,
+}
+
+impl Default for WbcOptions {
+    fn default() -> Self {
+        Self { object: ObjectKind::Banana, phase_timeout: 90.0, trajectory_stride: 10 }
+    }
+}
+
+/// One sample of the top-down trajectory.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct TrajectorySample {
+    /// Simulation time (s).
+    pub time: f64,
+    /// TCP position in the world (m).
+    pub ee: [f64; 3],
+    /// Base pose (x, y, yaw).
+    pub base: [f64; 3],
+    /// The phase at that time.
+    pub phase: Phase,
+}
+
+/// A finished benchmark episode.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct WbcEpisode {
+    /// Controller preset.
+    pub preset: Preset,
+    /// Episode seed.
+    pub seed: u64,
+    /// What was measured.
+    pub metrics: EpisodeMetrics,
+    /// Top-down trajectory samples.
+    pub trajectory: Vec<TrajectorySample>,
+}
+
+/// Why the object does not rest inside the container, released; `None` when it does.
+fn placement_failure(physics: &Physics, object: ObjectKind) -> Result<Option<String>> {
+    let joint = physics.id_of("free joint", MjtObjBase::mjOBJ_JOINT, object.name())?;
+    let site = physics.id_of("site", MjtObjBase::mjOBJ_SITE, "container_inside")?;
+    let pos = physics.free_body_pose(joint).pos;
+    let centre = physics.data().site_xpos()[site];
+    let size = physics.model().site_size()[site];
+    if !(0..3).all(|k| (pos[k] - centre[k]).abs() <= size[k]) {
+        return Ok(Some(format!("the object is at {:.3?}, outside the container at {:.3?}", pos, centre)));
+    }
+    if physics.gripper_opening() < 0.5 {
+        return Ok(Some("the object is in the container but still held".into()));
+    }
+    Ok(None)
+}
+
+/// Runs the benchmark episode `seed` with controller `preset`.
+pub fn run_episode(preset: Preset, seed: u64, options: &WbcOptions) -> Result<WbcEpisode> {
+    run_with_controller(preset, ControllerConfig::preset(preset), seed, options)
+}
+
+/// Runs the benchmark episode `seed` with a controller configuration of your own, reported
+/// under `preset`'s name.
+pub fn run_with_controller(preset: Preset, controller: ControllerConfig, seed: u64, options: &WbcOptions) -> Result<WbcEpisode> {
+    let config = EnvConfig {
+        action_mode: ActionMode::EeGoal,
+        controller,
+        object: options.object,
+        env_dt: 0.01,
+        control_dt: 0.01,
+        render: false,
+        max_episode_steps: (4.0 * options.phase_timeout / 0.01) as usize + 1,
+        ..EnvConfig::default()
+    };
+    let dt = config.control_dt;
+    let mut env = Env::new(config)?;
+    env.reset(seed)?;
+    let servo = &env.controller().config().servo;
+    let mut script = WbcScript::new(env.physics(), options.object, (servo.arrival_position, servo.arrival_angle))?;
+
+    let mut phase_times = [0.0; 4];
+    let mut positions = Vec::new();
+    let mut trajectory = Vec::new();
+    let (mut icn_sum, mut icn_min, mut solve_sum, mut solve_max, mut failures, mut ticks) = (0.0, f64::INFINITY, 0.0, 0.0_f64, 0, 0);
+    let mut collided = false;
+    let mut failure = None;
+    loop {
+        let goal = script.act(env.physics());
+        if script.stage() == Stage::Done {
+            break;
+        }
+        let phase = script.stage().phase();
+        if script.stage_elapsed(env.physics().time()) > options.phase_timeout {
+            failure = Some(format!("{} did not finish within {} s (stage {:?})", phase.label(), options.phase_timeout, script.stage()));
+            break;
+        }
+        let step = env.step(&Action::EeGoal(goal))?;
+        phase_times[phase.index()] += dt;
+        let ee = env.physics().ee_pose().pos;
+        positions.push(ee);
+        if ticks % options.trajectory_stride.max(1) == 0 {
+            trajectory.push(TrajectorySample { time: step.info.time, ee, base: env.physics().base_pose(), phase });
+        }
+        if let Some(c) = &step.info.controller {
+            icn_sum += c.icn;
+            icn_min = icn_min.min(c.icn);
+            solve_sum += c.solve_us_mean * c.ticks as f64;
+            solve_max = solve_max.max(c.solve_us_max);
+            failures += c.failures;
+            ticks += c.ticks;
+        }
+        collided |= step.info.collision;
+        if let Some(reason) = step.info.truncation {
+            failure = Some(reason);
+            break;
+        }
+    }
+    if failure.is_none() {
+        failure = placement_failure(env.physics(), options.object)?;
+    }
+    let success = failure.is_none();
+    let metrics = EpisodeMetrics {
+        success,
+        failure,
+        phase_times,
+        total_time: phase_times.iter().sum(),
+        motion: MotionStats::of(&positions, dt),
+        icn_mean: icn_sum / ticks.max(1) as f64,
+        icn_min: if ticks > 0 { icn_min } else { 0.0 },
+        solve_us_mean: solve_sum / ticks.max(1) as f64,
+        solve_us_max: solve_max,
+        qp_failures: failures,
+        ticks,
+        collided,
+    };
+    Ok(WbcEpisode { preset, seed, metrics, trajectory })
+}
