@@ -10,9 +10,8 @@ setup:
 	bash scripts/setup.sh
 
 demo: setup
-	$(M4D) info
-	$(M4D) rollout --scene two_table --agent random --seed 0 --steps 40 --render --size 128 --out $(DEMO_OUT)
-	@echo "demo: frames in $(DEMO_OUT)/frames, contact sheet $(DEMO_OUT)/contact_sheet.png"
+	$(M4D) wbc-bench --controllers rem-qp --seeds 1 --frames-every 100 --out $(DEMO_OUT)
+	@echo "demo: ReM-QP moved the banana from Table A to Table B; see $(DEMO_OUT)/table1.md, $(DEMO_OUT)/trajectories.png, $(DEMO_OUT)/frames/rem-qp/contact_sheet.png"
 
 test: setup test-rust test-python
 

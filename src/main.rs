@@ -2,6 +2,7 @@
 
 mod commands;
 mod output;
+mod plots;
 
 use clap::{Parser, Subcommand};
 
@@ -21,8 +22,10 @@ enum Command {
     Render(commands::render::Args),
     /// Run one episode with a simple agent and record it.
     Rollout(commands::rollout::Args),
-    /// Measure stepping and rendering speed and write a JSON report.
+    /// Measure stepping, rendering and controller speed and write a JSON report.
     Bench(commands::bench::Args),
+    /// The four-phase whole-body control benchmark (Tables I and II).
+    WbcBench(commands::wbc_bench::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -36,6 +39,7 @@ fn main() -> std::process::ExitCode {
         Command::Render(args) => commands::render::run(args),
         Command::Rollout(args) => commands::rollout::run(args),
         Command::Bench(args) => commands::bench::run(args),
+        Command::WbcBench(args) => commands::wbc_bench::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -126,3 +126,40 @@ fn bench_quick_writes_a_report_with_ratios() {
     assert!(report["env_step"]["overhead_ratio_median"].as_f64().unwrap() > 0.5);
     assert_eq!(report["render"].as_array().unwrap().len(), 2);
 }
+
+#[test]
+fn wbc_bench_writes_tables_that_match_its_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path();
+    let output = m4d(&[
+        "wbc-bench",
+        "--controllers",
+        "baseline,rem-qp",
+        "--seeds",
+        "1",
+        "--frames-every",
+        "400",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let results: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("results.json")).unwrap()).unwrap();
+    let table1 = std::fs::read_to_string(out.join("table1.md")).unwrap();
+    let table2 = std::fs::read_to_string(out.join("table2.md")).unwrap();
+    for summary in results["summaries"].as_array().unwrap() {
+        let label = summary["label"].as_str().unwrap();
+        let time = summary["total_time"]["mean"].as_f64().unwrap();
+        let row = table1
+            .lines()
+            .find(|l| l.starts_with(&format!("| {label} |")))
+            .unwrap_or_else(|| panic!("{label} in table1"));
+        assert!(row.contains(&format!("{time:.2} ±")), "{row} should hold {time:.2}");
+        assert!(table2.contains(&format!("{time:.2} ±")));
+        assert_eq!(summary["successes"], 1, "{label} moved the object");
+    }
+    assert_eq!(results["episodes"].as_array().unwrap().len(), 2);
+    assert!(png_size(&out.join("trajectories.png")).0 >= 1000);
+    assert!(png_size(&out.join("frames/rem-qp/contact_sheet.png")).1 > 128);
+    let output = m4d(&["wbc-bench", "--controllers", "fastest", "--out", out.to_str().unwrap()]);
+    assert!(stderr(&output).contains("valid: baseline, elim-slacks, baseline-icn, rem-qp"), "{}", stderr(&output));
+}

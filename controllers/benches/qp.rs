@@ -3,29 +3,16 @@
 //! control tick (kinematics, ICN gradient, servo, constraints, solve).
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use m4d_controllers::QpSolver;
+use m4d_controllers::benchmark::reference_case;
 use m4d_controllers::constraints::{self, ConstraintConfig};
 use m4d_controllers::controller::{ControllerConfig, IcnGradient, IcnPreference, Preset, WholeBodyController};
 use m4d_controllers::formulation::Formulation;
-use m4d_controllers::kinematics::{ARM_START, JointVector, Kinematics};
+use m4d_controllers::kinematics::Kinematics;
 use m4d_controllers::solvers::{ActiveSetSolver, ClarabelSolver};
-use m4d_controllers::{QpSolver, panda};
-use nalgebra::{Isometry3, Translation3, Vector3};
-
-fn configuration() -> (JointVector, Isometry3<f64>) {
-    let mut q = JointVector::zeros();
-    q[2] = 0.3;
-    for i in 0..7 {
-        q[ARM_START + i] = panda::READY[i] + 0.1 * (i as f64).sin();
-    }
-    let controller = WholeBodyController::from_preset(Preset::RemQp);
-    let ee = controller.kinematics().forward(&q);
-    let goal =
-        Isometry3::from_parts(Translation3::from(ee.translation.vector + Vector3::new(0.8, 0.3, -0.2)), ee.rotation);
-    (q, goal)
-}
 
 fn solves(c: &mut Criterion) {
-    let (q, goal) = configuration();
+    let (q, goal) = reference_case();
     let controller = WholeBodyController::from_preset(Preset::RemQp);
     let state = controller.kinematics().state(&q);
     let servo = controller.config().servo.servo(&state.ee, &goal);
@@ -48,7 +35,7 @@ fn solves(c: &mut Criterion) {
 }
 
 fn ticks(c: &mut Criterion) {
-    let (q, goal) = configuration();
+    let (q, goal) = reference_case();
     let mut group = c.benchmark_group("control_tick");
     for preset in Preset::ALL {
         let mut controller = WholeBodyController::from_preset(preset);

@@ -159,7 +159,8 @@ impl Default for ControllerConfig {
 }
 
 /// Haviland's `1/e` weight, with the error clamped to [0.01, 1] m.
-const HAVILAND_INVERSE_ERROR: WeightSchedule = WeightSchedule::InverseError { scale: 1.0, min_error: 0.01, max_error: 1.0 };
+const HAVILAND_INVERSE_ERROR: WeightSchedule =
+    WeightSchedule::InverseError { scale: 1.0, min_error: 0.01, max_error: 1.0 };
 /// How much stiffer than the baseline the reduced presets weigh the task and the preferences
 /// against the velocity regularisation: with equal weights the reduced form would only be a
 /// faster way to solve the same problem (see `formulation`).
@@ -193,7 +194,10 @@ impl ControllerConfig {
             task_weight: WeightSchedule::InverseError { scale: stiffness, min_error: 0.01, max_error: 1.0 },
             manipulability_gain: MANIPULABILITY_GAIN * stiffness,
             heading_gain: HEADING_GAIN * stiffness,
-            icn: with_icn.then_some(IcnPreference { gain: ICN_GAIN * stiffness, gradient: IcnGradient::FiniteDifference { delta: 1e-4 } }),
+            icn: with_icn.then_some(IcnPreference {
+                gain: ICN_GAIN * stiffness,
+                gradient: IcnGradient::FiniteDifference { delta: 1e-4 },
+            }),
             constraints: ConstraintConfig::default(),
             solver: SolverKind::ActiveSet,
         }

@@ -5,6 +5,7 @@
 //! position-based servoing law, the safety constraints, the holistic (slack) and reduced QP
 //! formulations with their manipulability preferences, and the QP solvers behind one trait.
 
+pub mod benchmark;
 pub mod constraints;
 pub mod controller;
 pub mod darko;

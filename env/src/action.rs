@@ -30,12 +30,24 @@ struct Field {
     len: usize,
 }
 
-const JOINT_VELOCITY_FIELDS: [Field; 4] =
-    [Field { name: "base", len: 3 }, Field { name: "arm", len: 7 }, Field { name: "gripper", len: 1 }, Field { name: "cam_pan", len: 1 }];
-const EE_GOAL_FIELDS: [Field; 4] =
-    [Field { name: "position", len: 3 }, Field { name: "quaternion", len: 4 }, Field { name: "gripper", len: 1 }, Field { name: "cam_pan", len: 1 }];
-const EE_TWIST_FIELDS: [Field; 4] =
-    [Field { name: "linear", len: 3 }, Field { name: "angular", len: 3 }, Field { name: "gripper", len: 1 }, Field { name: "cam_pan", len: 1 }];
+const JOINT_VELOCITY_FIELDS: [Field; 4] = [
+    Field { name: "base", len: 3 },
+    Field { name: "arm", len: 7 },
+    Field { name: "gripper", len: 1 },
+    Field { name: "cam_pan", len: 1 },
+];
+const EE_GOAL_FIELDS: [Field; 4] = [
+    Field { name: "position", len: 3 },
+    Field { name: "quaternion", len: 4 },
+    Field { name: "gripper", len: 1 },
+    Field { name: "cam_pan", len: 1 },
+];
+const EE_TWIST_FIELDS: [Field; 4] = [
+    Field { name: "linear", len: 3 },
+    Field { name: "angular", len: 3 },
+    Field { name: "gripper", len: 1 },
+    Field { name: "cam_pan", len: 1 },
+];
 
 /// Largest world coordinate of an EE goal (m).
 const WORKSPACE: f64 = 50.0;
@@ -71,9 +83,15 @@ impl ActionMode {
     /// What each value of the flat form means.
     pub fn layout(self) -> &'static str {
         match self {
-            ActionMode::JointVelocity => "base vx, vy, wz (base frame); arm qd1..qd7; gripper opening 0..1; cam_pan rate",
-            ActionMode::EeGoal => "TCP position x, y, z; quaternion w, x, y, z (world); gripper opening 0..1; cam_pan angle",
-            ActionMode::EeTwist => "TCP linear velocity x, y, z; angular velocity x, y, z (world); gripper opening 0..1; cam_pan rate",
+            ActionMode::JointVelocity => {
+                "base vx, vy, wz (base frame); arm qd1..qd7; gripper opening 0..1; cam_pan rate"
+            }
+            ActionMode::EeGoal => {
+                "TCP position x, y, z; quaternion w, x, y, z (world); gripper opening 0..1; cam_pan angle"
+            }
+            ActionMode::EeTwist => {
+                "TCP linear velocity x, y, z; angular velocity x, y, z (world); gripper opening 0..1; cam_pan rate"
+            }
         }
     }
 
@@ -84,7 +102,9 @@ impl ActionMode {
                 [&darko::BASE_VEL_MAX[..], &panda::QD_MAX[..], &[1.0, darko::CAM_PAN_VEL_MAX]].concat()
             }
             ActionMode::EeGoal => [&[WORKSPACE; 3][..], &[1.0; 4], &[1.0, darko::CAM_PAN_RANGE[1]]].concat(),
-            ActionMode::EeTwist => [&[TWIST_MAX[0]; 3][..], &[TWIST_MAX[1]; 3], &[1.0, darko::CAM_PAN_VEL_MAX]].concat(),
+            ActionMode::EeTwist => {
+                [&[TWIST_MAX[0]; 3][..], &[TWIST_MAX[1]; 3], &[1.0, darko::CAM_PAN_VEL_MAX]].concat()
+            }
         };
         let mut lower: Vec<f64> = upper.iter().map(|v| -v).collect();
         let gripper = self.flat_len() - 2;
@@ -165,7 +185,12 @@ impl Action {
     /// Builds an action of `mode` from its flat form, checking the length.
     pub fn from_flat(mode: ActionMode, v: &[f64]) -> Result<Self> {
         if v.len() != mode.flat_len() {
-            return Err(EnvError::ActionLength { mode: mode.name(), got: v.len(), expected: mode.flat_len(), layout: mode.layout() });
+            return Err(EnvError::ActionLength {
+                mode: mode.name(),
+                got: v.len(),
+                expected: mode.flat_len(),
+                layout: mode.layout(),
+            });
         }
         let array = |range: std::ops::Range<usize>| -> Vec<f64> { v[range].to_vec() };
         Ok(match mode {
@@ -176,11 +201,18 @@ impl Action {
                 cam_pan: v[11],
             }),
             ActionMode::EeGoal => Action::EeGoal(EeGoalAction {
-                pose: Pose { pos: array(0..3).try_into().expect("3 values"), quat: array(3..7).try_into().expect("4 values") },
+                pose: Pose {
+                    pos: array(0..3).try_into().expect("3 values"),
+                    quat: array(3..7).try_into().expect("4 values"),
+                },
                 gripper: v[7],
                 cam_pan: v[8],
             }),
-            ActionMode::EeTwist => Action::EeTwist(EeTwistAction { twist: array(0..6).try_into().expect("6 values"), gripper: v[6], cam_pan: v[7] }),
+            ActionMode::EeTwist => Action::EeTwist(EeTwistAction {
+                twist: array(0..6).try_into().expect("6 values"),
+                gripper: v[6],
+                cam_pan: v[7],
+            }),
         })
     }
 
@@ -210,7 +242,10 @@ impl Action {
             if norm < 1e-6 {
                 return Err(EnvError::InvalidAction {
                     field: "quaternion",
-                    reason: format!("{:?} cannot be normalised; expected a non-zero quaternion (w, x, y, z)", goal.pose.quat),
+                    reason: format!(
+                        "{:?} cannot be normalised; expected a non-zero quaternion (w, x, y, z)",
+                        goal.pose.quat
+                    ),
                 });
             }
         }

@@ -40,7 +40,9 @@ impl Agent for ZeroAgent {
 
     fn act(&mut self, _obs: &Observation, physics: &Physics) -> Result<Action> {
         Ok(match self.mode {
-            ActionMode::JointVelocity => Action::JointVelocity(JointVelocityAction { gripper: 1.0, ..Default::default() }),
+            ActionMode::JointVelocity => {
+                Action::JointVelocity(JointVelocityAction { gripper: 1.0, ..Default::default() })
+            }
             ActionMode::EeTwist => Action::EeTwist(EeTwistAction { gripper: 1.0, ..Default::default() }),
             // holding the current TCP pose is the zero of the goal space
             ActionMode::EeGoal => {

@@ -82,8 +82,12 @@ impl Env {
         } else {
             None
         };
-        let controller = WholeBodyController::new(config.controller.clone())
-            .map_err(|message| EnvError::InvalidConfig { field: "controller", value: message, expected: "a valid controller configuration".into() })?;
+        let controller =
+            WholeBodyController::new(config.controller.clone()).map_err(|message| EnvError::InvalidConfig {
+                field: "controller",
+                value: message,
+                expected: "a valid controller configuration".into(),
+            })?;
         let proximity = config.collision_dampers.then(|| ProximityWatch::new(&physics));
         Ok(Self {
             controller,
@@ -164,7 +168,8 @@ impl Env {
                     let q = self.physics.whole_body_q();
                     let near = self.nearby_obstacles();
                     let out = self.controller.tick_to_goal(&q, &goal.pose.to_isometry(), &near);
-                    let pan_rate = (CAM_PAN_GAIN * (goal.cam_pan - self.physics.cam_angle())).clamp(-darko::CAM_PAN_VEL_MAX, darko::CAM_PAN_VEL_MAX);
+                    let pan_rate = (CAM_PAN_GAIN * (goal.cam_pan - self.physics.cam_angle()))
+                        .clamp(-darko::CAM_PAN_VEL_MAX, darko::CAM_PAN_VEL_MAX);
                     self.apply_whole_body(&out.qdot, goal.gripper, pan_rate);
                     record_tick(controller_info.get_or_insert_with(ControllerInfo::default), &out);
                 }
@@ -262,7 +267,8 @@ impl Env {
     /// the actuators.
     fn apply_whole_body(&mut self, qdot: &JointVector, gripper: f64, cam_pan_rate: f64) {
         let robot = self.physics.robot();
-        let (base_act, arm_act, gripper_act, cam_pan) = (robot.base_act, robot.arm_act, robot.gripper_act.id, robot.cam_pan_act.id);
+        let (base_act, arm_act, gripper_act, cam_pan) =
+            (robot.base_act, robot.arm_act, robot.gripper_act.id, robot.cam_pan_act.id);
         let ctrl = self.physics.data_mut().ctrl_mut();
         for (k, act) in base_act.iter().enumerate() {
             ctrl[act.id] = qdot[k];

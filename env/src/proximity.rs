@@ -11,7 +11,8 @@ use crate::physics::Physics;
 /// Robot geoms whose distance to obstacles is constrained: the base chassis.
 const ROBOT_GEOMS: [&str; 1] = ["chassis"];
 /// Scene geoms that count as obstacles for the base, by name prefix.
-const OBSTACLE_PREFIXES: [&str; 8] = ["table", "obstacle_", "counter", "microwave_", "stove", "back_wall", "container_", "pot_"];
+const OBSTACLE_PREFIXES: [&str; 8] =
+    ["table", "obstacle_", "counter", "microwave_", "stove", "back_wall", "container_", "pot_"];
 
 /// The geom pairs to watch.
 #[derive(Debug, Clone, Default)]
@@ -29,7 +30,10 @@ impl ProximityWatch {
             .filter(|&g| !physics.is_robot_geom(g))
             .filter(|&g| {
                 let contacts = model.geom_contype()[g] != 0 || model.geom_conaffinity()[g] != 0;
-                contacts && model.id_to_name(MjtObjBase::mjOBJ_GEOM, g).is_some_and(|n| OBSTACLE_PREFIXES.iter().any(|p| n.starts_with(p)))
+                contacts
+                    && model
+                        .id_to_name(MjtObjBase::mjOBJ_GEOM, g)
+                        .is_some_and(|n| OBSTACLE_PREFIXES.iter().any(|p| n.starts_with(p)))
             })
             .collect();
         Self { robot, obstacles }
@@ -58,7 +62,8 @@ impl ProximityWatch {
                 let gap = on_robot - on_obstacle;
                 // penetrating pairs report the segment the other way round
                 let normal = if gap.norm() > 1e-9 { gap.normalize() * distance.signum() } else { continue };
-                let (jacp, _) = physics.data().jac(true, false, &[on_robot.x, on_robot.y, on_robot.z], body.max(base_body));
+                let (jacp, _) =
+                    physics.data().jac(true, false, &[on_robot.x, on_robot.y, on_robot.z], body.max(base_body));
                 let jacobian = SMatrix::<f64, 3, DOF>::from_fn(|row, k| jacp[row * nv + dofs[k]]);
                 points.push(CollisionPoint { normal, distance, jacobian });
             }

@@ -23,7 +23,9 @@ fn an_ee_goal_is_reached_by_the_whole_body() {
     }
     let step = last.unwrap();
     let ee = env.physics().ee_pose();
-    let error = ((ee.pos[0] - goal.pos[0]).powi(2) + (ee.pos[1] - goal.pos[1]).powi(2) + (ee.pos[2] - goal.pos[2]).powi(2)).sqrt();
+    let error =
+        ((ee.pos[0] - goal.pos[0]).powi(2) + (ee.pos[1] - goal.pos[1]).powi(2) + (ee.pos[2] - goal.pos[2]).powi(2))
+            .sqrt();
     assert!(error < 0.01, "TCP {:?} is {error:.4} m from the goal", ee.pos);
     assert!(env.physics().base_pose()[0] > 0.5, "the base moved forward: {:?}", env.physics().base_pose());
     assert!((env.physics().cam_angle() - 0.5).abs() < 0.02, "camera pan {}", env.physics().cam_angle());

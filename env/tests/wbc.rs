@@ -10,7 +10,13 @@ fn each_preset_completes_wbc_two_table() {
         let m = &episode.metrics;
         assert!(m.success, "{}: {:?}", preset.name(), m.failure);
         for phase in Phase::ALL {
-            assert!(m.phase_times[phase.index()] > 0.5, "{}: {} took {} s", preset.name(), phase.label(), m.phase_times[phase.index()]);
+            assert!(
+                m.phase_times[phase.index()] > 0.5,
+                "{}: {} took {} s",
+                preset.name(),
+                phase.label(),
+                m.phase_times[phase.index()]
+            );
         }
         assert!((m.total_time - m.phase_times.iter().sum::<f64>()).abs() < 1e-9);
         assert_eq!(m.qp_failures, 0, "{}", preset.name());

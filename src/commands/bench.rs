@@ -5,6 +5,13 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Result;
+use m4d_controllers::benchmark::reference_case;
+use m4d_controllers::constraints;
+use m4d_controllers::controller::{ControllerConfig, IcnGradient, IcnPreference};
+use m4d_controllers::formulation::Formulation;
+use m4d_controllers::kinematics::Kinematics;
+use m4d_controllers::solvers::{ActiveSetSolver, ClarabelSolver};
+use m4d_controllers::{Preset, QpSolver, WholeBodyController};
 use m4d_env::{Action, Env, EnvConfig, JointVelocityAction, Physics, VisualProfile};
 use serde::Serialize;
 
@@ -46,11 +53,94 @@ struct RenderReport {
 }
 
 #[derive(Serialize)]
+struct TimingReport {
+    name: String,
+    median_us: f64,
+    ratio_to_rem_qp_solve: f64,
+}
+
+#[derive(Serialize)]
 struct Report {
     cpus: usize,
     gl_backend: String,
     env_step: StepReport,
     render: Vec<RenderReport>,
+    controller: Vec<TimingReport>,
+}
+
+/// Median time of `f` in microseconds over `n` calls (after a warm-up).
+fn median_us(n: usize, mut f: impl FnMut()) -> f64 {
+    for _ in 0..n / 10 + 1 {
+        f();
+    }
+    let mut times: Vec<f64> = (0..n)
+        .map(|_| {
+            let start = Instant::now();
+            f();
+            start.elapsed().as_secs_f64() * 1e6
+        })
+        .collect();
+    median(&mut times)
+}
+
+/// Build + solve of the reduced (ReM-QP) and slack problems with both solvers, and full control
+/// ticks, on the reference case, each as a ratio to the ReM-QP build + solve.
+fn bench_controller(quick: bool) -> Vec<TimingReport> {
+    let n = if quick { 200 } else { 5000 };
+    let (q, goal) = reference_case();
+    let controller = WholeBodyController::from_preset(Preset::RemQp);
+    let state = controller.kinematics().state(&q);
+    let servo = controller.config().servo.servo(&state.ee, &goal);
+    let cost = controller.cost_terms(&q, &state, servo.spatial_error);
+    let limits = constraints::build(&controller.config().constraints, &q, &[]);
+    let mut rows: Vec<(String, f64)> = Vec::new();
+    for (name, formulation) in
+        [("reduced", Formulation::Reduced), ("slack", Formulation::Holistic { slack_bound: Some(10.0) })]
+    {
+        let mut active_set = ActiveSetSolver::default();
+        rows.push((
+            format!("{name} QP build + solve, active set"),
+            median_us(n, || {
+                std::hint::black_box(active_set.solve(&formulation.build(
+                    &state.jacobian,
+                    &servo.twist,
+                    &cost,
+                    &limits,
+                )));
+            }),
+        ));
+        let mut clarabel = ClarabelSolver::default();
+        rows.push((
+            format!("{name} QP build + solve, Clarabel"),
+            median_us(n / 10 + 1, || {
+                std::hint::black_box(clarabel.solve(&formulation.build(&state.jacobian, &servo.twist, &cost, &limits)));
+            }),
+        ));
+    }
+    let analytic = ControllerConfig {
+        icn: Some(IcnPreference { gain: 10.0, gradient: IcnGradient::Analytic }),
+        ..ControllerConfig::preset(Preset::RemQp)
+    };
+    let mut ticks: Vec<(String, WholeBodyController)> = Preset::ALL
+        .iter()
+        .map(|p| (format!("control tick, {}", p.name()), WholeBodyController::from_preset(*p)))
+        .collect();
+    ticks.push((
+        "control tick, rem-qp with the analytic ICN gradient".into(),
+        WholeBodyController::new(analytic).expect("valid"),
+    ));
+    for (name, mut controller) in ticks {
+        rows.push((
+            name,
+            median_us(n, || {
+                std::hint::black_box(controller.tick_to_goal(&q, &goal, &[]));
+            }),
+        ));
+    }
+    let reference = rows[0].1;
+    rows.into_iter()
+        .map(|(name, median_us)| TimingReport { ratio_to_rem_qp_solve: median_us / reference, name, median_us })
+        .collect()
 }
 
 fn median(values: &mut [f64]) -> f64 {
@@ -153,11 +243,16 @@ pub fn run(args: Args) -> Result<()> {
             gl_backend = backend;
         }
     }
+    let controller = bench_controller(args.quick);
+    for row in &controller {
+        println!("{:<55} {:>8.2} us  ({:.2}x the ReM-QP solve)", row.name, row.median_us, row.ratio_to_rem_qp_solve);
+    }
     let report = Report {
         cpus: std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
         gl_backend,
         env_step,
         render,
+        controller,
     };
     if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {
         output::ensure_dir(parent)?;

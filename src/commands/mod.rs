@@ -4,6 +4,7 @@ pub mod bench;
 pub mod info;
 pub mod render;
 pub mod rollout;
+pub mod wbc_bench;
 
 use m4d_env::{EnvConfig, ObjectKind, SceneId, VisualProfile};
 

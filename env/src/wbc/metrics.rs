@@ -67,7 +67,11 @@ impl MotionStats {
             xs.windows(2).map(|w| std::array::from_fn(|k| (w[1][k] - w[0][k]) / dt)).collect()
         };
         let rms = |xs: &[[f64; 3]]| {
-            if xs.is_empty() { 0.0 } else { (xs.iter().map(|v| v.iter().map(|c| c * c).sum::<f64>()).sum::<f64>() / xs.len() as f64).sqrt() }
+            if xs.is_empty() {
+                0.0
+            } else {
+                (xs.iter().map(|v| v.iter().map(|c| c * c).sum::<f64>()).sum::<f64>() / xs.len() as f64).sqrt()
+            }
         };
         let velocity = diff(positions);
         let acceleration = diff(&velocity);
@@ -113,10 +117,12 @@ mod tests {
     #[test]
     fn constant_acceleration_has_zero_jerk() {
         let dt = 0.01;
-        let positions: Vec<[f64; 3]> = (0..100).map(|k| {
-            let t = k as f64 * dt;
-            [0.5 * 2.0 * t * t, 0.0, 0.0]
-        }).collect();
+        let positions: Vec<[f64; 3]> = (0..100)
+            .map(|k| {
+                let t = k as f64 * dt;
+                [0.5 * 2.0 * t * t, 0.0, 0.0]
+            })
+            .collect();
         let stats = MotionStats::of(&positions, dt);
         assert!((stats.acc_rms - 2.0).abs() < 1e-9, "{stats:?}");
         assert!(stats.jerk_rms < 1e-6, "{stats:?}");

@@ -9,6 +9,7 @@ use crate::env::Env;
 use crate::error::Result;
 use crate::objects::ObjectKind;
 use crate::physics::Physics;
+use crate::render::CameraImage;
 
 use super::metrics::{EpisodeMetrics, MotionStats, Phase};
 use super::script::{Stage, WbcScript};
@@ -23,11 +24,21 @@ pub struct WbcOptions {
     pub phase_timeout: f64,
     /// Keep one trajectory sample every this many control ticks. Default 10.
     pub trajectory_stride: usize,
+    /// Render the cameras every this many control ticks (None: no rendering). Default None.
+    pub frame_every: Option<usize>,
+    /// Image size of those frames (px). Default 128.
+    pub frame_size: usize,
 }
 
 impl Default for WbcOptions {
     fn default() -> Self {
-        Self { object: ObjectKind::Banana, phase_timeout: 90.0, trajectory_stride: 10 }
+        Self {
+            object: ObjectKind::Banana,
+            phase_timeout: 90.0,
+            trajectory_stride: 10,
+            frame_every: None,
+            frame_size: 128,
+        }
     }
 }
 
@@ -55,6 +66,9 @@ pub struct WbcEpisode {
     pub metrics: EpisodeMetrics,
     /// Top-down trajectory samples.
     pub trajectory: Vec<TrajectorySample>,
+    /// Camera frames, when `frame_every` asked for them.
+    #[serde(skip)]
+    pub frames: Vec<Vec<CameraImage>>,
 }
 
 /// Why the object does not rest inside the container, released; `None` when it does.
@@ -80,14 +94,22 @@ pub fn run_episode(preset: Preset, seed: u64, options: &WbcOptions) -> Result<Wb
 
 /// Runs the benchmark episode `seed` with a controller configuration of your own, reported
 /// under `preset`'s name.
-pub fn run_with_controller(preset: Preset, controller: ControllerConfig, seed: u64, options: &WbcOptions) -> Result<WbcEpisode> {
+pub fn run_with_controller(
+    preset: Preset,
+    controller: ControllerConfig,
+    seed: u64,
+    options: &WbcOptions,
+) -> Result<WbcEpisode> {
     let config = EnvConfig {
         action_mode: ActionMode::EeGoal,
         controller,
         object: options.object,
         env_dt: 0.01,
         control_dt: 0.01,
-        render: false,
+        render: options.frame_every.is_some(),
+        observe_images: false,
+        image_width: options.frame_size,
+        image_height: options.frame_size,
         max_episode_steps: (4.0 * options.phase_timeout / 0.01) as usize + 1,
         ..EnvConfig::default()
     };
@@ -100,17 +122,27 @@ pub fn run_with_controller(preset: Preset, controller: ControllerConfig, seed: u
     let mut phase_times = [0.0; 4];
     let mut positions = Vec::new();
     let mut trajectory = Vec::new();
-    let (mut icn_sum, mut icn_min, mut solve_sum, mut solve_max, mut failures, mut ticks) = (0.0, f64::INFINITY, 0.0, 0.0_f64, 0, 0);
+    let (mut icn_sum, mut icn_min, mut solve_sum, mut solve_max, mut failures, mut ticks) =
+        (0.0, f64::INFINITY, 0.0, 0.0_f64, 0, 0);
     let mut collided = false;
     let mut failure = None;
+    let mut frames = Vec::new();
     loop {
+        if options.frame_every.is_some_and(|every| ticks % every.max(1) == 0) {
+            frames.push(env.render()?);
+        }
         let goal = script.act(env.physics());
         if script.stage() == Stage::Done {
             break;
         }
         let phase = script.stage().phase();
         if script.stage_elapsed(env.physics().time()) > options.phase_timeout {
-            failure = Some(format!("{} did not finish within {} s (stage {:?})", phase.label(), options.phase_timeout, script.stage()));
+            failure = Some(format!(
+                "{} did not finish within {} s (stage {:?})",
+                phase.label(),
+                options.phase_timeout,
+                script.stage()
+            ));
             break;
         }
         let step = env.step(&Action::EeGoal(goal))?;
@@ -152,5 +184,5 @@ pub fn run_with_controller(preset: Preset, controller: ControllerConfig, seed: u
         ticks,
         collided,
     };
-    Ok(WbcEpisode { preset, seed, metrics, trajectory })
+    Ok(WbcEpisode { preset, seed, metrics, trajectory, frames })
 }

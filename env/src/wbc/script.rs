@@ -104,14 +104,25 @@ impl WbcScript {
         let joint = physics.id_of("free joint", MjtObjBase::mjOBJ_JOINT, object.name())?;
         let object_pose = physics.free_body_pose(joint).to_isometry();
         let grasp_point = object_pose * nalgebra::Point3::from(Vector3::from(object.grasp_point()));
-        let orientation = top_down_across(object_pose.rotation * Vector3::x(), &physics.ee_pose().to_isometry().rotation);
-        let grasp = Isometry3::from_parts(Translation3::new(grasp_point.x, grasp_point.y, grasp_point.z - GRASP_DEPTH), orientation);
+        let orientation =
+            top_down_across(object_pose.rotation * Vector3::x(), &physics.ee_pose().to_isometry().rotation);
+        let grasp = Isometry3::from_parts(
+            Translation3::new(grasp_point.x, grasp_point.y, grasp_point.z - GRASP_DEPTH),
+            orientation,
+        );
         let container = physics.id_of("body", MjtObjBase::mjOBJ_BODY, "container")?;
         let centre = physics.data().xpos()[container];
         // release just above the floor, with the hand clear of the walls
         let place_height = centre[2] + 0.01 + object.rest_height() + 0.025;
         let place = Isometry3::from_parts(Translation3::new(centre[0], centre[1], place_height), orientation);
-        Ok(Self { stage: Stage::PreGrasp, stage_started: 0.0, grasp, place, arrival_position: arrival.0, arrival_angle: arrival.1 })
+        Ok(Self {
+            stage: Stage::PreGrasp,
+            stage_started: 0.0,
+            grasp,
+            place,
+            arrival_position: arrival.0,
+            arrival_angle: arrival.1,
+        })
     }
 
     /// The current stage.
@@ -125,7 +136,9 @@ impl WbcScript {
     }
 
     fn goal(&self) -> (Isometry3<f64>, f64) {
-        let above = |pose: &Isometry3<f64>, z: f64| Isometry3::from_parts(Translation3::new(pose.translation.x, pose.translation.y, z), pose.rotation);
+        let above = |pose: &Isometry3<f64>, z: f64| {
+            Isometry3::from_parts(Translation3::new(pose.translation.x, pose.translation.y, z), pose.rotation)
+        };
         match self.stage {
             Stage::PreGrasp => (above(&self.grasp, self.grasp.translation.z + APPROACH_HEIGHT), 1.0),
             Stage::Descend => (self.grasp, 1.0),

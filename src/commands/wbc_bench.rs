@@ -1,0 +1,295 @@
+//! `m4d wbc-bench`: the four-phase whole-body control benchmark (the paper's Tables I and II)
+//! over several seeds and controllers, in parallel worker threads.
+
+use std::path::PathBuf;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use anyhow::{Result, anyhow, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use m4d_controllers::Preset;
+use m4d_env::ObjectKind;
+use m4d_env::wbc::{Phase, WbcEpisode, WbcOptions, run_episode};
+use serde::Serialize;
+
+use crate::{output, plots};
+
+/// Arguments of `m4d wbc-bench`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Controller presets, comma separated: baseline, elim-slacks, baseline-icn, rem-qp.
+    #[arg(long, value_delimiter = ',', default_value = "baseline,elim-slacks,baseline-icn,rem-qp")]
+    pub controllers: Vec<String>,
+    /// Number of seeds (episodes per controller), seeds 0..N.
+    #[arg(long, default_value_t = 10)]
+    pub seeds: u64,
+    /// Worker threads (default: the number of CPUs).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Object to move.
+    #[arg(long, default_value = "banana")]
+    pub object: String,
+    /// Render the cameras of each controller's seed-0 episode every this many control ticks
+    /// (100 Hz) into frames/ and a contact sheet.
+    #[arg(long)]
+    pub frames_every: Option<usize>,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Mean and sample standard deviation.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct Spread {
+    mean: f64,
+    std: f64,
+}
+
+impl Spread {
+    fn of(values: &[f64]) -> Self {
+        if values.is_empty() {
+            return Self { mean: f64::NAN, std: f64::NAN };
+        }
+        let n = values.len() as f64;
+        let mean = values.iter().sum::<f64>() / n;
+        let var =
+            if values.len() > 1 { values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0) } else { 0.0 };
+        Self { mean, std: var.sqrt() }
+    }
+
+    fn cell(&self, digits: usize) -> String {
+        if self.mean.is_nan() { "n/a".into() } else { format!("{:.*} ± {:.*}", digits, self.mean, digits, self.std) }
+    }
+}
+
+/// Aggregates of one controller over its successful episodes.
+#[derive(Debug, Clone, Serialize)]
+struct Summary {
+    preset: &'static str,
+    label: &'static str,
+    episodes: usize,
+    successes: usize,
+    collided: usize,
+    acc_rms: Spread,
+    jerk_rms: Spread,
+    total_time: Spread,
+    phase_times: Vec<Spread>,
+    icn_mean: Spread,
+    icn_min: Spread,
+    solve_us_mean: Spread,
+    solve_us_max: f64,
+    qp_failures: usize,
+}
+
+fn summarise(preset: Preset, episodes: &[&WbcEpisode]) -> Summary {
+    let ok: Vec<_> = episodes.iter().filter(|e| e.metrics.success).collect();
+    let spread = |f: &dyn Fn(&WbcEpisode) -> f64| Spread::of(&ok.iter().map(|e| f(e)).collect::<Vec<_>>());
+    Summary {
+        preset: preset.name(),
+        label: preset.label(),
+        episodes: episodes.len(),
+        successes: ok.len(),
+        collided: episodes.iter().filter(|e| e.metrics.collided).count(),
+        acc_rms: spread(&|e| e.metrics.motion.acc_rms),
+        jerk_rms: spread(&|e| e.metrics.motion.jerk_rms),
+        total_time: spread(&|e| e.metrics.total_time),
+        phase_times: Phase::ALL.iter().map(|p| spread(&|e| e.metrics.phase_times[p.index()])).collect(),
+        icn_mean: spread(&|e| e.metrics.icn_mean),
+        icn_min: spread(&|e| e.metrics.icn_min),
+        solve_us_mean: Spread::of(&episodes.iter().map(|e| e.metrics.solve_us_mean).collect::<Vec<_>>()),
+        solve_us_max: episodes.iter().map(|e| e.metrics.solve_us_max).fold(0.0, f64::max),
+        qp_failures: episodes.iter().map(|e| e.metrics.qp_failures).sum(),
+    }
+}
+
+/// The paper's Table I and II values (their simulator), for side-by-side reading.
+const PAPER_TABLE1: [(&str, f64, f64, f64); 4] = [
+    ("Baseline", 0.151, 4.61, 146.67),
+    ("Elim. Slacks", 0.184, 9.47, 83.86),
+    ("Baseline+ICN", 0.055, 1.58, 128.57),
+    ("Ours (ReM-QP)", 0.087, 2.98, 105.87),
+];
+const PAPER_TABLE2: [[f64; 4]; 4] = [
+    [58.59, 23.06, 36.21, 30.15],
+    [9.15, 6.60, 8.65, 7.33],
+    [59.06, 41.85, 67.64, 47.00],
+    [19.87, 12.17, 16.07, 21.40],
+];
+
+fn table1(summaries: &[Summary], seeds: u64) -> String {
+    let mut md = format!(
+        "# Table I: overall performance across controllers ({seeds} seeds, mean ± std over successful episodes)\n\n"
+    );
+    md += "| Method | EE Acc. RMS (m/s²) ↓ | EE Jerk RMS (m/s³) ↓ | Total Time (s) ↓ | Success | Mean ICN ↑ | QP solve (µs) |\n|---|---|---|---|---|---|---|\n";
+    for s in summaries {
+        md += &format!(
+            "| {} | {} | {} | {} | {}/{} | {} | {:.1} (max {:.0}) |\n",
+            s.label,
+            s.acc_rms.cell(3),
+            s.jerk_rms.cell(2),
+            s.total_time.cell(2),
+            s.successes,
+            s.episodes,
+            s.icn_mean.cell(3),
+            s.solve_us_mean.mean,
+            s.solve_us_max
+        );
+    }
+    md += "\nThe paper's Table I, for comparison (their simulator and robot, not this one):\n\n| Method | EE Acc. RMS (m/s²) | EE Jerk RMS (m/s³) | Total Time (s) |\n|---|---|---|---|\n";
+    for (label, acc, jerk, time) in PAPER_TABLE1 {
+        md += &format!("| {label} | {acc:.3} | {jerk:.2} | {time:.2} |\n");
+    }
+    md
+}
+
+fn table2(summaries: &[Summary], seeds: u64) -> String {
+    let mut md = format!(
+        "# Table II: per-phase execution time (s), {seeds} seeds, mean ± std over successful episodes\n\n| Phase |"
+    );
+    for s in summaries {
+        md += &format!(" {} |", s.label);
+    }
+    md += "\n|---|";
+    md += &"---|".repeat(summaries.len());
+    md += "\n";
+    for phase in Phase::ALL {
+        md += &format!("| {} |", phase.label());
+        for s in summaries {
+            md += &format!(" {} |", s.phase_times[phase.index()].cell(2));
+        }
+        md += "\n";
+    }
+    md += "| Total |";
+    for s in summaries {
+        md += &format!(" {} |", s.total_time.cell(2));
+    }
+    md += "\n\nThe paper's Table II (Baseline, Elim. Slacks, Baseline+ICN, Ours):\n\n| Phase | Baseline | Elim. Slacks | Baseline+ICN | Ours (ReM-QP) |\n|---|---|---|---|---|\n";
+    for (phase, row) in Phase::ALL.iter().zip(PAPER_TABLE2) {
+        md += &format!("| {} | {:.2} | {:.2} | {:.2} | {:.2} |\n", phase.label(), row[0], row[1], row[2], row[3]);
+    }
+    md
+}
+
+/// The two-table furniture for the plots (x0, y0, x1, y1), from `mjcf/scenes/two_table.xml`.
+const TWO_TABLE_FURNITURE: [(f64, f64, f64, f64, &str); 3] =
+    [(2.6, -0.6, 3.4, 0.6, "Table A"), (-0.1, 2.6, 1.1, 3.4, "Table B"), (0.38, 2.73, 0.62, 2.97, "")];
+
+#[derive(Serialize)]
+struct Results<'a> {
+    seeds: u64,
+    options: &'a WbcOptions,
+    summaries: &'a [Summary],
+    episodes: Vec<EpisodeRecord<'a>>,
+}
+
+#[derive(Serialize)]
+struct EpisodeRecord<'a> {
+    preset: &'static str,
+    seed: u64,
+    metrics: &'a m4d_env::wbc::EpisodeMetrics,
+}
+
+/// Writes camera frames as PNG files and a contact sheet into `dir`.
+fn write_frames(dir: &std::path::Path, frames: &[Vec<m4d_env::CameraImage>]) -> Result<()> {
+    output::ensure_dir(dir)?;
+    let mut sheet = Vec::with_capacity(frames.len());
+    for (k, set) in frames.iter().enumerate() {
+        let images = set.iter().map(output::to_rgb_image).collect::<Result<Vec<_>>>()?;
+        for (image, camera) in images.iter().zip(set) {
+            output::write_png(&dir.join(format!("{k:04}_{}.png", camera.camera)), image)?;
+        }
+        sheet.push(images);
+    }
+    if let Some(image) = output::contact_sheet(&sheet, 8) {
+        output::write_png(&dir.join("contact_sheet.png"), &image)?;
+    }
+    Ok(())
+}
+
+/// Runs every (preset, seed) pair on `jobs` worker threads; seed 0 runs with `framed` options.
+pub fn run_all(
+    presets: &[Preset],
+    seeds: u64,
+    jobs: usize,
+    options: &WbcOptions,
+    framed: &WbcOptions,
+    progress: &ProgressBar,
+) -> Result<Vec<WbcEpisode>> {
+    let work: Vec<(Preset, u64)> = presets.iter().flat_map(|p| (0..seeds).map(move |s| (*p, s))).collect();
+    let next = AtomicUsize::new(0);
+    let results = Mutex::new((0..work.len()).map(|_| None).collect::<Vec<Option<Result<WbcEpisode, String>>>>());
+    std::thread::scope(|scope| {
+        for _ in 0..jobs.max(1).min(work.len().max(1)) {
+            scope.spawn(|| {
+                loop {
+                    let index = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(&(preset, seed)) = work.get(index) else { break };
+                    let chosen = if seed == 0 { framed } else { options };
+                    let outcome =
+                        run_episode(preset, seed, chosen).map_err(|e| format!("{} seed {seed}: {e}", preset.name()));
+                    results.lock().expect("no worker panics while holding the lock")[index] = Some(outcome);
+                    progress.inc(1);
+                }
+            });
+        }
+    });
+    results
+        .into_inner()
+        .expect("workers finished")
+        .into_iter()
+        .map(|r| r.expect("every item ran").map_err(|e| anyhow!(e)))
+        .collect()
+}
+
+/// Runs `m4d wbc-bench`.
+pub fn run(args: Args) -> Result<()> {
+    let presets =
+        args.controllers.iter().map(|name| Preset::parse(name).map_err(|e| anyhow!(e))).collect::<Result<Vec<_>>>()?;
+    if presets.is_empty() || args.seeds == 0 {
+        bail!("--controllers and --seeds must name at least one controller and one seed");
+    }
+    let options = WbcOptions { object: ObjectKind::parse(&args.object)?, ..WbcOptions::default() };
+    let framed = WbcOptions { frame_every: args.frames_every, ..options.clone() };
+    let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    output::ensure_dir(&args.out)?;
+    let total = presets.len() as u64 * args.seeds;
+    let progress = ProgressBar::new(total).with_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} episodes  {elapsed_precise} (eta {eta})")
+            .expect("valid template"),
+    );
+    let episodes = run_all(&presets, args.seeds, jobs, &options, &framed, &progress)?;
+    progress.finish_and_clear();
+    for episode in episodes.iter().filter(|e| !e.frames.is_empty()) {
+        write_frames(&args.out.join("frames").join(episode.preset.name()), &episode.frames)?;
+    }
+
+    let summaries: Vec<Summary> = presets
+        .iter()
+        .map(|p| summarise(*p, &episodes.iter().filter(|e| e.preset == *p).collect::<Vec<_>>()))
+        .collect();
+    let records =
+        episodes.iter().map(|e| EpisodeRecord { preset: e.preset.name(), seed: e.seed, metrics: &e.metrics }).collect();
+    output::write_json(
+        &args.out.join("results.json"),
+        &Results { seeds: args.seeds, options: &options, summaries: &summaries, episodes: records },
+    )?;
+    let (t1, t2) = (table1(&summaries, args.seeds), table2(&summaries, args.seeds));
+    output::write_atomic(&args.out.join("table1.md"), t1.as_bytes())?;
+    output::write_atomic(&args.out.join("table2.md"), t2.as_bytes())?;
+    let panels: Vec<(String, Vec<_>)> = presets
+        .iter()
+        .filter_map(|p| {
+            episodes
+                .iter()
+                .find(|e| e.preset == *p && e.seed == 0)
+                .map(|e| (format!("{} (seed 0)", p.label()), e.trajectory.clone()))
+        })
+        .collect();
+    output::write_png(&args.out.join("trajectories.png"), &plots::trajectories(&panels, &TWO_TABLE_FURNITURE)?)?;
+    for e in episodes.iter().filter(|e| !e.metrics.success) {
+        eprintln!("{} seed {} failed: {}", e.preset.name(), e.seed, e.metrics.failure.as_deref().unwrap_or("?"));
+    }
+    println!("{t1}\n{t2}");
+    println!("wrote {}/{{results.json, table1.md, table2.md, trajectories.png}}", args.out.display());
+    Ok(())
+}

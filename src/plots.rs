@@ -1,0 +1,79 @@
+//! Plots of results: top-down trajectories of the TCP and the base.
+
+use anyhow::Result;
+use image::RgbImage;
+use m4d_env::wbc::{Phase, TrajectorySample};
+use plotters::prelude::*;
+
+/// Axis-aligned rectangles to draw as furniture (x0, y0, x1, y1) with a label.
+pub type Furniture = [(f64, f64, f64, f64, &'static str)];
+
+/// Colour of each phase.
+fn phase_colour(phase: Phase) -> RGBColor {
+    match phase {
+        Phase::NavA => RGBColor(31, 119, 180),
+        Phase::DeskA => RGBColor(255, 127, 14),
+        Phase::NavB => RGBColor(44, 160, 44),
+        Phase::DeskB => RGBColor(214, 39, 40),
+    }
+}
+
+/// One panel per (title, trajectory): the TCP path coloured by phase, the base path in grey
+/// with heading ticks, the furniture as outlines.
+pub fn trajectories(panels: &[(String, Vec<TrajectorySample>)], furniture: &Furniture) -> Result<RgbImage> {
+    let columns = panels.len().clamp(1, 2) as u32;
+    let rows = panels.len().div_ceil(columns as usize).max(1) as u32;
+    let (width, height) = (560 * columns, 540 * rows);
+    let mut pixels = vec![0u8; (width * height * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let areas = root.split_evenly((rows as usize, columns as usize));
+        for ((title, samples), area) in panels.iter().zip(areas) {
+            let mut chart = ChartBuilder::on(&area)
+                .caption(title, ("sans-serif", 22))
+                .margin(12)
+                .x_label_area_size(36)
+                .y_label_area_size(44)
+                .build_cartesian_2d(-0.8f64..3.8f64, -0.9f64..3.7f64)?;
+            chart.configure_mesh().x_desc("x (m)").y_desc("y (m)").light_line_style(WHITE.mix(0.0)).draw()?;
+            for &(x0, y0, x1, y1, label) in furniture {
+                chart.draw_series(std::iter::once(Rectangle::new(
+                    [(x0, y0), (x1, y1)],
+                    RGBColor(140, 100, 60).stroke_width(2),
+                )))?;
+                chart.draw_series(std::iter::once(Text::new(label, (x0 + 0.03, y1 + 0.12), ("sans-serif", 14))))?;
+            }
+            chart.draw_series(LineSeries::new(
+                samples.iter().map(|s| (s.base[0], s.base[1])),
+                RGBColor(120, 120, 120).stroke_width(2),
+            ))?;
+            for s in samples.iter().step_by(15) {
+                let (x, y, yaw) = (s.base[0], s.base[1], s.base[2]);
+                let tip = (x + 0.18 * yaw.cos(), y + 0.18 * yaw.sin());
+                chart.draw_series(std::iter::once(PathElement::new(vec![(x, y), tip], RGBColor(90, 90, 90))))?;
+            }
+            for phase in Phase::ALL {
+                let colour = phase_colour(phase);
+                let points: Vec<(f64, f64)> =
+                    samples.iter().filter(|s| s.phase == phase).map(|s| (s.ee[0], s.ee[1])).collect();
+                chart
+                    .draw_series(LineSeries::new(points, colour.stroke_width(3)))?
+                    .label(phase.label())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(3)));
+            }
+            chart
+                .draw_series(std::iter::once(PathElement::new(vec![(0.0, 0.0)], RGBColor(120, 120, 120))))?
+                .label("base (heading ticks)")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], RGBColor(120, 120, 120).stroke_width(2)));
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()?;
+        }
+        root.present()?;
+    }
+    Ok(RgbImage::from_raw(width, height, pixels).expect("buffer of width * height * 3 bytes"))
+}
