@@ -23,7 +23,8 @@ test-python:
 
 bench: setup
 	$(M4D) bench --out out/bench.json
-	cargo bench -p m4d-env
+	.venv/bin/python python/bench/step_overhead.py --out out/python_bench.json
+	cargo bench -p m4d-env -p m4d-controllers
 
 fmt:
 	cargo fmt --all

@@ -168,10 +168,10 @@ const REDUCED_STIFFNESS: f64 = 10.0;
 /// Gains of the preferences at the holistic stiffness. Haviland's published gains (1 and 0.5)
 /// let the preferences outweigh the task far from the goal in this simulation, and the TCP
 /// sags by decimetres while carrying; a tenth of the manipulability gain and 0.3 of the heading
-/// gain keep the carry level. The ICN gain is 1.
+/// gain keep the carry level. The ICN gain is 0.5.
 const MANIPULABILITY_GAIN: f64 = 0.1;
 const HEADING_GAIN: f64 = 0.15;
-const ICN_GAIN: f64 = 1.0;
+const ICN_GAIN: f64 = 0.5;
 
 impl ControllerConfig {
     /// The configuration of a named variant.
@@ -180,7 +180,7 @@ impl ControllerConfig {
     /// error `e` clamped to [0.01, 1] m), slack bounded by 10, with manipulability gain 0.1 and
     /// heading gain 0.15. The reduced presets eliminate the slack and weigh the task and every
     /// preference `REDUCED_STIFFNESS` times more against the same velocity regularisation. The
-    /// ICN presets add `-k grad ICN` with `k` = 1 (holistic) or 10 (reduced), the gradient by
+    /// ICN presets add `-k grad ICN` with `k` = 0.5 (holistic) or 5 (reduced), the gradient by
     /// centred differences with a 1e-4 rad step.
     pub fn preset(preset: Preset) -> Self {
         let reduced = matches!(preset, Preset::ElimSlacks | Preset::RemQp);

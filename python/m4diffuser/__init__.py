@@ -1,9 +1,28 @@
 """m4diffuser: the simulated DARKO mobile manipulator from Python.
 
-The environments, controllers and policies are implemented in Rust; this package is the
-Python face of them (``m4diffuser._core``).
+The environments, controllers and policies are implemented in Rust (``m4diffuser._core``);
+this package wraps them as Gymnasium environments registered as ``m4diffuser/<Name>-v0``.
 """
 
-from m4diffuser._core import __version__, scenes
+from m4diffuser._core import __version__, controller_presets, scenes
+from m4diffuser.env import M4DEnv
+from m4diffuser.errors import ActionError, ConfigError, EpisodeError, M4DError, RenderError
+from m4diffuser.registration import ENVIRONMENTS, register_all
+from m4diffuser.vector import M4DVectorEnv, make_vec
 
-__all__ = ["__version__", "scenes"]
+register_all()
+
+__all__ = [
+    "__version__",
+    "scenes",
+    "controller_presets",
+    "M4DEnv",
+    "M4DVectorEnv",
+    "make_vec",
+    "ENVIRONMENTS",
+    "M4DError",
+    "ConfigError",
+    "RenderError",
+    "EpisodeError",
+    "ActionError",
+]

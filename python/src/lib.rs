@@ -1,4 +1,10 @@
-//! `m4diffuser._core`: the Rust environments seen from Python.
+//! `m4diffuser._core`: the Rust environments seen from Python. The pure-Python package
+//! `m4diffuser` wraps them as Gymnasium environments.
+
+mod convert;
+mod env;
+mod errors;
+mod vec_env;
 
 use pyo3::prelude::*;
 
@@ -8,10 +14,27 @@ fn scenes() -> Vec<&'static str> {
     m4d_env::SceneId::ALL.iter().map(|s| s.name()).collect()
 }
 
+/// Names of the whole-body controller presets.
+#[pyfunction]
+fn controller_presets() -> Vec<&'static str> {
+    m4d_controllers::Preset::ALL.iter().map(|p| p.name()).collect()
+}
+
+/// The default env configuration as JSON.
+#[pyfunction]
+fn default_config_json() -> String {
+    serde_json::to_string(&m4d_env::EnvConfig::default()).expect("configs serialize")
+}
+
 /// The extension module.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(scenes, m)?)?;
+    m.add_function(wrap_pyfunction!(controller_presets, m)?)?;
+    m.add_function(wrap_pyfunction!(default_config_json, m)?)?;
+    m.add_class::<env::PyEnv>()?;
+    m.add_class::<vec_env::PyVecEnv>()?;
+    errors::register(m)?;
     Ok(())
 }

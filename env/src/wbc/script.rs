@@ -18,8 +18,9 @@ const APPROACH_HEIGHT: f64 = 0.12;
 const CARRY_HEIGHT: f64 = 0.3;
 /// Table surface height in the two-table scene (m).
 const TABLE_HEIGHT: f64 = 0.75;
-/// How far below the object's axis the TCP goes to grasp (m).
-const GRASP_DEPTH: f64 = 0.008;
+/// Clearance of the fingertips (at the TCP) above the table when grasping (m): the object's
+/// axis then sits well up the finger pads, where the grasp holds.
+const FINGERTIP_CLEARANCE: f64 = 0.005;
 /// Seconds to hold still while the gripper closes or opens.
 const GRIPPER_WAIT: [f64; 2] = [1.0, 0.8];
 
@@ -106,10 +107,8 @@ impl WbcScript {
         let grasp_point = object_pose * nalgebra::Point3::from(Vector3::from(object.grasp_point()));
         let orientation =
             top_down_across(object_pose.rotation * Vector3::x(), &physics.ee_pose().to_isometry().rotation);
-        let grasp = Isometry3::from_parts(
-            Translation3::new(grasp_point.x, grasp_point.y, grasp_point.z - GRASP_DEPTH),
-            orientation,
-        );
+        let grasp_height = grasp_point.z - object.rest_height() + FINGERTIP_CLEARANCE;
+        let grasp = Isometry3::from_parts(Translation3::new(grasp_point.x, grasp_point.y, grasp_height), orientation);
         let container = physics.id_of("body", MjtObjBase::mjOBJ_BODY, "container")?;
         let centre = physics.data().xpos()[container];
         // release just above the floor, with the hand clear of the walls

@@ -1,0 +1,86 @@
+"""Gymnasium environments over the Rust ``m4diffuser._core.Env``."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+from m4diffuser import _core
+from m4diffuser.errors import ActionError, ConfigError
+
+#: Observation fields of the proprioceptive part and their sizes.
+PROPRIO_FIELDS = {"ee_pose": 7, "cam_angle": 1, "base_pose": 3, "arm_qpos": 7, "gripper": 1}
+
+
+class M4DEnv(gymnasium.Env):
+    """The simulated DARKO robot in one of the shipped scenes, as a Gymnasium environment.
+
+    Keyword arguments are fields of the Rust ``EnvConfig`` (``scene``, ``object``,
+    ``action_mode``, ``cameras``, ``image_width``, ``image_height``, ``profile``, ``lidar`` ...);
+    ``image_size`` sets both image sides and ``controller`` names a whole-body controller preset
+    (``baseline``, ``elim-slacks``, ``baseline-icn``, ``rem-qp``) for the ``ee_goal`` and
+    ``ee_twist`` action modes. Unknown names raise :class:`m4diffuser.ConfigError`.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, render_mode: str | None = None, controller: str | None = None, image_size: int | None = None, **config: Any):
+        if render_mode not in (None, "rgb_array"):
+            raise ConfigError(f"render_mode={render_mode!r} is not supported; valid: None, 'rgb_array'")
+        if image_size is not None:
+            config.setdefault("image_width", image_size)
+            config.setdefault("image_height", image_size)
+        # episode limits belong to the TimeLimit wrapper (max_episode_steps at registration)
+        config.setdefault("max_episode_steps", 10**9)
+        self.render_mode = render_mode
+        self._env = _core.Env(json.dumps(config), controller)
+        self._config = json.loads(self._env.config_json())
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self._env.env_dt)}
+        low, high = self._env.action_bounds()
+        self.action_space = spaces.Box(low=low, high=high, dtype=np.float64)
+        self.observation_space = self._observation_space()
+
+    def _observation_space(self) -> spaces.Dict:
+        c = self._config
+        fields: dict[str, spaces.Space] = {}
+        if c["render"] and c["observe_images"]:
+            shape = (c["image_height"], c["image_width"], 3)
+            fields["rgb"] = spaces.Dict({name: spaces.Box(0, 255, shape, dtype=np.uint8) for name in c["cameras"]})
+        for name, size in PROPRIO_FIELDS.items():
+            fields[name] = spaces.Box(-np.inf, np.inf, (size,), dtype=np.float64)
+        if c["lidar"]:
+            fields["lidar"] = spaces.Box(0.0, np.inf, (2 * c["lidar_beams"],), dtype=np.float32)
+        return spaces.Dict(fields)
+
+    @property
+    def config(self) -> dict[str, Any]:
+        """The effective Rust ``EnvConfig``."""
+        return dict(self._config)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        if options:
+            raise ConfigError(f"reset options are not supported yet: {sorted(options)}")
+        episode_seed = int(self.np_random.integers(0, 2**63 - 1))
+        return self._env.reset(episode_seed)
+
+    def step(self, action):
+        try:
+            values = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError) as error:
+            raise ActionError(f"action cannot be read as float64 values: {error}") from None
+        if values.shape != self.action_space.shape:
+            raise ActionError(f"action has shape {values.shape}, expected {self.action_space.shape} ({self._env.action_layout})")
+        return self._env.step(np.ascontiguousarray(values))
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        return np.concatenate(self._env.render(), axis=1)
+
+    def close(self):
+        self._env.close()

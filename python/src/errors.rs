@@ -1,0 +1,55 @@
+//! The Python exception tree: every error of the Rust layers arrives as a subclass of
+//! `m4diffuser.M4DError`, with the Rust message.
+
+use m4d_env::EnvError;
+use pyo3::exceptions::{PyException, PyValueError};
+use pyo3::prelude::*;
+
+pyo3::create_exception!(m4diffuser, M4DError, PyException, "Base class of every m4diffuser error.");
+pyo3::create_exception!(m4diffuser, ConfigError, M4DError, "An invalid configuration, name or file.");
+pyo3::create_exception!(m4diffuser, RenderError, M4DError, "The OpenGL backend is unavailable or failed.");
+pyo3::create_exception!(
+    m4diffuser,
+    EpisodeError,
+    M4DError,
+    "A call out of order: step before reset, or after the episode ended."
+);
+
+/// `ActionError` derives from both `M4DError` and `ValueError`, so that a bad action can be
+/// caught either way; it is defined in Python (see `m4diffuser/errors.py`) and fetched here.
+fn action_error(py: Python<'_>, message: String) -> PyErr {
+    match py.import("m4diffuser.errors").and_then(|m| m.getattr("ActionError")) {
+        Ok(class) => PyErr::from_type(class.cast_into().expect("a class"), message),
+        Err(_) => PyValueError::new_err(message),
+    }
+}
+
+/// The Python exception for an env error.
+pub fn to_py(py: Python<'_>, error: EnvError) -> PyErr {
+    let message = error.to_string();
+    match error {
+        EnvError::NonFiniteAction { .. } | EnvError::ActionLength { .. } | EnvError::InvalidAction { .. } => {
+            action_error(py, message)
+        }
+        EnvError::GlUnavailable { .. } | EnvError::ImageTooLarge { .. } | EnvError::UnknownGlBackend { .. } => {
+            RenderError::new_err(message)
+        }
+        EnvError::InvalidState(_) => EpisodeError::new_err(message),
+        EnvError::MjcfUnreadable { .. }
+        | EnvError::MjcfInvalid { .. }
+        | EnvError::MissingElement { .. }
+        | EnvError::UnknownName { .. }
+        | EnvError::InvalidConfig { .. }
+        | EnvError::Io { .. } => ConfigError::new_err(message),
+    }
+}
+
+/// Registers the exception classes on the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("M4DError", py.get_type::<M4DError>())?;
+    m.add("ConfigError", py.get_type::<ConfigError>())?;
+    m.add("RenderError", py.get_type::<RenderError>())?;
+    m.add("EpisodeError", py.get_type::<EpisodeError>())?;
+    Ok(())
+}
