@@ -226,7 +226,7 @@ impl ControllerConfig {
             }
         }
         if let Formulation::Holistic { slack_bound: Some(b) } = self.formulation
-            && !(b > 0.0)
+            && (b.is_nan() || b <= 0.0)
         {
             return Err(format!("formulation.slack_bound = {b}: expected a positive bound"));
         }

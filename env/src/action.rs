@@ -5,7 +5,7 @@
 
 use m4d_controllers::{darko, panda};
 
-use crate::error::{EnvError, Result};
+use crate::error::{EnvError, Result, parse_named};
 use crate::physics::Pose;
 
 /// How actions are interpreted.
@@ -117,11 +117,7 @@ impl ActionMode {
 
     /// Parses a mode name, listing the valid ones on error.
     pub fn parse(name: &str) -> Result<Self> {
-        Self::ALL.into_iter().find(|m| m.name() == name).ok_or_else(|| EnvError::UnknownName {
-            kind: "action mode",
-            value: name.to_owned(),
-            valid: Self::ALL.iter().map(|m| m.name().to_owned()).collect(),
-        })
+        parse_named("action mode", name, &Self::ALL, Self::name)
     }
 }
 

@@ -97,8 +97,8 @@ impl Agent for RandomAgent {
         if self.mode == ActionMode::EeGoal {
             // a goal within reach: the current TCP position moved by up to 0.3 m
             let ee = physics.ee_pose();
-            for k in 0..3 {
-                values[k] = ee.pos[k] + 0.3 * self.scale * self.rng.random_range(-1.0..=1.0);
+            for (value, centre) in values.iter_mut().zip(ee.pos) {
+                *value = centre + 0.3 * self.scale * self.rng.random_range(-1.0..=1.0);
             }
         }
         Action::from_flat(self.mode, &values)

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use mujoco_rs::prelude::*;
 use mujoco_rs::wrappers::mj_auxiliary::MjVfs;
 
-use crate::error::{EnvError, Result};
+use crate::error::{EnvError, Result, parse_named};
 
 /// Every MJCF file of `mjcf/`, by its path relative to that folder.
 const EMBEDDED_MJCF: &[(&str, &str)] = &[
@@ -51,11 +51,7 @@ impl SceneId {
 
     /// Parses a scene name, listing the valid ones on error.
     pub fn parse(name: &str) -> Result<Self> {
-        Self::ALL.into_iter().find(|s| s.name() == name).ok_or_else(|| EnvError::UnknownName {
-            kind: "scene",
-            value: name.to_owned(),
-            valid: Self::ALL.iter().map(|s| s.name().to_owned()).collect(),
-        })
+        parse_named("scene", name, &Self::ALL, Self::name)
     }
 }
 

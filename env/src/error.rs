@@ -53,3 +53,18 @@ pub enum EnvError {
 
 /// Shorthand for results of this crate.
 pub type Result<T, E = EnvError> = std::result::Result<T, E>;
+
+/// The item of `all` whose `name` is `value`, or an [`EnvError::UnknownName`] listing the valid
+/// names.
+pub(crate) fn parse_named<T: Copy>(
+    kind: &'static str,
+    value: &str,
+    all: &[T],
+    name: impl Fn(T) -> &'static str,
+) -> Result<T> {
+    all.iter().copied().find(|item| name(*item) == value).ok_or_else(|| EnvError::UnknownName {
+        kind,
+        value: value.to_owned(),
+        valid: all.iter().map(|item| name(*item).to_owned()).collect(),
+    })
+}

@@ -29,7 +29,9 @@ pub fn scan(physics: &mut Physics, beams: usize) -> Vec<f32> {
             .collect();
         let (_, distances) =
             physics.data_mut().multi_ray(&origin, &directions, None, true, Some(base_body), MAX_RANGE, None);
-        ranges.extend(distances.iter().map(|&d| if d < 0.0 || d > MAX_RANGE { MAX_RANGE as f32 } else { d as f32 }));
+        ranges.extend(
+            distances.iter().map(|&d| if (0.0..=MAX_RANGE).contains(&d) { d as f32 } else { MAX_RANGE as f32 }),
+        );
     }
     ranges
 }

@@ -1,7 +1,7 @@
 //! The graspable objects: banana (training), croissant and eggplant (unseen), all in every
 //! scene; the one in use is placed per episode and the others wait off stage.
 
-use crate::error::{EnvError, Result};
+use crate::error::{Result, parse_named};
 
 /// A graspable object of the scenes.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -64,10 +64,6 @@ impl ObjectKind {
 
     /// Parses an object name, listing the valid ones on error.
     pub fn parse(name: &str) -> Result<Self> {
-        Self::ALL.into_iter().find(|k| k.name() == name).ok_or_else(|| EnvError::UnknownName {
-            kind: "object",
-            value: name.to_owned(),
-            valid: Self::ALL.iter().map(|k| k.name().to_owned()).collect(),
-        })
+        parse_named("object", name, &Self::ALL, Self::name)
     }
 }

@@ -10,35 +10,50 @@ use crate::error::Result;
 /// A joint: name, type and range when limited.
 #[derive(Debug, Clone, Serialize)]
 pub struct Joint {
+    /// Joint name.
     pub name: String,
+    /// `free`, `ball`, `slide` or `hinge`.
     pub kind: &'static str,
+    /// Limits, when the joint is limited.
     pub range: Option<[f64; 2]>,
 }
 
 /// An actuator and its control range.
 #[derive(Debug, Clone, Serialize)]
 pub struct Actuator {
+    /// Actuator name.
     pub name: String,
+    /// Control range.
     pub ctrl_range: [f64; 2],
 }
 
 /// A camera and its vertical field of view.
 #[derive(Debug, Clone, Serialize)]
 pub struct Camera {
+    /// Camera name.
     pub name: String,
+    /// Vertical field of view (degrees).
     pub fovy_deg: f64,
 }
 
 /// What a compiled scene contains.
 #[derive(Debug, Clone, Serialize)]
 pub struct SceneSummary {
+    /// Scene name.
     pub name: &'static str,
+    /// Scene file under `mjcf/`.
     pub file: &'static str,
+    /// Number of bodies.
     pub bodies: usize,
+    /// Number of geoms.
     pub geoms: usize,
+    /// Cameras.
     pub cameras: Vec<Camera>,
+    /// Joints.
     pub joints: Vec<Joint>,
+    /// Actuators.
     pub actuators: Vec<Actuator>,
+    /// Offscreen buffer size (width, height): the largest image a renderer can make.
     pub offscreen_buffer: [usize; 2],
 }
 

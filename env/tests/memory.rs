@@ -26,7 +26,7 @@ fn ten_thousand_steps_with_two_hundred_resets() {
             let t = (step as f64) * 0.05;
             let action = joint_action([0.2 * t.sin(), 0.1, 0.1 * t.cos()], [0.1 * t.sin(); 7], (k % 2) as f64, 0.2);
             env.step(&action).unwrap();
-            if step % 10 == 0 {
+            if step.is_multiple_of(10) {
                 let images = env.render().unwrap();
                 assert_eq!(images.len(), 3);
             }

@@ -102,7 +102,9 @@ impl MinMaxNormalizer {
                 format!("has {} values, min has {}", normalizer.max.len(), normalizer.min.len()),
             ));
         }
-        if let Some(d) = (0..normalizer.dim()).find(|&d| !(normalizer.min[d] <= normalizer.max[d])) {
+        if let Some(d) = (0..normalizer.dim()).find(|&d| {
+            normalizer.min[d].is_nan() || normalizer.max[d].is_nan() || normalizer.min[d] > normalizer.max[d]
+        }) {
             return Err(invalid(
                 "min",
                 format!("[{d}] = {} exceeds max[{d}] = {}", normalizer.min[d], normalizer.max[d]),

@@ -16,6 +16,30 @@ from m4diffuser.errors import ActionError, ConfigError
 PROPRIO_FIELDS = {"ee_pose": 7, "cam_angle": 1, "base_pose": 3, "arm_qpos": 7, "gripper": 1}
 
 
+def as_actions(action, shape: tuple[int, ...], layout: str) -> np.ndarray:
+    """``action`` as a contiguous float64 array of ``shape``, or an :class:`ActionError`."""
+    try:
+        values = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise ActionError(f"action cannot be read as float64 values: {error}") from None
+    if values.shape != shape:
+        raise ActionError(f"action has shape {values.shape}, expected {shape} ({layout})")
+    return np.ascontiguousarray(values)
+
+
+def observation_space(c: dict[str, Any]) -> spaces.Dict:
+    """The observation space of an env with the Rust ``EnvConfig`` ``c``."""
+    fields: dict[str, spaces.Space] = {}
+    if c["render"] and c["observe_images"]:
+        shape = (c["image_height"], c["image_width"], 3)
+        fields["rgb"] = spaces.Dict({name: spaces.Box(0, 255, shape, dtype=np.uint8) for name in c["cameras"]})
+    for name, size in PROPRIO_FIELDS.items():
+        fields[name] = spaces.Box(-np.inf, np.inf, (size,), dtype=np.float64)
+    if c["lidar"]:
+        fields["lidar"] = spaces.Box(0.0, np.inf, (2 * c["lidar_beams"],), dtype=np.float32)
+    return spaces.Dict(fields)
+
+
 class M4DEnv(gymnasium.Env):
     """The simulated DARKO robot in one of the shipped scenes, as a Gymnasium environment.
 
@@ -42,19 +66,7 @@ class M4DEnv(gymnasium.Env):
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self._env.env_dt)}
         low, high = self._env.action_bounds()
         self.action_space = spaces.Box(low=low, high=high, dtype=np.float64)
-        self.observation_space = self._observation_space()
-
-    def _observation_space(self) -> spaces.Dict:
-        c = self._config
-        fields: dict[str, spaces.Space] = {}
-        if c["render"] and c["observe_images"]:
-            shape = (c["image_height"], c["image_width"], 3)
-            fields["rgb"] = spaces.Dict({name: spaces.Box(0, 255, shape, dtype=np.uint8) for name in c["cameras"]})
-        for name, size in PROPRIO_FIELDS.items():
-            fields[name] = spaces.Box(-np.inf, np.inf, (size,), dtype=np.float64)
-        if c["lidar"]:
-            fields["lidar"] = spaces.Box(0.0, np.inf, (2 * c["lidar_beams"],), dtype=np.float32)
-        return spaces.Dict(fields)
+        self.observation_space = observation_space(self._config)
 
     @property
     def config(self) -> dict[str, Any]:
@@ -69,13 +81,7 @@ class M4DEnv(gymnasium.Env):
         return self._env.reset(episode_seed)
 
     def step(self, action):
-        try:
-            values = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError) as error:
-            raise ActionError(f"action cannot be read as float64 values: {error}") from None
-        if values.shape != self.action_space.shape:
-            raise ActionError(f"action has shape {values.shape}, expected {self.action_space.shape} ({self._env.action_layout})")
-        return self._env.step(np.ascontiguousarray(values))
+        return self._env.step(as_actions(action, self.action_space.shape, self._env.action_layout))
 
     def render(self):
         if self.render_mode != "rgb_array":

@@ -11,8 +11,8 @@ import numpy as np
 from gymnasium.vector.utils import batch_space
 
 from m4diffuser import _core
-from m4diffuser.env import M4DEnv
-from m4diffuser.errors import ActionError, ConfigError
+from m4diffuser.env import M4DEnv, as_actions, observation_space
+from m4diffuser.errors import ConfigError
 
 
 class M4DVectorEnv(gymnasium.vector.VectorEnv):
@@ -29,10 +29,8 @@ class M4DVectorEnv(gymnasium.vector.VectorEnv):
         single_config = {**probe.config, "render": config.get("render", True), "observe_images": config.get("observe_images", True)}
         probe.close()
         self._vec = _core.VecEnv(json.dumps(single_config), num_envs, controller)
-        spec_env = M4DEnv.__new__(M4DEnv)
-        spec_env._config = single_config
         self.num_envs = num_envs
-        self.single_observation_space = M4DEnv._observation_space(spec_env)
+        self.single_observation_space = observation_space(single_config)
         self.single_action_space = probe.action_space
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
@@ -58,15 +56,10 @@ class M4DVectorEnv(gymnasium.vector.VectorEnv):
         return int(self._rngs[i].integers(0, 2**63 - 1))
 
     def step(self, actions):
-        try:
-            values = np.asarray(actions, dtype=np.float64)
-        except (TypeError, ValueError) as error:
-            raise ActionError(f"actions cannot be read as float64 values: {error}") from None
-        if values.shape != self.action_space.shape:
-            raise ActionError(f"actions have shape {values.shape}, expected {self.action_space.shape}")
+        values = as_actions(actions, self.action_space.shape, "one action row per env")
         pending = self._vec.pending_reset
         reset_seeds = [self._draw(i) if pending[i] else 0 for i in range(self.num_envs)]
-        return self._vec.step(np.ascontiguousarray(values), reset_seeds)
+        return self._vec.step(values, reset_seeds)
 
     def close_extras(self, **kwargs):
         self._vec.close()

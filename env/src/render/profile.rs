@@ -2,7 +2,7 @@
 
 use mujoco_rs::prelude::*;
 
-use crate::error::{EnvError, Result};
+use crate::error::{Result, parse_named};
 
 /// How much visual fidelity to trade for rendering speed.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -31,11 +31,7 @@ impl VisualProfile {
 
     /// Parses a profile name, listing the valid ones on error.
     pub fn parse(name: &str) -> Result<Self> {
-        Self::ALL.into_iter().find(|p| p.name() == name).ok_or_else(|| EnvError::UnknownName {
-            kind: "visual profile",
-            value: name.to_owned(),
-            valid: Self::ALL.iter().map(|p| p.name().to_owned()).collect(),
-        })
+        parse_named("visual profile", name, &Self::ALL, Self::name)
     }
 
     /// Sets the model's visual options for this profile; call before creating a renderer.
