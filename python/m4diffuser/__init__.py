@@ -4,7 +4,7 @@ The environments, controllers and policies are implemented in Rust (``m4diffuser
 this package wraps them as Gymnasium environments registered as ``m4diffuser/<Name>-v0``.
 """
 
-from m4diffuser._core import __version__, controller_presets, scenes
+from m4diffuser._core import __version__, controller_presets, run_wbc_episode, scenes
 from m4diffuser.env import M4DEnv
 from m4diffuser.errors import ActionError, ConfigError, EpisodeError, M4DError, RenderError
 from m4diffuser.registration import ENVIRONMENTS, register_all
@@ -16,6 +16,7 @@ __all__ = [
     "__version__",
     "scenes",
     "controller_presets",
+    "run_wbc_episode",
     "M4DEnv",
     "M4DVectorEnv",
     "make_vec",

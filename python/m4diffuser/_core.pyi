@@ -21,6 +21,9 @@ def controller_presets() -> list[str]:
 def default_config_json() -> str:
     """The default env configuration as JSON."""
 
+def run_wbc_episode(controller: str, seed: int, object: str = "banana") -> dict[str, Any]:
+    """One episode of the four-phase controller benchmark (Tables I and II): its metrics."""
+
 Obs = dict[str, Any]
 Info = dict[str, Any]
 

@@ -17,3 +17,13 @@ def test_exceptions_derive_from_m4derror():
         assert issubclass(error, m4diffuser.M4DError)
     assert issubclass(m4diffuser.ActionError, ValueError)
     assert m4diffuser.M4DError.__module__ == "m4diffuser"
+
+
+def test_the_controller_benchmark_runs_from_python():
+    result = m4diffuser.run_wbc_episode("rem-qp", 0)
+    assert result["success"], result["failure"]
+    assert set(result["phase_times"]) == {"nav_a", "desk_a", "nav_b", "desk_b"}
+    assert abs(sum(result["phase_times"].values()) - result["total_time"]) < 1e-9
+    assert result["trajectory_ee"].shape[1] == 3 and result["qp_failures"] == 0
+    with __import__("pytest").raises(m4diffuser.ConfigError, match="valid: baseline"):
+        m4diffuser.run_wbc_episode("fastest", 0)
