@@ -136,3 +136,24 @@ def test_many_resets_keep_memory_flat(small):
     growth = resident_mib() - baseline
     assert growth < 16, f"200 resets grew resident memory by {growth:.1f} MiB"
     env.close()
+
+
+def test_a_backend_that_contradicts_mujoco_gl_is_a_render_error():
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import m4diffuser\n"
+        "try:\n"
+        "    m4diffuser.M4DEnv(gl_backend='egl', image_size=32)\n"
+        "except m4diffuser.RenderError as e:\n"
+        "    print('refused:', e)\n"
+        "env = m4diffuser.M4DEnv(gl_backend='osmesa', image_size=32)\n"
+        "obs, _ = env.reset(seed=0)\n"
+        "print('osmesa ok', obs['rgb']['front'].std() > 10)\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], env={**os.environ, "MUJOCO_GL": "osmesa"}, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert "refused: egl rendering is not available: MUJOCO_GL=osmesa" in result.stdout, result.stdout
+    assert "osmesa ok True" in result.stdout

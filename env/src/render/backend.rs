@@ -76,6 +76,19 @@ impl GlContext {
     /// Creates a context of `backend`, able to hold a `width` x `height` framebuffer, and makes
     /// it current on the calling thread.
     pub fn new(backend: GlBackend, width: usize, height: usize) -> Result<Self> {
+        // MuJoCo resolves OpenGL through the loader that MUJOCO_GL names; a context of another
+        // backend would leave it without functions (and MuJoCo ends the process then)
+        if let Ok(value) = std::env::var("MUJOCO_GL")
+            && !value.is_empty()
+            && GlBackend::parse(&value)? != backend
+        {
+            return Err(EnvError::GlUnavailable {
+                backend: backend.name(),
+                reason: format!(
+                    "MUJOCO_GL={value} makes MuJoCo load OpenGL through {value}; unset it or ask for {value}"
+                ),
+            });
+        }
         backend.claim()?;
         let context = match backend {
             GlBackend::Egl => GlContext::Egl(EglContext::new()?),
