@@ -9,6 +9,7 @@ use crate::error::{EnvError, Result};
 use crate::objects::ObjectKind;
 use crate::render::{GlBackend, VisualProfile};
 use crate::robot::CAMERAS;
+use crate::task::{Placement, TaskId};
 use m4d_controllers::ControllerConfig;
 
 /// Ranges of the seeded reset randomisation (uniform, symmetric about the nominal pose).
@@ -37,8 +38,13 @@ impl Default for ResetNoise {
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EnvConfig {
-    /// Scene to simulate. Default `two_table`.
+    /// Scene to simulate. Default `two_table`; a task sets its own scene.
     pub scene: SceneId,
+    /// The task, if any: it sets the scene, the reset distribution, the time limit, the
+    /// success predicate (reward 1 and termination on success) and the phases.
+    pub task: Option<TaskId>,
+    /// Goal placement of the task (`nominal` or `shifted`).
+    pub placement: Placement,
     /// An MJCF file to load instead of the embedded scene (it must keep the scene's names).
     pub mjcf: Option<PathBuf>,
     /// The graspable object in use. Default `banana`.
@@ -89,6 +95,8 @@ impl Default for EnvConfig {
     fn default() -> Self {
         Self {
             scene: SceneId::TwoTable,
+            task: None,
+            placement: Placement::Nominal,
             mjcf: None,
             object: ObjectKind::Banana,
             action_mode: ActionMode::JointVelocity,
@@ -114,12 +122,24 @@ impl Default for EnvConfig {
 }
 
 impl EnvConfig {
+    /// The scene simulated: the task's, if a task is set.
+    pub fn effective_scene(&self) -> SceneId {
+        self.task.map_or(self.scene, TaskId::scene)
+    }
+
     /// Where the model comes from.
     pub fn model_source(&self) -> ModelSource {
         match &self.mjcf {
             Some(path) => ModelSource::File(path.clone()),
-            None => ModelSource::Embedded(self.scene),
+            None => ModelSource::Embedded(self.effective_scene()),
         }
+    }
+
+    /// Env steps after which an episode is truncated: `max_episode_steps`, or the task's time
+    /// limit if shorter.
+    pub fn episode_steps(&self) -> usize {
+        let task_steps = self.task.map_or(usize::MAX, |t| (t.time_limit() / self.env_dt).round() as usize);
+        self.max_episode_steps.min(task_steps)
     }
 
     /// Physics steps per controller tick and controller ticks per env step.

@@ -16,6 +16,7 @@ use crate::physics::Physics;
 use crate::proximity::ProximityWatch;
 use crate::render::{CameraImage, GlBackend, Renderer};
 use crate::reset;
+use crate::task;
 
 /// Progress of the current episode.
 #[derive(Debug, Clone, Default)]
@@ -89,11 +90,18 @@ impl Env {
                 expected: "a valid controller configuration".into(),
             })?;
         let proximity = config.collision_dampers.then(|| ProximityWatch::new(&physics));
+        let collision_rules = match config.task {
+            Some(task) => CollisionRules {
+                allowed_targets: task.allowed_targets(config.object),
+                ..CollisionRules::scene_default()
+            },
+            None => CollisionRules::scene_default(),
+        };
         Ok(Self {
             controller,
             proximity,
-            layout: SceneLayout::of(config.scene),
-            collision_rules: CollisionRules::scene_default(),
+            layout: SceneLayout::of(config.effective_scene()),
+            collision_rules,
             config,
             physics,
             physics_steps_per_tick,
@@ -131,10 +139,17 @@ impl Env {
     /// Starts an episode from the start state that `seed` draws.
     pub fn reset(&mut self, seed: u64) -> Result<(Observation, Info)> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        reset::randomize(&mut self.physics, &self.config, &self.layout, &mut rng)?;
+        match self.config.task {
+            Some(task) => task::reset(task, &mut self.physics, &self.config, self.config.placement, &mut rng)?,
+            None => reset::randomize(&mut self.physics, &self.config, &self.layout, &mut rng)?,
+        }
         self.episode = Some(Episode::default());
         let obs = self.observe()?;
-        let info = Info { time: self.physics.time(), ..Info::default() };
+        let phase = match self.config.task {
+            Some(task) => Some(task.status(&self.physics, self.config.object)?.phase.to_owned()),
+            None => None,
+        };
+        let info = Info { time: self.physics.time(), phase, ..Info::default() };
         Ok((obs, info))
     }
 
@@ -198,19 +213,25 @@ impl Env {
         episode.step += 1;
         let collision = !collision_pairs.is_empty();
         episode.collided |= collision;
-        if truncation.is_none() && episode.step >= self.config.max_episode_steps {
-            truncation = Some(format!("time limit of {} steps", self.config.max_episode_steps));
+        let status = match (self.config.task, &truncation) {
+            (Some(task), None) => Some(task.status(&self.physics, self.config.object)?),
+            _ => None,
+        };
+        let success = status.as_ref().is_some_and(|s| s.success);
+        let limit = self.config.episode_steps();
+        if truncation.is_none() && !success && episode.step >= limit {
+            truncation = Some(format!("time limit of {limit} steps"));
         }
         let truncated = truncation.is_some();
-        episode.ended = truncated;
+        episode.ended = truncated || success;
         let info = Info {
             step: episode.step,
             time: self.physics.time(),
-            success: false,
+            success,
             collision,
             collided: episode.collided,
             collision_pairs,
-            phase: None,
+            phase: status.map(|s| s.phase.to_owned()),
             action_clipped,
             truncation,
             controller: controller_info.map(|mut c| {
@@ -219,7 +240,8 @@ impl Env {
             }),
         };
         let obs = self.observe()?;
-        Ok(Step { obs, reward: 0.0, terminated: false, truncated, info })
+        let reward = if success { 1.0 } else { 0.0 };
+        Ok(Step { obs, reward, terminated: success, truncated, info })
     }
 
     /// Renders the configured cameras from the current state (an error when rendering is off).

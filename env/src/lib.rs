@@ -19,6 +19,7 @@ pub mod render;
 pub mod reset;
 pub mod robot;
 pub mod summary;
+pub mod task;
 pub mod wbc;
 
 pub use action::{Action, ActionMode, EeGoalAction, EeTwistAction, JointVelocityAction};
@@ -31,3 +32,4 @@ pub use objects::ObjectKind;
 pub use observation::{ControllerInfo, Info, Observation, Step};
 pub use physics::{ContactPair, Physics, PhysicsState, Pose};
 pub use render::{CameraImage, GlBackend, Renderer, VisualProfile};
+pub use task::{Placement, TaskId};

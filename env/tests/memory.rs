@@ -57,11 +57,12 @@ fn creating_and_dropping_rendering_envs() {
         make();
     }
     let baseline = resident_bytes();
-    for _ in 0..25 {
+    for _ in 0..40 {
         make();
     }
     let growth = resident_bytes() as f64 - baseline as f64;
-    eprintln!("25 rendering env lifetimes: resident memory {:+.2} MiB", growth / MIB);
-    // a leaked GL context or model costs several MiB per lifetime, 25 of them far more than this
-    assert!(growth < 24.0 * MIB, "25 env lifetimes grew resident memory by {:.1} MiB", growth / MIB);
+    eprintln!("40 rendering env lifetimes: resident memory {:+.2} MiB", growth / MIB);
+    // Each lifetime allocates a 16 MiB MuJoCo arena and a GL context with 640x640 buffers
+    // (over 3 MiB): a leak of either would add over 120 MiB here.
+    assert!(growth < 16.0 * MIB, "40 env lifetimes grew resident memory by {:.1} MiB", growth / MIB);
 }

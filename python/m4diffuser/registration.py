@@ -2,20 +2,25 @@
 
 import gymnasium
 
-#: Registered ids and the keyword arguments they stand for.
+#: Registered ids: the keyword arguments they stand for and their episode length (10 Hz steps).
+#: The task ids default to the paper's hybrid action space (``ee_goal`` through ReM-QP); pass
+#: ``action_mode="joint_velocity"`` for the Diffusion Policy baseline's.
 ENVIRONMENTS = {
-    "m4diffuser/TwoTable-v0": {"scene": "two_table"},
-    "m4diffuser/Kitchen-v0": {"scene": "kitchen"},
-    "m4diffuser/TwoTableEeGoal-v0": {"scene": "two_table", "action_mode": "ee_goal"},
-    "m4diffuser/KitchenEeGoal-v0": {"scene": "kitchen", "action_mode": "ee_goal"},
+    "m4diffuser/TwoTable-v0": ({"scene": "two_table"}, 600),
+    "m4diffuser/Kitchen-v0": ({"scene": "kitchen"}, 600),
+    "m4diffuser/TwoTableEeGoal-v0": ({"scene": "two_table", "action_mode": "ee_goal"}, 600),
+    "m4diffuser/KitchenEeGoal-v0": ({"scene": "kitchen", "action_mode": "ee_goal"}, 600),
+    "m4diffuser/WbcTwoTable-v0": ({"task": "wbc-two-table", "action_mode": "ee_goal"}, 1800),
+    "m4diffuser/ReachEasy-v0": ({"task": "reach-easy", "action_mode": "ee_goal"}, 600),
+    "m4diffuser/ReachKitchen-v0": ({"task": "reach-kitchen", "action_mode": "ee_goal"}, 600),
+    "m4diffuser/PickPlaceEasy-v0": ({"task": "pick-place-easy", "action_mode": "ee_goal"}, 900),
+    "m4diffuser/PickPlaceKitchen-v0": ({"task": "pick-place-kitchen", "action_mode": "ee_goal"}, 900),
+    "m4diffuser/OpenDoorKitchen-v0": ({"task": "open-door-kitchen", "action_mode": "ee_goal"}, 600),
 }
-
-#: Episode length of every registered id (60 s at 10 Hz).
-MAX_EPISODE_STEPS = 600
 
 
 def register_all() -> None:
     """Registers every id once; later calls do nothing."""
-    for env_id, kwargs in ENVIRONMENTS.items():
+    for env_id, (kwargs, max_episode_steps) in ENVIRONMENTS.items():
         if env_id not in gymnasium.registry:
-            gymnasium.register(id=env_id, entry_point="m4diffuser.env:M4DEnv", max_episode_steps=MAX_EPISODE_STEPS, kwargs=kwargs)
+            gymnasium.register(id=env_id, entry_point="m4diffuser.env:M4DEnv", max_episode_steps=max_episode_steps, kwargs=kwargs)

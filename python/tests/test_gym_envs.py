@@ -12,7 +12,7 @@ from m4diffuser import ActionError, ConfigError, EpisodeError, M4DError
 @pytest.mark.parametrize("env_id", sorted(m4diffuser.ENVIRONMENTS))
 def test_check_env_passes_for_every_registered_id(env_id, small):
     env = gym.make(env_id, render_mode="rgb_array", **small)
-    assert env.spec.max_episode_steps == 600
+    assert env.spec.max_episode_steps == m4diffuser.ENVIRONMENTS[env_id][1]
     check_env(env.unwrapped, skip_render_check=False)
     env.reset(seed=0)
     frame = env.render()
@@ -121,6 +121,9 @@ def test_ee_goal_actions_drive_the_whole_body_controller():
 
 
 def resident_mib():
+    import ctypes
+
+    ctypes.CDLL("libc.so.6").malloc_trim(0)  # count memory in use, not the allocator's free pages
     with open("/proc/self/statm") as f:
         return int(f.read().split()[1]) * 4096 / 2**20
 
@@ -157,3 +160,13 @@ def test_a_backend_that_contradicts_mujoco_gl_is_a_render_error():
     assert result.returncode == 0, result.stderr
     assert "refused: egl rendering is not available: MUJOCO_GL=osmesa" in result.stdout, result.stdout
     assert "osmesa ok True" in result.stdout
+
+
+def test_task_envs_report_phase_success_and_terminate_on_success():
+    env = gym.make("m4diffuser/OpenDoorKitchen-v0", render=False)
+    obs, info = env.reset(seed=0)
+    assert info["phase"] == "navigate"
+    hold = np.concatenate([obs["ee_pose"], [1.0, 0.0]])
+    _, reward, terminated, _, info = env.step(hold)
+    assert (reward, terminated, info["success"]) == (0.0, False, False)
+    env.close()

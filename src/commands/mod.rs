@@ -6,7 +6,7 @@ pub mod render;
 pub mod rollout;
 pub mod wbc_bench;
 
-use m4d_env::{EnvConfig, ObjectKind, SceneId, VisualProfile};
+use m4d_env::{EnvConfig, ObjectKind, Placement, SceneId, TaskId, VisualProfile};
 
 /// Options shared by the commands that build an env.
 #[derive(clap::Args, Debug, Clone)]
@@ -14,6 +14,13 @@ pub struct SceneArgs {
     /// Scene: two_table or kitchen.
     #[arg(long, default_value = "two_table")]
     pub scene: String,
+    /// A task (sets the scene): wbc-two-table, reach-easy, reach-kitchen, pick-place-easy,
+    /// pick-place-kitchen, open-door-kitchen.
+    #[arg(long)]
+    pub task: Option<String>,
+    /// Goal placement of the task: nominal or shifted.
+    #[arg(long, default_value = "nominal")]
+    pub placement: String,
     /// Load this MJCF file instead of the embedded scene (it must keep the scene's names).
     #[arg(long)]
     pub mjcf: Option<std::path::PathBuf>,
@@ -36,6 +43,8 @@ impl SceneArgs {
     pub fn config(&self) -> anyhow::Result<EnvConfig> {
         Ok(EnvConfig {
             scene: SceneId::parse(&self.scene)?,
+            task: self.task.as_deref().map(TaskId::parse).transpose()?,
+            placement: Placement::parse(&self.placement)?,
             mjcf: self.mjcf.clone(),
             object: ObjectKind::parse(&self.object)?,
             cameras: self.cameras.clone(),

@@ -30,8 +30,13 @@ pub fn mean_abs_difference(a: &CameraImage, b: &CameraImage) -> f64 {
     a.rgb.iter().zip(&b.rgb).map(|(&x, &y)| (x as f64 - y as f64).abs()).sum::<f64>() / a.rgb.len() as f64
 }
 
-/// Resident set size of this process in bytes, from /proc/self/statm.
+/// Resident set size of this process in bytes, from /proc/self/statm, after handing the
+/// allocator's free pages back to the system (so that only memory in use is counted).
 pub fn resident_bytes() -> u64 {
+    // SAFETY: malloc_trim has no preconditions; it only releases free memory of the allocator.
+    unsafe {
+        libc::malloc_trim(0);
+    }
     let statm = std::fs::read_to_string("/proc/self/statm").expect("read /proc/self/statm");
     let pages: u64 = statm.split_whitespace().nth(1).expect("resident field").parse().expect("number");
     pages * 4096

@@ -1,0 +1,72 @@
+//! State predicates of the tasks: where the object is, whether the gripper holds it, the door.
+
+use mujoco_rs::prelude::{MjtGeomBase, MjtObjBase};
+
+use crate::error::Result;
+use crate::objects::ObjectKind;
+use crate::physics::Physics;
+
+fn object_body(physics: &Physics, object: ObjectKind) -> Result<usize> {
+    physics.id_of("body", MjtObjBase::mjOBJ_BODY, object.name())
+}
+
+/// Whether the object's body origin lies inside the goal site (a box or a cylinder).
+pub fn object_in_region(physics: &Physics, object: ObjectKind, site: &str) -> Result<bool> {
+    let site = physics.id_of("site", MjtObjBase::mjOBJ_SITE, site)?;
+    let body = object_body(physics, object)?;
+    let p = physics.data().xpos()[body];
+    let c = physics.data().site_xpos()[site];
+    let m = physics.data().site_xmat()[site];
+    // the object's position in the site frame
+    let d = [p[0] - c[0], p[1] - c[1], p[2] - c[2]];
+    let local: [f64; 3] = std::array::from_fn(|k| m[k] * d[0] + m[3 + k] * d[1] + m[6 + k] * d[2]);
+    let size = physics.model().site_size()[site];
+    Ok(match physics.model().site_type()[site] {
+        MjtGeomBase::mjGEOM_CYLINDER => local[0].hypot(local[1]) <= size[0] && local[2].abs() <= size[1],
+        _ => (0..3).all(|k| local[k].abs() <= size[k]),
+    })
+}
+
+/// Object geoms in contact with each finger pad: (left, right).
+fn finger_contacts(physics: &Physics, object: ObjectKind) -> Result<(bool, bool)> {
+    let body = object_body(physics, object)?;
+    let left = physics.id_of("geom", MjtObjBase::mjOBJ_GEOM, "finger_left_pad")?;
+    let right = physics.id_of("geom", MjtObjBase::mjOBJ_GEOM, "finger_right_pad")?;
+    let of_object = |g: usize| physics.model().geom_bodyid()[g] as usize == body;
+    let (mut l, mut r) = (false, false);
+    for (g1, g2) in physics.contact_geoms() {
+        for (finger, other) in [(g1, g2), (g2, g1)] {
+            if of_object(other) {
+                l |= finger == left;
+                r |= finger == right;
+            }
+        }
+    }
+    Ok((l, r))
+}
+
+/// Whether both fingers touch the object.
+pub fn object_held(physics: &Physics, object: ObjectKind) -> Result<bool> {
+    let (l, r) = finger_contacts(physics, object)?;
+    Ok(l && r)
+}
+
+/// Whether no finger touches the object.
+pub fn object_released(physics: &Physics, object: ObjectKind) -> Result<bool> {
+    let (l, r) = finger_contacts(physics, object)?;
+    Ok(!l && !r)
+}
+
+/// Linear speed of the object (m/s).
+pub fn object_speed(physics: &Physics, object: ObjectKind) -> Result<f64> {
+    let joint = physics.id_of("free joint", MjtObjBase::mjOBJ_JOINT, object.name())?;
+    let adr = physics.model().jnt_dofadr()[joint] as usize;
+    let v = &physics.data().qvel()[adr..adr + 3];
+    Ok((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
+}
+
+/// How far the microwave door is open (rad, 0 closed).
+pub fn door_angle(physics: &Physics) -> Result<f64> {
+    let joint = physics.id_of("joint", MjtObjBase::mjOBJ_JOINT, "door")?;
+    Ok(-physics.data().qpos()[physics.model().jnt_qposadr()[joint] as usize])
+}

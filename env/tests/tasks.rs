@@ -1,0 +1,135 @@
+//! The tasks: reset layouts, success predicates on hand-built states, collision detection on
+//! hand-placed contacts, termination on success.
+
+mod common;
+
+use common::{headless_config, joint_action};
+use m4d_env::task::{door_angle, object_held, object_in_region};
+use m4d_env::{Env, EnvConfig, ObjectKind, Placement, Pose, TaskId};
+use mujoco_rs::prelude::MjtObjBase;
+
+fn task_env(task: TaskId) -> Env {
+    Env::new(EnvConfig { task: Some(task), ..headless_config() }).unwrap()
+}
+
+fn hold(gripper: f64) -> m4d_env::Action {
+    joint_action([0.0; 3], [0.0; 7], gripper, 0.0)
+}
+
+fn object_joint(env: &Env) -> usize {
+    env.physics().id_of("joint", MjtObjBase::mjOBJ_JOINT, "banana").unwrap()
+}
+
+#[test]
+fn every_task_resets_to_a_sane_deterministic_start() {
+    for task in TaskId::ALL {
+        let mut env = task_env(task);
+        assert_eq!(env.config().effective_scene(), task.scene());
+        let (a, info) = env.reset(4).unwrap();
+        let (b, _) = env.reset(4).unwrap();
+        assert_eq!(a.digest(), b.digest(), "{}", task.name());
+        assert!(env.physics().divergence().is_none());
+        let phase = info.phase.expect("tasks report a phase");
+        assert!(["nav_a", "navigate"].contains(&phase.as_str()), "{}: {phase}", task.name());
+        let held = object_held(env.physics(), ObjectKind::Banana).unwrap();
+        assert_eq!(held, task.starts_holding(), "{}: held = {held}", task.name());
+        // the episode runs: holding still for a second neither succeeds nor collides
+        for _ in 0..10 {
+            let step = env.step(&hold(if task.starts_holding() { 0.0 } else { 1.0 })).unwrap();
+            assert!(!step.terminated && !step.truncated && !step.info.collision, "{}: {:?}", task.name(), step.info);
+        }
+        if task.starts_holding() {
+            assert!(object_held(env.physics(), ObjectKind::Banana).unwrap(), "{}: the grasp holds", task.name());
+        }
+    }
+}
+
+#[test]
+fn an_object_released_inside_the_container_is_a_success_and_ends_the_episode() {
+    let mut env = task_env(TaskId::PickPlaceEasy);
+    env.reset(0).unwrap();
+    let site = env.physics().id_of("site", MjtObjBase::mjOBJ_SITE, "container_inside").unwrap();
+    let centre = env.physics().data().site_xpos()[site];
+    let joint = object_joint(&env);
+    // on the table next to the container: not a success
+    let step = env.step(&hold(1.0)).unwrap();
+    assert!(!step.info.success && !object_in_region(env.physics(), ObjectKind::Banana, "container_inside").unwrap());
+    // dropped inside: a success once at rest
+    let inside = Pose { pos: [centre[0], centre[1], centre[2] - 0.02], quat: [1.0, 0.0, 0.0, 0.0] };
+    env.physics_mut().set_free_body_pose(joint, inside);
+    env.physics_mut().forward();
+    let mut last = None;
+    for _ in 0..10 {
+        let step = env.step(&hold(1.0)).unwrap();
+        let done = step.terminated;
+        last = Some(step);
+        if done {
+            break;
+        }
+    }
+    let step = last.unwrap();
+    assert!(step.info.success && step.terminated && step.reward == 1.0, "{:?}", step.info);
+    assert_eq!(step.info.phase.as_deref(), Some("place"));
+}
+
+#[test]
+fn a_held_object_inside_the_goal_is_not_yet_a_success() {
+    let mut env = task_env(TaskId::ReachEasy);
+    env.reset(0).unwrap();
+    let status = TaskId::ReachEasy.status(env.physics(), ObjectKind::Banana).unwrap();
+    assert!(!status.success && status.phase == "navigate");
+    assert!(object_held(env.physics(), ObjectKind::Banana).unwrap());
+}
+
+#[test]
+fn the_door_counts_as_open_past_sixty_degrees() {
+    let mut env = task_env(TaskId::OpenDoorKitchen);
+    env.reset(0).unwrap();
+    assert!(door_angle(env.physics()).unwrap().abs() < 1e-3);
+    assert!(!TaskId::OpenDoorKitchen.status(env.physics(), ObjectKind::Banana).unwrap().success);
+    let door = env.physics().id_of("joint", MjtObjBase::mjOBJ_JOINT, "door").unwrap();
+    let adr = env.physics().model().jnt_qposadr()[door] as usize;
+    env.physics_mut().data_mut().qpos_mut()[adr] = -1.2;
+    env.physics_mut().forward();
+    let status = TaskId::OpenDoorKitchen.status(env.physics(), ObjectKind::Banana).unwrap();
+    assert!(status.success && status.phase == "open", "{status:?}");
+    env.physics_mut().data_mut().qpos_mut()[adr] = -0.5;
+    env.physics_mut().forward();
+    assert!(!TaskId::OpenDoorKitchen.status(env.physics(), ObjectKind::Banana).unwrap().success);
+}
+
+#[test]
+fn contacts_with_obstacles_are_collisions_and_the_grasp_is_not() {
+    let mut env = task_env(TaskId::ReachEasy);
+    env.reset(0).unwrap();
+    // the grasped object touches both fingers: allowed
+    let step = env.step(&hold(0.0)).unwrap();
+    assert!(!step.info.collision, "{:?}", step.info.collision_pairs);
+    // an obstacle moved onto the base: a collision naming the pair
+    let obstacle = env.physics().id_of("body", MjtObjBase::mjOBJ_BODY, "obstacle_0").unwrap();
+    let base = env.physics().base_pose();
+    env.physics_mut().set_mocap_pose(obstacle, Pose { pos: [base[0] + 0.5, base[1], 0.0], quat: [1.0, 0.0, 0.0, 0.0] });
+    let step = env.step(&hold(0.0)).unwrap();
+    assert!(step.info.collision && step.info.collided, "{:?}", step.info);
+    assert!(
+        step.info.collision_pairs.iter().any(|p| p.geom1 == "chassis" && p.geom2 == "obstacle_0"),
+        "{:?}",
+        step.info.collision_pairs
+    );
+    let step = env.step(&hold(0.0)).unwrap();
+    assert!(step.info.collided, "collided stays set for the episode");
+}
+
+#[test]
+fn the_shifted_placement_moves_the_goal() {
+    let position = |placement| {
+        let mut env =
+            Env::new(EnvConfig { task: Some(TaskId::PickPlaceKitchen), placement, ..headless_config() }).unwrap();
+        env.reset(0).unwrap();
+        let site = env.physics().id_of("site", MjtObjBase::mjOBJ_SITE, "target_zone").unwrap();
+        env.physics().data().site_xpos()[site]
+    };
+    let (nominal, shifted) = (position(Placement::Nominal), position(Placement::Shifted));
+    assert!((shifted[0] - nominal[0] - 0.3).abs() < 1e-9, "{nominal:?} -> {shifted:?}");
+    assert!(TaskId::parse("pick-place").unwrap_err().to_string().contains("pick-place-easy"));
+}
