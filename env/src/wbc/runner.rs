@@ -10,6 +10,7 @@ use crate::error::Result;
 use crate::objects::ObjectKind;
 use crate::physics::Physics;
 use crate::render::CameraImage;
+use crate::task::{object_in_region, object_released};
 
 use super::metrics::{EpisodeMetrics, MotionStats, Phase};
 use super::script::{Stage, WbcScript};
@@ -73,15 +74,13 @@ pub struct WbcEpisode {
 
 /// Why the object does not rest inside the container, released; `None` when it does.
 fn placement_failure(physics: &Physics, object: ObjectKind) -> Result<Option<String>> {
-    let joint = physics.id_of("free joint", MjtObjBase::mjOBJ_JOINT, object.name())?;
-    let site = physics.id_of("site", MjtObjBase::mjOBJ_SITE, "container_inside")?;
-    let pos = physics.free_body_pose(joint).pos;
-    let centre = physics.data().site_xpos()[site];
-    let size = physics.model().site_size()[site];
-    if !(0..3).all(|k| (pos[k] - centre[k]).abs() <= size[k]) {
-        return Ok(Some(format!("the object is at {:.3?}, outside the container at {:.3?}", pos, centre)));
+    if !object_in_region(physics, object, "container_inside")? {
+        let joint = physics.id_of("free joint", MjtObjBase::mjOBJ_JOINT, object.name())?;
+        let site = physics.id_of("site", MjtObjBase::mjOBJ_SITE, "container_inside")?;
+        let (pos, centre) = (physics.free_body_pose(joint).pos, physics.data().site_xpos()[site]);
+        return Ok(Some(format!("the object is at {pos:.3?}, outside the container at {centre:.3?}")));
     }
-    if physics.gripper_opening() < 0.5 {
+    if !object_released(physics, object)? {
         return Ok(Some("the object is in the container but still held".into()));
     }
     Ok(None)
