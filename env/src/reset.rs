@@ -6,13 +6,14 @@ use rand_chacha::ChaCha8Rng;
 use m4d_controllers::panda;
 use mujoco_rs::prelude::MjtObjBase;
 
-use crate::config::EnvConfig;
+use crate::config::{EnvConfig, ResetNoise};
 use crate::error::Result;
 use crate::layout::SceneLayout;
 use crate::objects::ObjectKind;
 use crate::physics::{Physics, Pose};
 
-fn jitter(rng: &mut ChaCha8Rng, range: f64) -> f64 {
+/// A uniform draw in [-range, range] (no draw for a zero range).
+pub(crate) fn jitter(rng: &mut ChaCha8Rng, range: f64) -> f64 {
     if range > 0.0 { rng.random_range(-range..=range) } else { 0.0 }
 }
 
@@ -22,23 +23,27 @@ pub fn yaw_quat(yaw: f64) -> [f64; 4] {
     [c, 0.0, 0.0, s]
 }
 
-/// Puts the robot and the objects at a random start drawn from `rng`, then recomputes poses.
-pub fn randomize(physics: &mut Physics, config: &EnvConfig, layout: &SceneLayout, rng: &mut ChaCha8Rng) -> Result<()> {
-    let noise = &config.reset_noise;
+/// Resets the simulation and puts the robot near `start` (x, y, yaw) in the ready pose, both
+/// jittered by `noise`, with the gripper open and the camera facing forward.
+pub(crate) fn place_robot(physics: &mut Physics, start: [f64; 3], noise: &ResetNoise, rng: &mut ChaCha8Rng) {
     physics.reset();
-    let [x, y, yaw] = layout.robot_start;
+    let [x, y, yaw] = start;
     physics.set_base_pose([
         x + jitter(rng, noise.base_xy),
         y + jitter(rng, noise.base_xy),
         yaw + jitter(rng, noise.base_yaw),
     ]);
-    let mut arm = panda::READY;
-    for (i, q) in arm.iter_mut().enumerate() {
-        *q = (*q + jitter(rng, noise.arm)).clamp(panda::Q_MIN[i], panda::Q_MAX[i]);
-    }
+    let arm: [f64; 7] =
+        std::array::from_fn(|i| (panda::READY[i] + jitter(rng, noise.arm)).clamp(panda::Q_MIN[i], panda::Q_MAX[i]));
     physics.set_arm_qpos(arm);
     physics.set_gripper_opening(1.0);
     physics.set_cam_angle(0.0);
+}
+
+/// Puts the robot and the objects at a random start drawn from `rng`, then recomputes poses.
+pub fn randomize(physics: &mut Physics, config: &EnvConfig, layout: &SceneLayout, rng: &mut ChaCha8Rng) -> Result<()> {
+    let noise = &config.reset_noise;
+    place_robot(physics, layout.robot_start, noise, rng);
     for object in ObjectKind::ALL {
         let joint = physics.id_of("free joint", MjtObjBase::mjOBJ_JOINT, object.name())?;
         let pose = if object == config.object {

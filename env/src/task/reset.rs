@@ -4,23 +4,18 @@
 use m4d_controllers::panda;
 use mujoco_rs::prelude::MjtObjBase;
 use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
-use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::config::EnvConfig;
 use crate::error::Result;
 use crate::objects::ObjectKind;
 use crate::physics::{Physics, Pose};
-use crate::reset::yaw_quat;
+use crate::reset::{jitter, place_robot, yaw_quat};
 
 use super::{Placement, TaskId};
 
 /// Physics steps to let the scene settle after placing everything (0.2 s).
 const SETTLE_STEPS: usize = 100;
-
-fn jitter(rng: &mut ChaCha8Rng, range: f64) -> f64 {
-    if range > 0.0 { rng.random_range(-range..=range) } else { 0.0 }
-}
 
 /// Nominal placements of one task.
 struct Layout {
@@ -93,18 +88,7 @@ pub fn reset(
 ) -> Result<()> {
     let noise = &config.reset_noise;
     let layout = layout(task);
-    physics.reset();
-    let [x, y, yaw] = layout.robot;
-    physics.set_base_pose([
-        x + jitter(rng, noise.base_xy),
-        y + jitter(rng, noise.base_xy),
-        yaw + jitter(rng, noise.base_yaw),
-    ]);
-    let arm: [f64; 7] =
-        std::array::from_fn(|i| (panda::READY[i] + jitter(rng, noise.arm)).clamp(panda::Q_MIN[i], panda::Q_MAX[i]));
-    physics.set_arm_qpos(arm);
-    physics.set_gripper_opening(1.0);
-    physics.set_cam_angle(0.0);
+    place_robot(physics, layout.robot, noise, rng);
     if let Some((body, nominal, shift)) = layout.goal {
         let id = physics.id_of("body", MjtObjBase::mjOBJ_BODY, body)?;
         let [sx, sy] = if placement == Placement::Shifted { shift } else { [0.0, 0.0] };
