@@ -174,11 +174,8 @@ mod tests {
 
     #[test]
     fn base_limits_hold_in_the_base_frame() {
-        let mut q = JointVector::zeros();
+        let mut q = crate::kinematics::ready_configuration();
         q[2] = std::f64::consts::FRAC_PI_2;
-        for i in 0..7 {
-            q[ARM_START + i] = panda::READY[i];
-        }
         let constraints = build(&ConstraintConfig::default(), &q, &[]);
         // facing +y, a world velocity of 0.5 m/s along +y is forward at the limit; 0.6 is not
         let mut qdot = JointVector::zeros();

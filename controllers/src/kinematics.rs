@@ -49,6 +49,13 @@ pub trait Kinematics {
     }
 }
 
+/// The base at the world origin facing +x and the arm in the Panda's ready pose.
+pub fn ready_configuration() -> JointVector {
+    let mut q = JointVector::zeros();
+    q.fixed_rows_mut::<7>(ARM_START).copy_from_slice(&panda::READY);
+    q
+}
+
 /// Analytic DARKO model: holonomic base, Panda on its mount, hand and TCP.
 #[derive(Debug, Clone)]
 pub struct DarkoKinematics {
@@ -199,11 +206,7 @@ mod tests {
     #[test]
     fn the_ready_pose_points_the_hand_down_in_front_of_the_base() {
         let model = DarkoKinematics::default();
-        let mut q = JointVector::zeros();
-        for i in 0..7 {
-            q[ARM_START + i] = panda::READY[i];
-        }
-        let ee = model.forward(&q);
+        let ee = model.forward(&ready_configuration());
         let z = ee.rotation * Vector3::z();
         assert!(z.z < -0.99, "tool z axis {z}");
         assert!(ee.translation.x > 0.4 && ee.translation.z > 0.8, "{}", ee.translation.vector);

@@ -77,15 +77,8 @@ pub fn icn_gradient_analytic(state: &KinematicState, hessian: &[Jacobian; DOF]) 
 mod tests {
     use super::*;
     use crate::kinematics::DarkoKinematics;
-    use crate::panda;
 
-    fn ready() -> JointVector {
-        let mut q = JointVector::zeros();
-        for i in 0..7 {
-            q[ARM_START + i] = panda::READY[i];
-        }
-        q
-    }
+    use crate::kinematics::ready_configuration as ready;
 
     #[test]
     fn the_analytic_icn_gradient_matches_finite_differences() {

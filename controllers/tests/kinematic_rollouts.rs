@@ -2,20 +2,14 @@
 //! limits, and the ICN preference keeps the arm better conditioned near a singularity.
 
 use m4d_controllers::controller::{ControllerConfig, Preset, WholeBodyController};
-use m4d_controllers::kinematics::{ARM_START, JointVector, Kinematics, Twist};
+use m4d_controllers::kinematics::{ARM_START, Kinematics, Twist};
 use m4d_controllers::manipulability::icn;
 use m4d_controllers::panda;
 use nalgebra::{Isometry3, Translation3, Vector3};
 
 const DT: f64 = 0.01;
 
-fn ready() -> JointVector {
-    let mut q = JointVector::zeros();
-    for i in 0..7 {
-        q[ARM_START + i] = panda::READY[i];
-    }
-    q
-}
+use m4d_controllers::kinematics::ready_configuration as ready;
 
 #[test]
 fn joint_dampers_stop_the_arm_before_its_limits() {

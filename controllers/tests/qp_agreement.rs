@@ -141,10 +141,7 @@ fn every_command_of_every_preset_satisfies_the_constraints() {
 fn an_infeasible_problem_yields_the_safe_command_and_a_status() {
     use m4d_controllers::constraints::CollisionPoint;
     let mut controller = WholeBodyController::from_preset(Preset::RemQp);
-    let mut q = JointVector::zeros();
-    for i in 0..7 {
-        q[ARM_START + i] = panda::READY[i];
-    }
+    let q = m4d_controllers::kinematics::ready_configuration();
     // a point already in contact that no motion can move: the damper demands an impossible retreat
     let stuck = CollisionPoint { normal: Vector3::x(), distance: 0.0, jacobian: nalgebra::SMatrix::zeros() };
     let goal = goal_ahead(controller.kinematics(), &q, Vector3::new(0.3, 0.0, 0.0));

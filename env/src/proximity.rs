@@ -43,10 +43,7 @@ impl ProximityWatch {
     /// the whole-body coordinates.
     pub fn points(&self, physics: &mut Physics, influence: f64) -> Vec<CollisionPoint> {
         let base_body = physics.robot().base_body;
-        let dofs: Vec<usize> = {
-            let robot = physics.robot();
-            robot.base.iter().chain(&robot.arm).map(|j| j.dof).collect()
-        };
+        let dofs = physics.robot().whole_body_dofs();
         let nv = physics.model().ffi().nv as usize;
         let mut points = Vec::new();
         for &robot_geom in &self.robot {

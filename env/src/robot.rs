@@ -121,6 +121,11 @@ impl RobotIndex {
         })
     }
 
+    /// The `qvel` address of each whole-body coordinate `[x, y, yaw, q1..q7]`.
+    pub fn whole_body_dofs(&self) -> [usize; 10] {
+        std::array::from_fn(|k| if k < 3 { self.base[k].dof } else { self.arm[k - 3].dof })
+    }
+
     /// The id of a camera, or an error listing the model's cameras.
     pub fn camera(&self, name: &str) -> Result<usize> {
         self.cameras.iter().find(|(n, _)| n == name).map(|(_, id)| *id).ok_or_else(|| EnvError::UnknownName {

@@ -13,7 +13,7 @@ fn analytic_pose_and_jacobian_match_mujoco() {
     let model = DarkoKinematics::default();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
     let robot = physics.robot().clone();
-    let dofs: Vec<usize> = robot.base.iter().chain(&robot.arm).map(|j| j.dof).collect();
+    let dofs = robot.whole_body_dofs();
     let (mut worst_pose, mut worst_jacobian) = (0.0_f64, 0.0_f64);
     for _ in 0..1000 {
         let mut q = JointVector::zeros();
