@@ -1,8 +1,11 @@
 //! `m4d`: the command line of m4diffuser.
 
+mod agents;
 mod commands;
 mod output;
 mod plots;
+mod report;
+mod sweep;
 
 use clap::{Parser, Subcommand};
 
@@ -26,6 +29,13 @@ enum Command {
     Bench(commands::bench::Args),
     /// The four-phase whole-body control benchmark (Tables I and II).
     WbcBench(commands::wbc_bench::Args),
+    /// Record demonstrations of a task (one file per episode, resumable).
+    Collect(commands::collect::Args),
+    /// Inspect recorded datasets.
+    #[command(subcommand)]
+    Dataset(commands::dataset::Command),
+    /// Success and collision sweeps over tasks x agents x seeds (Table III).
+    Eval(commands::eval::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -40,6 +50,9 @@ fn main() -> std::process::ExitCode {
         Command::Rollout(args) => commands::rollout::run(args),
         Command::Bench(args) => commands::bench::run(args),
         Command::WbcBench(args) => commands::wbc_bench::run(args),
+        Command::Collect(args) => commands::collect::run(args),
+        Command::Dataset(command) => commands::dataset::run(command),
+        Command::Eval(args) => commands::eval::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -1,6 +1,6 @@
 //! Writing results: atomic files, PNG images and contact sheets.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use anyhow::{Context, Result};
 use image::{RgbImage, imageops};
@@ -14,10 +14,7 @@ pub fn ensure_dir(dir: &Path) -> Result<()> {
 /// Writes `bytes` to `path` through a temporary file and a rename, so that a reader never sees
 /// a half-written file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let file_name = path.file_name().with_context(|| format!("{} has no file name", path.display()))?;
-    let temp: PathBuf = path.with_file_name(format!(".{}.tmp{}", file_name.to_string_lossy(), std::process::id()));
-    std::fs::write(&temp, bytes).with_context(|| format!("cannot write {}", temp.display()))?;
-    std::fs::rename(&temp, path).with_context(|| format!("cannot move {} to {}", temp.display(), path.display()))
+    Ok(m4d_env::atomic::write_atomic(path, bytes)?)
 }
 
 /// Writes a value as pretty JSON, atomically.
@@ -64,4 +61,33 @@ pub fn contact_sheet(frames: &[Vec<RgbImage>], max_rows: usize) -> Option<RgbIma
         }
     }
     Some(sheet)
+}
+
+/// The cameras of one moment side by side.
+pub fn side_by_side(images: &[CameraImage]) -> Result<RgbImage> {
+    let width: u32 = images.iter().map(|i| i.width as u32).sum();
+    let height = images.iter().map(|i| i.height as u32).max().unwrap_or(0);
+    let mut canvas = RgbImage::new(width.max(1), height.max(1));
+    let mut x = 0;
+    for image in images {
+        imageops::replace(&mut canvas, &to_rgb_image(image)?, x, 0);
+        x += image.width as i64;
+    }
+    Ok(canvas)
+}
+
+/// Writes the frames (each the cameras of one moment, side by side) as an animated GIF at
+/// two frames a second, atomically.
+pub fn write_gif(path: &Path, frames: &[Vec<CameraImage>]) -> Result<()> {
+    use image::codecs::gif::{GifEncoder, Repeat};
+    let mut bytes = Vec::new();
+    {
+        let mut encoder = GifEncoder::new_with_speed(&mut bytes, 10);
+        encoder.set_repeat(Repeat::Infinite)?;
+        for frame in frames {
+            let rgba = image::DynamicImage::ImageRgb8(side_by_side(frame)?).into_rgba8();
+            encoder.encode_frame(image::Frame::from_parts(rgba, 0, 0, image::Delay::from_numer_denom_ms(500, 1)))?;
+        }
+    }
+    write_atomic(path, &bytes)
 }

@@ -13,6 +13,8 @@ use crate::physics::Physics;
 pub trait Agent {
     /// The agent's name, as `--agent` spells it.
     fn name(&self) -> &str;
+    /// The action mode the agent sends: the env it runs in must be configured for it.
+    fn action_mode(&self) -> ActionMode;
     /// Called at the start of each episode with the episode's seed.
     fn reset(&mut self, _seed: u64) {}
     /// The action for the current observation.
@@ -36,6 +38,10 @@ impl ZeroAgent {
 impl Agent for ZeroAgent {
     fn name(&self) -> &str {
         "zero"
+    }
+
+    fn action_mode(&self) -> ActionMode {
+        self.mode
     }
 
     fn act(&mut self, _obs: &Observation, physics: &Physics) -> Result<Action> {
@@ -77,6 +83,10 @@ impl RandomAgent {
 impl Agent for RandomAgent {
     fn name(&self) -> &str {
         "random"
+    }
+
+    fn action_mode(&self) -> ActionMode {
+        self.mode
     }
 
     fn reset(&mut self, seed: u64) {

@@ -85,7 +85,8 @@ pub struct EnvConfig {
     pub profile: VisualProfile,
     /// OpenGL backend; default: `MUJOCO_GL`, else EGL.
     pub gl_backend: Option<GlBackend>,
-    /// Steps after which an episode is truncated. Default 600 (60 s at 10 Hz).
+    /// Steps after which an episode is truncated (a task may cut it shorter). Default 900 (90 s
+    /// at 10 Hz: the longest task time limit).
     pub max_episode_steps: usize,
     /// Reset randomisation.
     pub reset_noise: ResetNoise,
@@ -115,7 +116,7 @@ impl Default for EnvConfig {
             lidar_beams: 91,
             profile: VisualProfile::Fast,
             gl_backend: None,
-            max_episode_steps: 600,
+            max_episode_steps: 900,
             reset_noise: ResetNoise::default(),
         }
     }

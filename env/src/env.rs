@@ -38,6 +38,7 @@ pub struct Env {
     controller: WholeBodyController,
     proximity: Option<ProximityWatch>,
     episode: Option<Episode>,
+    joint_command: JointVelocityAction,
 }
 
 /// Gain of the camera pan servo that turns an `ee_goal` pan angle into a rate (1/s).
@@ -108,6 +109,7 @@ impl Env {
             ticks_per_step,
             renderer,
             episode: None,
+            joint_command: JointVelocityAction::default(),
         })
     }
 
@@ -176,9 +178,14 @@ impl Env {
         let mut collision_pairs = Vec::new();
         let mut truncation = None;
         let mut controller_info: Option<ControllerInfo> = None;
+        let mut command_sum = JointVelocityAction::default();
+        let mut ticks = 0;
         for _ in 0..self.ticks_per_step {
-            match &action {
-                Action::JointVelocity(command) => self.apply_joint_velocity(command),
+            let command = match &action {
+                Action::JointVelocity(command) => {
+                    self.apply_joint_velocity(command);
+                    *command
+                }
                 Action::EeGoal(goal) => {
                     let q = self.physics.whole_body_q();
                     let near = self.nearby_obstacles();
@@ -187,6 +194,7 @@ impl Env {
                         .clamp(-darko::CAM_PAN_VEL_MAX, darko::CAM_PAN_VEL_MAX);
                     self.apply_whole_body(&out.qdot, goal.gripper, pan_rate);
                     record_tick(controller_info.get_or_insert_with(ControllerInfo::default), &out);
+                    self.as_joint_command(&out.qdot, goal.gripper, pan_rate)
                 }
                 Action::EeTwist(command) => {
                     let q = self.physics.whole_body_q();
@@ -194,8 +202,11 @@ impl Env {
                     let out = self.controller.tick_twist(&q, &m4d_controllers::Twist::from(command.twist), &near);
                     self.apply_whole_body(&out.qdot, command.gripper, command.cam_pan);
                     record_tick(controller_info.get_or_insert_with(ControllerInfo::default), &out);
+                    self.as_joint_command(&out.qdot, command.gripper, command.cam_pan)
                 }
-            }
+            };
+            add_command(&mut command_sum, &command);
+            ticks += 1;
             self.physics.step(self.physics_steps_per_tick);
             if let Some(reason) = self.physics.divergence() {
                 truncation = Some(reason);
@@ -208,6 +219,7 @@ impl Env {
             }
         }
         self.physics.forward();
+        self.joint_command = scale_command(&command_sum, 1.0 / ticks.max(1) as f64);
 
         let episode = self.episode.as_mut().expect("checked above");
         episode.step += 1;
@@ -280,6 +292,23 @@ impl Env {
         }
     }
 
+    /// The joint-level command of the last step, averaged over its control ticks: the
+    /// `joint_velocity` form of whatever action was sent (base twist in the base frame).
+    pub fn last_joint_command(&self) -> JointVelocityAction {
+        self.joint_command
+    }
+
+    /// A whole-body command as a joint-level action at the current heading.
+    fn as_joint_command(&self, qdot: &JointVector, gripper: f64, cam_pan_rate: f64) -> JointVelocityAction {
+        let (s, c) = self.physics.base_pose()[2].sin_cos();
+        JointVelocityAction {
+            base: [c * qdot[0] + s * qdot[1], -s * qdot[0] + c * qdot[1], qdot[2]],
+            arm: std::array::from_fn(|i| qdot[3 + i]),
+            gripper,
+            cam_pan: cam_pan_rate,
+        }
+    }
+
     /// The whole-body controller that executes `ee_goal` and `ee_twist` actions.
     pub fn controller(&self) -> &WholeBodyController {
         &self.controller
@@ -337,4 +366,26 @@ fn record_tick(info: &mut ControllerInfo, out: &ControlOutput) {
     let us = out.solve_seconds * 1e6;
     info.solve_us_mean += us;
     info.solve_us_max = info.solve_us_max.max(us);
+}
+
+/// Adds `command` to a running sum of commands.
+fn add_command(sum: &mut JointVelocityAction, command: &JointVelocityAction) {
+    for (a, b) in sum.base.iter_mut().zip(command.base) {
+        *a += b;
+    }
+    for (a, b) in sum.arm.iter_mut().zip(command.arm) {
+        *a += b;
+    }
+    sum.gripper += command.gripper;
+    sum.cam_pan += command.cam_pan;
+}
+
+/// A command scaled by `factor`.
+fn scale_command(command: &JointVelocityAction, factor: f64) -> JointVelocityAction {
+    JointVelocityAction {
+        base: command.base.map(|v| v * factor),
+        arm: command.arm.map(|v| v * factor),
+        gripper: command.gripper * factor,
+        cam_pan: command.cam_pan * factor,
+    }
 }

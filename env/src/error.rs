@@ -46,9 +46,12 @@ pub enum EnvError {
     /// `step` was called before `reset`, or after the episode ended.
     #[error("{0}")]
     InvalidState(String),
-    /// An I/O error while writing output.
+    /// An I/O error while reading or writing files.
     #[error("{path}: {reason}")]
     Io { path: PathBuf, reason: String },
+    /// A recorded file is truncated, corrupt or not of the expected layout.
+    #[error("{path}: {reason}")]
+    BadFile { path: PathBuf, reason: String },
 }
 
 /// Shorthand for results of this crate.

@@ -63,6 +63,7 @@ fn creating_and_dropping_rendering_envs() {
     let growth = resident_bytes() as f64 - baseline as f64;
     eprintln!("40 rendering env lifetimes: resident memory {:+.2} MiB", growth / MIB);
     // Each lifetime allocates a 16 MiB MuJoCo arena and a GL context with 640x640 buffers
-    // (over 3 MiB): a leak of either would add over 120 MiB here.
-    assert!(growth < 16.0 * MIB, "40 env lifetimes grew resident memory by {:.1} MiB", growth / MIB);
+    // (over 3 MiB): a leak of either would add over 120 MiB here. glibc may keep one or two
+    // freed arenas mapped (16 MiB each) even after the trim, which is not a leak.
+    assert!(growth < 40.0 * MIB, "40 env lifetimes grew resident memory by {:.1} MiB", growth / MIB);
 }

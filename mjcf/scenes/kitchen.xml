@@ -33,16 +33,16 @@
       <geom name="burner_3" type="cylinder" size="0.06 0.002" pos="0.15 0.12 0.021" material="burner" contype="0" conaffinity="0"/>
     </body>
     <body name="pot" mocap="true" pos="0.45 2.85 0.92">
-      <geom name="pot_floor" type="cylinder" size="0.12 0.005" pos="0 0 0.005" material="metal"/>
-      <geom name="pot_wall_0" type="box" size="0.005 0.05 0.04" pos="0.115 0 0.045" material="metal"/>
-      <geom name="pot_wall_1" type="box" size="0.005 0.05 0.04" pos="0.0813 0.0813 0.045" euler="0 0 0.7854" material="metal"/>
-      <geom name="pot_wall_2" type="box" size="0.005 0.05 0.04" pos="0 0.115 0.045" euler="0 0 1.5708" material="metal"/>
-      <geom name="pot_wall_3" type="box" size="0.005 0.05 0.04" pos="-0.0813 0.0813 0.045" euler="0 0 2.3562" material="metal"/>
-      <geom name="pot_wall_4" type="box" size="0.005 0.05 0.04" pos="-0.115 0 0.045" material="metal"/>
-      <geom name="pot_wall_5" type="box" size="0.005 0.05 0.04" pos="-0.0813 -0.0813 0.045" euler="0 0 0.7854" material="metal"/>
-      <geom name="pot_wall_6" type="box" size="0.005 0.05 0.04" pos="0 -0.115 0.045" euler="0 0 1.5708" material="metal"/>
-      <geom name="pot_wall_7" type="box" size="0.005 0.05 0.04" pos="0.0813 -0.0813 0.045" euler="0 0 2.3562" material="metal"/>
-      <site name="pot_inside" type="cylinder" size="0.105 0.045" pos="0 0 0.05" rgba="0 0 0 0" group="4"/>
+      <geom name="pot_floor" type="cylinder" size="0.16 0.005" pos="0 0 0.005" material="metal"/>
+      <geom name="pot_wall_0" type="box" size="0.005 0.067 0.04" pos="0.1550 0.0000 0.045" material="metal"/>
+      <geom name="pot_wall_1" type="box" size="0.005 0.067 0.04" pos="0.1096 0.1096 0.045" euler="0 0 0.7854" material="metal"/>
+      <geom name="pot_wall_2" type="box" size="0.005 0.067 0.04" pos="0.0000 0.1550 0.045" euler="0 0 1.5708" material="metal"/>
+      <geom name="pot_wall_3" type="box" size="0.005 0.067 0.04" pos="-0.1096 0.1096 0.045" euler="0 0 2.3562" material="metal"/>
+      <geom name="pot_wall_4" type="box" size="0.005 0.067 0.04" pos="-0.1550 0.0000 0.045" material="metal"/>
+      <geom name="pot_wall_5" type="box" size="0.005 0.067 0.04" pos="-0.1096 -0.1096 0.045" euler="0 0 3.9270" material="metal"/>
+      <geom name="pot_wall_6" type="box" size="0.005 0.067 0.04" pos="-0.0000 -0.1550 0.045" euler="0 0 4.7124" material="metal"/>
+      <geom name="pot_wall_7" type="box" size="0.005 0.067 0.04" pos="0.1096 -0.1096 0.045" euler="0 0 5.4978" material="metal"/>
+      <site name="pot_inside" type="cylinder" size="0.15 0.045" pos="0 0 0.05" rgba="0 0 0 0" group="4"/>
     </body>
     <!-- microwave on the counter; its door hinges on the left front edge and opens towards -x -->
     <body name="microwave" pos="2.2 2.98 0.9">

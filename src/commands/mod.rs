@@ -1,6 +1,9 @@
 //! One module per subcommand.
 
 pub mod bench;
+pub mod collect;
+pub mod dataset;
+pub mod eval;
 pub mod info;
 pub mod render;
 pub mod rollout;

@@ -103,6 +103,27 @@ impl TaskId {
         }
     }
 
+    /// The five tasks of the paper's Table III, in its row order.
+    pub const TABLE_III: [TaskId; 5] = [
+        TaskId::ReachEasy,
+        TaskId::ReachKitchen,
+        TaskId::PickPlaceEasy,
+        TaskId::PickPlaceKitchen,
+        TaskId::OpenDoorKitchen,
+    ];
+
+    /// The task's row label in Table III.
+    pub fn label(self) -> &'static str {
+        match self {
+            TaskId::WbcTwoTable => "WBC benchmark (two tables)",
+            TaskId::ReachEasy => "Reaching (easy)",
+            TaskId::ReachKitchen => "Reaching (kitchen)",
+            TaskId::PickPlaceEasy => "Pick-and-Place (easy)",
+            TaskId::PickPlaceKitchen => "Pick-and-Place (kitchen)",
+            TaskId::OpenDoorKitchen => "Open Door (kitchen)",
+        }
+    }
+
     /// Parses a task name, listing the valid ones on error.
     pub fn parse(name: &str) -> Result<Self> {
         parse_named("task", name, &Self::ALL, Self::name)

@@ -1,0 +1,220 @@
+//! One recorded episode as a safetensors file: per-step camera images, proprioception, the
+//! action in both `ee_goal` and `joint_velocity` form and the phase, with the episode's
+//! description (task, seed, success, ...) in the header's metadata.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use safetensors::tensor::{Dtype, SafeTensors, TensorView};
+
+use crate::action::ActionMode;
+use crate::error::{EnvError, Result};
+use crate::observation::Observation;
+
+/// Layout version written into every file.
+pub const FORMAT: &str = "m4d-episode/1";
+/// Names of the proprioception values, in order (`Observation::proprio`).
+pub const PROPRIO_FIELDS: [&str; 19] = [
+    "ee_x",
+    "ee_y",
+    "ee_z",
+    "ee_qw",
+    "ee_qx",
+    "ee_qy",
+    "ee_qz",
+    "cam_angle",
+    "base_x",
+    "base_y",
+    "base_yaw",
+    "q1",
+    "q2",
+    "q3",
+    "q4",
+    "q5",
+    "q6",
+    "q7",
+    "gripper",
+];
+
+/// What an episode file says about its episode.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EpisodeMeta {
+    /// Layout version ([`FORMAT`]).
+    pub format: String,
+    /// Task name.
+    pub task: String,
+    /// Object name.
+    pub object: String,
+    /// Placement name.
+    pub placement: String,
+    /// The agent that acted.
+    pub agent: String,
+    /// Episode seed.
+    pub seed: u64,
+    /// The task's success predicate held at the end.
+    pub success: bool,
+    /// A collision happened.
+    pub collided: bool,
+    /// Number of steps recorded.
+    pub steps: usize,
+    /// Env step period (s).
+    pub env_dt: f64,
+    /// Camera names, in the order of the `rgb.<camera>` tensors.
+    pub cameras: Vec<String>,
+    /// Image width and height (px).
+    pub image_size: [usize; 2],
+    /// The phase names that the `phase` tensor indexes.
+    pub phases: Vec<String>,
+}
+
+/// A recorded episode in memory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpisodeData {
+    /// The description.
+    pub meta: EpisodeMeta,
+    /// Per camera, `steps * height * width * 3` bytes.
+    pub rgb: Vec<Vec<u8>>,
+    /// `steps * 19` proprioception values.
+    pub proprio: Vec<f32>,
+    /// `steps * 9` actions in `ee_goal` form.
+    pub ee_goal: Vec<f32>,
+    /// `steps * 12` actions in `joint_velocity` form.
+    pub joint_velocity: Vec<f32>,
+    /// `steps` phase indices into `meta.phases`.
+    pub phase: Vec<u8>,
+}
+
+impl EpisodeData {
+    /// An empty episode of `meta` (its `steps` is counted as steps are pushed).
+    pub fn new(meta: EpisodeMeta) -> Self {
+        let cameras = meta.cameras.len();
+        Self {
+            meta: EpisodeMeta { steps: 0, ..meta },
+            rgb: vec![Vec::new(); cameras],
+            proprio: Vec::new(),
+            ee_goal: Vec::new(),
+            joint_velocity: Vec::new(),
+            phase: Vec::new(),
+        }
+    }
+
+    /// Appends one step: the observation the action was chosen from, the action in both forms
+    /// and the phase.
+    pub fn push(&mut self, obs: &Observation, ee_goal: &[f64], joint_velocity: &[f64], phase: &str) -> Result<()> {
+        let [width, height] = self.meta.image_size;
+        for (k, camera) in self.meta.cameras.iter().enumerate() {
+            let image = obs.image(camera).ok_or_else(|| {
+                EnvError::InvalidState(format!("the observation has no image of camera '{camera}' to record"))
+            })?;
+            if image.width != width || image.height != height {
+                return Err(EnvError::InvalidState(format!(
+                    "camera '{camera}' image is {}x{}, the recording expects {width}x{height}",
+                    image.width, image.height
+                )));
+            }
+            self.rgb[k].extend_from_slice(&image.rgb);
+        }
+        let lengths = [(ee_goal.len(), ActionMode::EeGoal), (joint_velocity.len(), ActionMode::JointVelocity)];
+        if let Some((got, mode)) = lengths.into_iter().find(|(n, mode)| *n != mode.flat_len()) {
+            return Err(EnvError::InvalidState(format!(
+                "a '{}' action has {got} values, expected {}",
+                mode.name(),
+                mode.flat_len()
+            )));
+        }
+        self.proprio.extend(obs.proprio().iter().map(|&v| v as f32));
+        self.ee_goal.extend(ee_goal.iter().map(|&v| v as f32));
+        self.joint_velocity.extend(joint_velocity.iter().map(|&v| v as f32));
+        let index = match self.meta.phases.iter().position(|p| p == phase) {
+            Some(i) => i,
+            None => {
+                self.meta.phases.push(phase.to_owned());
+                self.meta.phases.len() - 1
+            }
+        };
+        self.phase.push(u8::try_from(index).map_err(|_| EnvError::InvalidState("more than 256 phases".into()))?);
+        self.meta.steps += 1;
+        Ok(())
+    }
+
+    /// The file's bytes.
+    pub fn to_bytes(&self) -> Result<Vec<u8>> {
+        let t = self.meta.steps;
+        let [width, height] = self.meta.image_size;
+        let f32_bytes = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+        let (proprio, ee_goal, joint_velocity) =
+            (f32_bytes(&self.proprio), f32_bytes(&self.ee_goal), f32_bytes(&self.joint_velocity));
+        let mut tensors: Vec<(String, TensorView)> = Vec::new();
+        fn view(dtype: Dtype, shape: Vec<usize>, data: &[u8]) -> Result<TensorView<'_>> {
+            TensorView::new(dtype, shape, data).map_err(|e| EnvError::InvalidState(format!("episode tensor: {e}")))
+        }
+        for (camera, rgb) in self.meta.cameras.iter().zip(&self.rgb) {
+            tensors.push((format!("rgb.{camera}"), view(Dtype::U8, vec![t, height, width, 3], rgb)?));
+        }
+        tensors.push(("proprio".into(), view(Dtype::F32, vec![t, PROPRIO_FIELDS.len()], &proprio)?));
+        tensors.push(("action.ee_goal".into(), view(Dtype::F32, vec![t, ActionMode::EeGoal.flat_len()], &ee_goal)?));
+        let jv = ActionMode::JointVelocity.flat_len();
+        tensors.push(("action.joint_velocity".into(), view(Dtype::F32, vec![t, jv], &joint_velocity)?));
+        tensors.push(("phase".into(), view(Dtype::U8, vec![t], &self.phase)?));
+        let meta = serde_json::to_string(&self.meta).map_err(|e| EnvError::InvalidState(e.to_string()))?;
+        let metadata = HashMap::from([("episode".to_owned(), meta)]);
+        safetensors::serialize(tensors, Some(metadata))
+            .map_err(|e| EnvError::InvalidState(format!("episode file: {e}")))
+    }
+
+    /// Reads and validates an episode file: every tensor present with the shape and type the
+    /// metadata implies.
+    pub fn read(path: &Path) -> Result<Self> {
+        let bytes = std::fs::read(path).map_err(|e| EnvError::Io { path: path.to_owned(), reason: e.to_string() })?;
+        Self::from_bytes(&bytes).map_err(|reason| EnvError::BadFile { path: path.to_owned(), reason })
+    }
+
+    /// Parses and validates the bytes of an episode file.
+    pub fn from_bytes(bytes: &[u8]) -> std::result::Result<Self, String> {
+        let (_, header) =
+            SafeTensors::read_metadata(bytes).map_err(|e| format!("not a complete safetensors file ({e})"))?;
+        let text =
+            header.metadata().as_ref().and_then(|m| m.get("episode")).ok_or("the header has no 'episode' metadata")?;
+        let meta: EpisodeMeta = serde_json::from_str(text).map_err(|e| format!("metadata 'episode': {e}"))?;
+        if meta.format != FORMAT {
+            return Err(format!("format '{}', expected '{FORMAT}'", meta.format));
+        }
+        let tensors = SafeTensors::deserialize(bytes).map_err(|e| format!("not a complete safetensors file ({e})"))?;
+        let t = meta.steps;
+        let [width, height] = meta.image_size;
+        let get = |name: &str, dtype: Dtype, shape: Vec<usize>| -> std::result::Result<Vec<u8>, String> {
+            let tensor = tensors.tensor(name).map_err(|_| format!("tensor '{name}' is missing"))?;
+            if tensor.dtype() != dtype || tensor.shape() != shape.as_slice() {
+                return Err(format!(
+                    "tensor '{name}' is {:?} {:?}, expected {dtype:?} {shape:?}",
+                    tensor.dtype(),
+                    tensor.shape()
+                ));
+            }
+            Ok(tensor.data().to_vec())
+        };
+        let floats = |data: Vec<u8>| -> Vec<f32> {
+            data.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
+        };
+        let rgb = meta
+            .cameras
+            .iter()
+            .map(|camera| get(&format!("rgb.{camera}"), Dtype::U8, vec![t, height, width, 3]))
+            .collect::<std::result::Result<Vec<_>, _>>()?;
+        let proprio = floats(get("proprio", Dtype::F32, vec![t, PROPRIO_FIELDS.len()])?);
+        let ee_goal = floats(get("action.ee_goal", Dtype::F32, vec![t, ActionMode::EeGoal.flat_len()])?);
+        let joint_velocity =
+            floats(get("action.joint_velocity", Dtype::F32, vec![t, ActionMode::JointVelocity.flat_len()])?);
+        let phase = get("phase", Dtype::U8, vec![t])?;
+        if let Some(bad) = phase.iter().find(|&&p| p as usize >= meta.phases.len()) {
+            return Err(format!("phase index {bad} beyond the {} phase names", meta.phases.len()));
+        }
+        if let Some(i) =
+            [&proprio, &ee_goal, &joint_velocity].iter().find_map(|v| v.iter().position(|x| !x.is_finite()))
+        {
+            return Err(format!("a non-finite value at element {i}"));
+        }
+        Ok(Self { meta, rgb, proprio, ee_goal, joint_velocity, phase })
+    }
+}

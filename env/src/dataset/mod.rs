@@ -1,0 +1,294 @@
+//! Demonstration datasets: a folder of episode files (one per episode, written atomically)
+//! and an `index.json` that lists them with their checksums. A collection run that is killed
+//! keeps every finished episode; `--resume` carries on without redoing or duplicating any.
+
+mod episode_file;
+
+pub use episode_file::{EpisodeData, EpisodeMeta, FORMAT as EPISODE_FORMAT, PROPRIO_FIELDS};
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use crate::atomic::write_atomic;
+use crate::error::{EnvError, Result};
+
+/// Layout version of the index.
+pub const INDEX_FORMAT: &str = "m4d-dataset/1";
+/// The index file's name.
+pub const INDEX_FILE: &str = "index.json";
+
+/// What every episode of a dataset shares.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DatasetSpec {
+    /// Task name.
+    pub task: String,
+    /// Object name.
+    pub object: String,
+    /// Placement name.
+    pub placement: String,
+    /// The agent that acted.
+    pub agent: String,
+    /// The controller preset that executed `ee_goal` actions.
+    pub controller: String,
+    /// Camera names.
+    pub cameras: Vec<String>,
+    /// Image width and height (px).
+    pub image_size: [usize; 2],
+    /// Env step period (s).
+    pub env_dt: f64,
+}
+
+/// One episode in the index.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IndexEntry {
+    /// File name inside the dataset folder.
+    pub file: String,
+    /// Episode seed.
+    pub seed: u64,
+    /// Steps recorded.
+    pub steps: usize,
+    /// The task succeeded.
+    pub success: bool,
+    /// A collision happened.
+    pub collided: bool,
+    /// CRC-32 of the file's bytes.
+    pub crc32: u32,
+}
+
+/// The dataset index (`index.json`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DatasetIndex {
+    /// Layout version ([`INDEX_FORMAT`]).
+    pub format: String,
+    /// What the episodes share.
+    pub spec: DatasetSpec,
+    /// The episodes, by seed.
+    pub episodes: Vec<IndexEntry>,
+}
+
+/// The file name of episode `seed`.
+pub fn episode_file_name(seed: u64) -> String {
+    format!("episode_{seed:06}.safetensors")
+}
+
+fn bad(path: &Path, reason: impl Into<String>) -> EnvError {
+    EnvError::BadFile { path: path.to_owned(), reason: reason.into() }
+}
+
+fn read_index(dir: &Path) -> Result<DatasetIndex> {
+    let path = dir.join(INDEX_FILE);
+    let text =
+        std::fs::read_to_string(&path).map_err(|e| EnvError::Io { path: path.clone(), reason: e.to_string() })?;
+    let index: DatasetIndex = serde_json::from_str(&text).map_err(|e| bad(&path, e.to_string()))?;
+    if index.format != INDEX_FORMAT {
+        return Err(bad(&path, format!("format '{}', expected '{INDEX_FORMAT}'", index.format)));
+    }
+    Ok(index)
+}
+
+/// A dataset being written.
+#[derive(Debug)]
+pub struct DatasetWriter {
+    dir: PathBuf,
+    index: DatasetIndex,
+}
+
+impl DatasetWriter {
+    /// Starts a dataset in `dir`, which must be empty or absent, or with `resume` carries on
+    /// the dataset there (same spec): episode files that a killed run finished but did not
+    /// index are validated and indexed, index entries whose file is gone are dropped, and
+    /// leftover temporary files are removed.
+    pub fn open(dir: &Path, spec: DatasetSpec, resume: bool) -> Result<Self> {
+        let io = |e: std::io::Error| EnvError::Io { path: dir.to_owned(), reason: e.to_string() };
+        std::fs::create_dir_all(dir).map_err(io)?;
+        let names: Vec<String> = std::fs::read_dir(dir)
+            .map_err(io)?
+            .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+            .collect();
+        let has_index = names.iter().any(|n| n == INDEX_FILE);
+        if !resume {
+            if !names.is_empty() {
+                return Err(EnvError::InvalidState(format!(
+                    "{} is not empty ({} entries); pass --resume to carry on the dataset there, or choose another folder",
+                    dir.display(),
+                    names.len()
+                )));
+            }
+            let index = DatasetIndex { format: INDEX_FORMAT.into(), spec, episodes: Vec::new() };
+            let writer = Self { dir: dir.to_owned(), index };
+            writer.write_index()?;
+            return Ok(writer);
+        }
+        if !has_index {
+            if names.iter().any(|n| !n.starts_with('.')) {
+                return Err(EnvError::InvalidState(format!(
+                    "{} holds files but no {INDEX_FILE}: it is not a dataset to resume",
+                    dir.display()
+                )));
+            }
+            return Self::open(dir, spec, false);
+        }
+        let mut index = read_index(dir)?;
+        if index.spec != spec {
+            return Err(EnvError::InvalidState(format!(
+                "{} was collected with {:?}; this run asks for {:?}",
+                dir.display(),
+                index.spec,
+                spec
+            )));
+        }
+        // reconcile the index with the files
+        index.episodes.retain(|e| dir.join(&e.file).is_file());
+        for name in &names {
+            let path = dir.join(name);
+            if name.starts_with('.') && name.contains(".tmp") {
+                let _ = std::fs::remove_file(&path);
+                continue;
+            }
+            if !name.ends_with(".safetensors") || index.episodes.iter().any(|e| &e.file == name) {
+                continue;
+            }
+            // finished but not indexed: keep it if it is whole and belongs to this dataset
+            let bytes = std::fs::read(&path).map_err(|e| EnvError::Io { path: path.clone(), reason: e.to_string() })?;
+            match EpisodeData::from_bytes(&bytes) {
+                Ok(data) if name == &episode_file_name(data.meta.seed) => {
+                    index.episodes.push(entry(name, &data, &bytes));
+                }
+                Ok(_) | Err(_) => {
+                    tracing::warn!("{}: not a valid episode of this dataset; removed", path.display());
+                    let _ = std::fs::remove_file(&path);
+                }
+            }
+        }
+        index.episodes.sort_by_key(|e| e.seed);
+        let writer = Self { dir: dir.to_owned(), index };
+        writer.write_index()?;
+        Ok(writer)
+    }
+
+    /// The index as it stands.
+    pub fn index(&self) -> &DatasetIndex {
+        &self.index
+    }
+
+    /// Whether episode `seed` is already in the dataset.
+    pub fn has(&self, seed: u64) -> bool {
+        self.index.episodes.iter().any(|e| e.seed == seed)
+    }
+
+    /// Writes one episode file (atomically) and then the updated index (atomically).
+    pub fn add(&mut self, data: &EpisodeData) -> Result<()> {
+        if self.has(data.meta.seed) {
+            return Err(EnvError::InvalidState(format!("episode seed {} is already in the dataset", data.meta.seed)));
+        }
+        let bytes = data.to_bytes()?;
+        let name = episode_file_name(data.meta.seed);
+        write_atomic(&self.dir.join(&name), &bytes)?;
+        self.index.episodes.push(entry(&name, data, &bytes));
+        self.index.episodes.sort_by_key(|e| e.seed);
+        self.write_index()
+    }
+
+    fn write_index(&self) -> Result<()> {
+        let text = serde_json::to_string_pretty(&self.index).map_err(|e| EnvError::InvalidState(e.to_string()))?;
+        write_atomic(&self.dir.join(INDEX_FILE), text.as_bytes())
+    }
+}
+
+fn entry(name: &str, data: &EpisodeData, bytes: &[u8]) -> IndexEntry {
+    IndexEntry {
+        file: name.to_owned(),
+        seed: data.meta.seed,
+        steps: data.meta.steps,
+        success: data.meta.success,
+        collided: data.meta.collided,
+        crc32: crc32fast::hash(bytes),
+    }
+}
+
+/// What `m4d dataset info` reports.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct DatasetSummary {
+    /// The shared spec.
+    pub spec: DatasetSpec,
+    /// Episodes in the index.
+    pub episodes: usize,
+    /// Of those, successful ones.
+    pub successes: usize,
+    /// Of those, with a collision.
+    pub collisions: usize,
+    /// Steps over all valid episodes.
+    pub steps: usize,
+    /// Steps per phase over all valid episodes.
+    pub phase_steps: BTreeMap<String, usize>,
+    /// Bytes of the valid episode files.
+    pub bytes: u64,
+    /// Files that failed validation, with the reason.
+    pub invalid: Vec<(String, String)>,
+}
+
+/// Reads the index of `dir` and validates every episode file it lists: present, checksum,
+/// layout, and agreement with the index and the dataset spec.
+pub fn validate(dir: &Path) -> Result<DatasetSummary> {
+    let index = read_index(dir)?;
+    let mut summary = DatasetSummary {
+        spec: index.spec.clone(),
+        episodes: index.episodes.len(),
+        successes: index.episodes.iter().filter(|e| e.success).count(),
+        collisions: index.episodes.iter().filter(|e| e.collided).count(),
+        steps: 0,
+        phase_steps: BTreeMap::new(),
+        bytes: 0,
+        invalid: Vec::new(),
+    };
+    for entry in &index.episodes {
+        let path = dir.join(&entry.file);
+        match check_episode(&path, entry, &index.spec) {
+            Ok((data, bytes)) => {
+                summary.steps += data.meta.steps;
+                summary.bytes += bytes;
+                for &p in &data.phase {
+                    *summary.phase_steps.entry(data.meta.phases[p as usize].clone()).or_default() += 1;
+                }
+            }
+            Err(reason) => summary.invalid.push((entry.file.clone(), reason)),
+        }
+    }
+    Ok(summary)
+}
+
+/// Loads every episode of a dataset, refusing it if any file is invalid.
+pub fn load_episodes(dir: &Path) -> Result<(DatasetSpec, Vec<EpisodeData>)> {
+    let index = read_index(dir)?;
+    let mut episodes = Vec::with_capacity(index.episodes.len());
+    for entry in &index.episodes {
+        let path = dir.join(&entry.file);
+        let (data, _) = check_episode(&path, entry, &index.spec).map_err(|reason| bad(&path, reason))?;
+        episodes.push(data);
+    }
+    Ok((index.spec, episodes))
+}
+
+fn check_episode(
+    path: &Path,
+    entry: &IndexEntry,
+    spec: &DatasetSpec,
+) -> std::result::Result<(EpisodeData, u64), String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read: {e}"))?;
+    let crc = crc32fast::hash(&bytes);
+    if crc != entry.crc32 {
+        return Err(format!("checksum {crc:08x} differs from the index's {:08x}: the file is corrupt", entry.crc32));
+    }
+    let data = EpisodeData::from_bytes(&bytes)?;
+    let m = &data.meta;
+    if m.seed != entry.seed || m.steps != entry.steps || m.success != entry.success {
+        return Err("seed, steps or success differ from the index".into());
+    }
+    if m.task != spec.task || m.cameras != spec.cameras || m.image_size != spec.image_size || m.agent != spec.agent {
+        return Err("task, agent, cameras or image size differ from the dataset's".into());
+    }
+    Ok((data, bytes.len() as u64))
+}

@@ -1,0 +1,109 @@
+//! Runs one episode of an agent in an env and sums it up; a hook sees every transition (for
+//! recording and video frames).
+
+use crate::action::Action;
+use crate::agent::Agent;
+use crate::env::Env;
+use crate::error::{EnvError, Result};
+use crate::observation::{Observation, Step};
+use crate::physics::ContactPair;
+
+/// One transition: the observation the agent saw, its action, and the step that followed.
+pub struct Transition<'a> {
+    /// The env after the step.
+    pub env: &'a Env,
+    /// The observation the action was chosen from.
+    pub obs: &'a Observation,
+    /// The phase of the task when the action was chosen.
+    pub phase: &'a str,
+    /// The agent's action.
+    pub action: &'a Action,
+    /// What the step returned.
+    pub step: &'a Step,
+}
+
+/// The outcome of one episode.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EpisodeOutcome {
+    /// The episode seed.
+    pub seed: u64,
+    /// The task's success predicate held.
+    pub success: bool,
+    /// A collision happened at some step.
+    pub collided: bool,
+    /// The colliding geom pairs (robot geom first), each once.
+    pub collision_pairs: Vec<ContactPair>,
+    /// Env steps taken.
+    pub steps: usize,
+    /// Simulated time (s).
+    pub sim_time: f64,
+    /// Why the episode was cut short (time limit, divergence), if it was.
+    pub truncation: Option<String>,
+    /// The task phase at the end.
+    pub final_phase: Option<String>,
+    /// Distance the base travelled (m).
+    pub base_path: f64,
+    /// Control ticks whose QP was not solved.
+    pub qp_failures: usize,
+}
+
+/// Runs episode `seed` of `agent` in `env` (configured for the agent's action mode) until it
+/// terminates or is truncated, calling `hook` after every step.
+pub fn run_episode(
+    env: &mut Env,
+    agent: &mut dyn Agent,
+    seed: u64,
+    mut hook: impl FnMut(&Transition) -> Result<()>,
+) -> Result<EpisodeOutcome> {
+    if agent.action_mode() != env.config().action_mode {
+        return Err(EnvError::InvalidState(format!(
+            "agent '{}' sends '{}' actions but the env expects '{}'",
+            agent.name(),
+            agent.action_mode().name(),
+            env.config().action_mode.name()
+        )));
+    }
+    agent.reset(seed);
+    let (mut obs, info) = env.reset(seed)?;
+    let mut phase = info.phase.unwrap_or_default();
+    let mut outcome = EpisodeOutcome {
+        seed,
+        success: false,
+        collided: false,
+        collision_pairs: Vec::new(),
+        steps: 0,
+        sim_time: 0.0,
+        truncation: None,
+        final_phase: Some(phase.clone()),
+        base_path: 0.0,
+        qp_failures: 0,
+    };
+    let mut base = env.physics().base_pose();
+    loop {
+        let action = agent.act(&obs, env.physics())?;
+        let step = env.step(&action)?;
+        hook(&Transition { env, obs: &obs, phase: &phase, action: &action, step: &step })?;
+        let now = env.physics().base_pose();
+        outcome.base_path += (now[0] - base[0]).hypot(now[1] - base[1]);
+        base = now;
+        outcome.steps = step.info.step;
+        outcome.sim_time = step.info.time;
+        outcome.collided |= step.info.collision;
+        for pair in &step.info.collision_pairs {
+            if !outcome.collision_pairs.contains(pair) {
+                outcome.collision_pairs.push(pair.clone());
+            }
+        }
+        outcome.qp_failures += step.info.controller.as_ref().map_or(0, |c| c.failures);
+        if let Some(p) = &step.info.phase {
+            phase.clone_from(p);
+        }
+        outcome.final_phase = step.info.phase.clone();
+        if step.terminated || step.truncated {
+            outcome.success = step.info.success;
+            outcome.truncation = step.info.truncation.clone();
+            return Ok(outcome);
+        }
+        obs = step.obs;
+    }
+}

@@ -1,0 +1,139 @@
+//! The scripted expert: follows the plan of [`super::plan`] step by step with `ee_goal`
+//! actions, reading privileged state, so any controller preset executes it.
+
+use nalgebra::{Isometry3, Translation3};
+
+use crate::action::{Action, ActionMode, EeGoalAction};
+use crate::agent::Agent;
+use crate::error::Result;
+use crate::objects::ObjectKind;
+use crate::observation::Observation;
+use crate::physics::{Physics, Pose};
+use crate::task::{TaskId, door_angle};
+
+use super::navigation::{point_at, progress_of};
+use super::plan::{PlanStep, StepKind, door_goal, door_target, plan};
+
+/// How far ahead of the TCP, along the base's path, its goal is put (m): far enough that the
+/// servo runs near full speed and the controller drives the base, near enough that the arm
+/// does not stretch out and dip towards the furniture.
+const LOOKAHEAD: f64 = 0.4;
+/// The base counts as at the end of its path within this distance (m).
+const ARRIVAL: f64 = 0.25;
+/// How far ahead of the current door angle the TCP pulls (rad).
+const DOOR_LEAD: f64 = 0.25;
+
+/// The privileged scripted expert of a task.
+#[derive(Debug, Clone)]
+pub struct ScriptedExpert {
+    task: TaskId,
+    object: ObjectKind,
+    steps: Option<Vec<PlanStep>>,
+    current: usize,
+    step_started: f64,
+    /// The TCP pose when the current step started.
+    step_start_pose: Isometry3<f64>,
+}
+
+impl ScriptedExpert {
+    /// The expert of `task` moving `object`.
+    pub fn new(task: TaskId, object: ObjectKind) -> Self {
+        Self { task, object, steps: None, current: 0, step_started: 0.0, step_start_pose: Isometry3::identity() }
+    }
+
+    /// The name of the step in progress ("done" after the last, "plan" before the first act).
+    pub fn stage(&self) -> &'static str {
+        match &self.steps {
+            None => "plan",
+            Some(steps) => steps.get(self.current).map_or("done", |s| s.name),
+        }
+    }
+
+    /// Whether the current step is finished in this state.
+    fn finished(step: &PlanStep, physics: &Physics, elapsed: f64) -> Result<bool> {
+        let ee = physics.ee_pose().to_isometry();
+        Ok(match &step.kind {
+            StepKind::Navigate { path, .. } => {
+                let [x, y, _] = physics.base_pose();
+                let stand = path[path.len() - 2];
+                let target = path[path.len() - 1];
+                (x - stand[0]).hypot(y - stand[1]) < ARRIVAL
+                    || (ee.translation.x - target[0]).hypot(ee.translation.y - target[1]) < ARRIVAL
+            }
+            StepKind::Reach { goal, tolerance, .. } => {
+                (goal.translation.vector - ee.translation.vector).norm() < tolerance.0
+                    && goal.rotation.angle_to(&ee.rotation) < tolerance.1
+            }
+            StepKind::Hold { seconds, .. } => elapsed >= *seconds,
+            StepKind::PullDoor { .. } => door_angle(physics)? >= door_target(),
+        })
+    }
+
+    /// The goal of the current step in this state.
+    fn goal(&self, step: &PlanStep, physics: &Physics) -> Result<(Isometry3<f64>, f64)> {
+        Ok(match &step.kind {
+            StepKind::Reach { goal, gripper, speed: Some(speed), .. } => {
+                let start = &self.step_start_pose;
+                let distance = (goal.translation.vector - start.translation.vector).norm();
+                let elapsed = physics.time() - self.step_started;
+                let t = if distance > 0.0 { (speed * elapsed / distance).min(1.0) } else { 1.0 };
+                let position = start.translation.vector.lerp(&goal.translation.vector, t);
+                let rotation = start.rotation.slerp(&goal.rotation, t);
+                (Isometry3::from_parts(position.into(), rotation), *gripper)
+            }
+            StepKind::Navigate { path, height, orientation, gripper } => {
+                let ee = physics.ee_pose().pos;
+                let carrot = point_at(path, progress_of(path, [ee[0], ee[1]]) + LOOKAHEAD);
+                (Isometry3::from_parts(Translation3::new(carrot[0], carrot[1], *height), *orientation), *gripper)
+            }
+            StepKind::Reach { goal, gripper, .. } | StepKind::Hold { goal, gripper, .. } => (*goal, *gripper),
+            StepKind::PullDoor { door, grasp } => {
+                let angle = (door_angle(physics)? + DOOR_LEAD).min(door_target() + 0.05);
+                (door_goal(door, grasp, angle), 0.0)
+            }
+        })
+    }
+}
+
+impl Agent for ScriptedExpert {
+    fn name(&self) -> &str {
+        "expert"
+    }
+
+    fn action_mode(&self) -> ActionMode {
+        ActionMode::EeGoal
+    }
+
+    fn reset(&mut self, _seed: u64) {
+        self.steps = None;
+        self.current = 0;
+    }
+
+    fn act(&mut self, _obs: &Observation, physics: &Physics) -> Result<Action> {
+        let time = physics.time();
+        if self.steps.is_none() {
+            self.steps = Some(plan(self.task, physics, self.object)?);
+            self.step_started = time;
+            self.step_start_pose = physics.ee_pose().to_isometry();
+        }
+        let steps = self.steps.take().expect("planned above");
+        // advance past every finished (or timed out) step
+        while let Some(step) = steps.get(self.current) {
+            let elapsed = time - self.step_started;
+            if Self::finished(step, physics, elapsed)? || elapsed > step.timeout {
+                self.current += 1;
+                self.step_started = time;
+                self.step_start_pose = physics.ee_pose().to_isometry();
+            } else {
+                break;
+            }
+        }
+        let goal = match steps.get(self.current).or(steps.last()) {
+            Some(step) => self.goal(step, physics),
+            None => Ok((physics.ee_pose().to_isometry(), 1.0)),
+        };
+        self.steps = Some(steps);
+        let (goal, gripper) = goal?;
+        Ok(Action::EeGoal(EeGoalAction { pose: Pose::from_isometry(&goal), gripper, cam_pan: 0.0 }))
+    }
+}

@@ -1,0 +1,293 @@
+//! The expert's plan of one episode, from privileged state after reset: base paths on the
+//! known map and the TCP goals of grasping, carrying, placing and door opening.
+
+use mujoco_rs::prelude::MjtObjBase;
+use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+
+use crate::error::{EnvError, Result};
+use crate::objects::ObjectKind;
+use crate::physics::Physics;
+use crate::task::{DOOR_OPEN_ANGLE, TaskId};
+
+use super::map::ClearanceMap;
+use super::navigation::{BaseFootprint, plan_path};
+
+/// Height of the pre-grasp and pre-place poses above the grasp and place points (m).
+const APPROACH_HEIGHT: f64 = 0.12;
+/// Height above the supports to lift to and carry at (m).
+const CARRY_HEIGHT: f64 = 0.3;
+/// Clearance of the fingertips above the support when grasping (m).
+const FINGERTIP_CLEARANCE: f64 = 0.01;
+/// Speed of the goal on the way down to a grasp or release pose and onto the handle (m/s):
+/// slow enough that the arm does not overshoot into the support.
+const CLOSING_SPEED: f64 = 0.12;
+/// Horizontal distance from the base's stand point to the manipulation target (m).
+const STAND_OFF: f64 = 0.8;
+/// Distance from the target at which the base path turns onto the straight final approach
+/// (m): the base then arrives square to the target, not across a corner.
+const FINAL_LEG: f64 = 1.2;
+/// How far in front of the handle the hand lines up before closing in on it (m).
+const HANDLE_APPROACH: f64 = 0.12;
+/// How far past the handle's axis the TCP (the fingertips) goes, so that the handle sits up
+/// the finger pads rather than at their tips (m).
+const HANDLE_DEPTH: f64 = 0.022;
+/// Door angle the expert pulls to: past the success angle (rad).
+const DOOR_TARGET: f64 = DOOR_OPEN_ANGLE + 0.2;
+
+/// What one step of the plan does.
+#[derive(Debug, Clone)]
+pub enum StepKind {
+    /// Drive the base along `path` with the TCP ahead of it at `height`; done when the base
+    /// is near the path's end.
+    Navigate { path: Vec<[f64; 2]>, height: f64, orientation: UnitQuaternion<f64>, gripper: f64 },
+    /// Move the TCP to `goal`; done when within `tolerance` (m, rad). With a `speed`, the
+    /// goal slides there from the pose the step started at, at that speed (m/s).
+    Reach { goal: Isometry3<f64>, gripper: f64, tolerance: (f64, f64), speed: Option<f64> },
+    /// Hold the TCP at `goal` for `seconds` (while the gripper moves).
+    Hold { goal: Isometry3<f64>, gripper: f64, seconds: f64 },
+    /// Pull the grasped handle along the door's arc: `door` is the door frame at angle 0,
+    /// `grasp` the TCP pose in that frame.
+    PullDoor { door: Isometry3<f64>, grasp: Isometry3<f64> },
+}
+
+/// One step of the plan, with the phase it belongs to.
+#[derive(Debug, Clone)]
+pub struct PlanStep {
+    /// What the step does.
+    pub kind: StepKind,
+    /// The step's name (recorded as the expert's stage).
+    pub name: &'static str,
+    /// The most simulated time the step may take before the plan moves on (s).
+    pub timeout: f64,
+}
+
+/// Where the base works on a target: the target and the direction the base faces it from.
+#[derive(Debug, Clone, Copy)]
+struct Approach {
+    target: [f64; 2],
+    facing: [f64; 2],
+}
+
+impl Approach {
+    /// `distance` back from the target along the facing direction.
+    fn behind(&self, distance: f64) -> [f64; 2] {
+        [self.target[0] - distance * self.facing[0], self.target[1] - distance * self.facing[1]]
+    }
+}
+
+/// Tool orientation for a top-down grasp across a horizontal axis `along`, the one of the two
+/// symmetric choices closest to `current`.
+pub fn top_down_across(along: Vector3<f64>, current: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+    let along = Vector3::new(along.x, along.y, 0.0).normalize();
+    let z = -Vector3::z();
+    closest_of(
+        [1.0, -1.0].map(|sign| {
+            let y = Vector3::new(-along.y, along.x, 0.0) * sign;
+            frame(y.cross(&z), y, z)
+        }),
+        current,
+    )
+}
+
+fn frame(x: Vector3<f64>, y: Vector3<f64>, z: Vector3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])))
+}
+
+fn closest_of(candidates: [UnitQuaternion<f64>; 2], current: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+    let [a, b] = candidates;
+    if a.angle_to(current) <= b.angle_to(current) { a } else { b }
+}
+
+fn at(x: f64, y: f64, z: f64, rotation: UnitQuaternion<f64>) -> Isometry3<f64> {
+    Isometry3::from_parts(Translation3::new(x, y, z), rotation)
+}
+
+/// Builds plans on one map.
+struct Planner<'a> {
+    physics: &'a Physics,
+    map: ClearanceMap,
+    footprint: BaseFootprint,
+    /// Where the base will be when the next navigation starts.
+    base: [f64; 2],
+    steps: Vec<PlanStep>,
+}
+
+impl<'a> Planner<'a> {
+    fn new(physics: &'a Physics) -> Self {
+        let [x, y, _] = physics.base_pose();
+        Self {
+            physics,
+            map: ClearanceMap::new(physics, &[[x, y]]),
+            footprint: BaseFootprint::default(),
+            base: [x, y],
+            steps: Vec::new(),
+        }
+    }
+
+    fn push(&mut self, name: &'static str, timeout: f64, kind: StepKind) {
+        self.steps.push(PlanStep { kind, name, timeout });
+    }
+
+    /// A base path to the stand point of `approach`, then on to the target.
+    fn navigate(
+        &mut self,
+        approach: Approach,
+        height: f64,
+        orientation: UnitQuaternion<f64>,
+        gripper: f64,
+    ) -> Result<()> {
+        let turn = approach.behind(FINAL_LEG);
+        let mut path = plan_path(&self.map, self.base, turn, &self.footprint).ok_or_else(|| {
+            EnvError::InvalidState(format!(
+                "the expert found no base path from {:.2?} to {:.2?} around the obstacles",
+                self.base, turn
+            ))
+        })?;
+        let stand = approach.behind(STAND_OFF);
+        path.extend([stand, approach.target]);
+        let length = super::navigation::path_length(&path);
+        self.push("navigate", 20.0 + 4.0 * length, StepKind::Navigate { path, height, orientation, gripper });
+        self.base = stand;
+        Ok(())
+    }
+
+    /// A fast move to `goal`, done within 3 cm and 0.1 rad.
+    fn reach(&mut self, name: &'static str, goal: Isometry3<f64>, gripper: f64) {
+        self.push(name, 20.0, StepKind::Reach { goal, gripper, tolerance: (0.03, 0.1), speed: None });
+    }
+
+    /// A slow straight move to `goal`, done within 1 cm and 0.05 rad.
+    fn close_in(&mut self, name: &'static str, goal: Isometry3<f64>, gripper: f64) {
+        let speed = Some(CLOSING_SPEED);
+        self.push(name, 20.0, StepKind::Reach { goal, gripper, tolerance: (0.01, 0.05), speed });
+    }
+
+    fn hold(&mut self, name: &'static str, goal: Isometry3<f64>, gripper: f64, seconds: f64) {
+        self.push(name, seconds + 1.0, StepKind::Hold { goal, gripper, seconds });
+    }
+
+    fn site(&self, name: &str) -> Result<[f64; 3]> {
+        Ok(self.physics.data().site_xpos()[self.physics.id_of("site", MjtObjBase::mjOBJ_SITE, name)?])
+    }
+
+    fn body(&self, name: &str) -> Result<[f64; 3]> {
+        Ok(self.physics.data().xpos()[self.physics.id_of("body", MjtObjBase::mjOBJ_BODY, name)?])
+    }
+
+    /// Grasp the object from its support: navigate, pre-grasp, descend, close, lift.
+    /// Returns the grasp orientation.
+    fn pick(&mut self, object: ObjectKind, facing: [f64; 2], carry_height: f64) -> Result<UnitQuaternion<f64>> {
+        let joint = self.physics.id_of("free joint", MjtObjBase::mjOBJ_JOINT, object.name())?;
+        let pose = self.physics.free_body_pose(joint).to_isometry();
+        let point = pose * Point3::from(Vector3::from(object.grasp_point()));
+        let orientation = top_down_across(pose.rotation * Vector3::x(), &self.physics.ee_pose().to_isometry().rotation);
+        let grasp_z = point.z - object.rest_height() + FINGERTIP_CLEARANCE;
+        self.navigate(Approach { target: [point.x, point.y], facing }, carry_height, orientation, 1.0)?;
+        self.reach("pre_grasp", at(point.x, point.y, grasp_z + APPROACH_HEIGHT, orientation), 1.0);
+        let grasp = at(point.x, point.y, grasp_z, orientation);
+        self.close_in("descend", grasp, 1.0);
+        self.hold("close", grasp, 0.0, 1.0);
+        self.reach("lift", at(point.x, point.y, carry_height, orientation), 0.0);
+        Ok(orientation)
+    }
+
+    /// Put the held object down at `spot` (its support's surface height in z): pre-place,
+    /// lower, open.
+    fn place(&mut self, object: ObjectKind, spot: [f64; 3], carry_height: f64, orientation: UnitQuaternion<f64>) {
+        // the TCP sits at the grasp height above the object's lowest point, released just above
+        // the support
+        let release = spot[2] + object.rest_height() + 0.025;
+        self.reach("pre_place", at(spot[0], spot[1], carry_height, orientation), 0.0);
+        let goal = at(spot[0], spot[1], release, orientation);
+        self.close_in("lower", goal, 0.0);
+        self.hold("open", goal, 1.0, 0.8);
+        self.reach("retreat", at(spot[0], spot[1], carry_height, orientation), 1.0);
+    }
+}
+
+/// The plan of `task` from the current (just reset) state.
+pub fn plan(task: TaskId, physics: &Physics, object: ObjectKind) -> Result<Vec<PlanStep>> {
+    let mut planner = Planner::new(physics);
+    let current = physics.ee_pose().to_isometry().rotation;
+    const PLUS_X: [f64; 2] = [1.0, 0.0];
+    const PLUS_Y: [f64; 2] = [0.0, 1.0];
+    match task {
+        TaskId::WbcTwoTable | TaskId::PickPlaceEasy => {
+            let support = planner.site("table_a_surface")?[2];
+            let carry = support + CARRY_HEIGHT;
+            let orientation = planner.pick(object, PLUS_X, carry)?;
+            let container = planner.body("container")?;
+            if task == TaskId::WbcTwoTable {
+                planner.navigate(
+                    Approach { target: [container[0], container[1]], facing: PLUS_Y },
+                    carry,
+                    orientation,
+                    0.0,
+                )?;
+            }
+            planner.place(object, [container[0], container[1], container[2] + 0.01], carry, orientation);
+        }
+        TaskId::ReachEasy | TaskId::ReachKitchen => {
+            let (body, surface) = if task == TaskId::ReachEasy { ("container", 0.01) } else { ("pot", 0.01) };
+            let goal = planner.body(body)?;
+            let carry = goal[2] + CARRY_HEIGHT;
+            let orientation = top_down_across(current * Vector3::x(), &current);
+            planner.navigate(Approach { target: [goal[0], goal[1]], facing: PLUS_Y }, carry, orientation, 0.0)?;
+            planner.place(object, [goal[0], goal[1], goal[2] + surface], carry, orientation);
+        }
+        TaskId::PickPlaceKitchen => {
+            let mark = planner.body("target_mark")?;
+            let carry = mark[2].max(planner.site("table_surface")?[2]) + CARRY_HEIGHT;
+            let orientation = planner.pick(object, PLUS_X, carry)?;
+            planner.navigate(Approach { target: [mark[0], mark[1]], facing: PLUS_Y }, carry, orientation, 0.0)?;
+            planner.place(object, mark, carry, orientation);
+        }
+        TaskId::OpenDoorKitchen => {
+            let door_body = physics.id_of("body", MjtObjBase::mjOBJ_BODY, "microwave_door")?;
+            let [w, i, j, k] = physics.data().xquat()[door_body];
+            let door = Isometry3::from_parts(
+                Translation3::from(Vector3::from(physics.data().xpos()[door_body])),
+                UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, i, j, k)),
+            );
+            let handle_site = physics.id_of("site", MjtObjBase::mjOBJ_SITE, "handle_grasp")?;
+            let handle_local = door.inverse() * Point3::from(Vector3::from(physics.data().site_xpos()[handle_site]));
+            // the tool points into the door, its fingers closing along the door around the
+            // upright handle
+            let (x_door, y_door) = (Vector3::x(), Vector3::y());
+            let current_local = door.rotation.inverse() * current;
+            let rotation =
+                closest_of([1.0, -1.0].map(|s| frame((x_door * s).cross(&y_door), x_door * s, y_door)), &current_local);
+            let grasp =
+                Isometry3::from_parts(Translation3::from(handle_local.coords + y_door * HANDLE_DEPTH), rotation);
+            let world_grasp = door * grasp;
+            let approach_dir = world_grasp.rotation * Vector3::z();
+            let facing = [approach_dir.x, approach_dir.y];
+            let norm = facing[0].hypot(facing[1]);
+            let facing = [facing[0] / norm, facing[1] / norm];
+            let target = world_grasp.translation.vector;
+            let height = target.z;
+            planner.navigate(Approach { target: [target.x, target.y], facing }, height, world_grasp.rotation, 1.0)?;
+            let pre = Isometry3::from_parts(
+                Translation3::from(target - approach_dir * HANDLE_APPROACH),
+                world_grasp.rotation,
+            );
+            planner.reach("pre_handle", pre, 1.0);
+            planner.close_in("grasp_handle", world_grasp, 1.0);
+            planner.hold("close", world_grasp, 0.0, 1.0);
+            planner.push("pull_door", 30.0, StepKind::PullDoor { door, grasp });
+        }
+    }
+    Ok(planner.steps)
+}
+
+/// The TCP goal that pulls the door towards `angle` (rad, opening positive).
+pub fn door_goal(door: &Isometry3<f64>, grasp: &Isometry3<f64>, angle: f64) -> Isometry3<f64> {
+    // the door opens by turning negatively about its hinge's z axis
+    let turn = Isometry3::rotation(Vector3::z() * -angle);
+    door * turn * grasp
+}
+
+/// Door angle the expert pulls to.
+pub fn door_target() -> f64 {
+    DOOR_TARGET
+}

@@ -1,0 +1,113 @@
+//! `m4d eval`: success and collision sweeps over tasks x agents x seeds, resumable, with
+//! `results.json`, `table.md` (Table III's layout), a bar plot and optional videos.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use m4d_env::{ObjectKind, Placement, TaskId};
+
+use crate::report;
+use crate::sweep::{Sweep, SweepSpec};
+use crate::{agents, output};
+
+/// Arguments of `m4d eval`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Tasks, comma separated (default: the five tasks of Table III).
+    #[arg(long, value_delimiter = ',')]
+    pub tasks: Vec<String>,
+    /// Agents, comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "expert")]
+    pub agents: Vec<String>,
+    /// Trials per task and agent.
+    #[arg(long, default_value_t = 50)]
+    pub trials: u64,
+    /// Worker threads.
+    #[arg(long, default_value_t = 2)]
+    pub jobs: usize,
+    /// Controller preset that executes `ee_goal` actions.
+    #[arg(long, default_value = "rem-qp")]
+    pub controller: String,
+    /// Object: banana, croissant or eggplant.
+    #[arg(long, default_value = "banana")]
+    pub object: String,
+    /// Goal placement: nominal or shifted.
+    #[arg(long, default_value = "nominal")]
+    pub placement: String,
+    /// Seed of trial 0 (trial k uses seed + k); away from the collection seeds by default.
+    #[arg(long, default_value_t = 100_000)]
+    pub seed: u64,
+    /// Render the cameras every step (image-based agents need it).
+    #[arg(long)]
+    pub render: bool,
+    /// Image size (px).
+    #[arg(long, default_value_t = 96)]
+    pub size: usize,
+    /// Write an animated GIF of every episode under videos/.
+    #[arg(long)]
+    pub video: bool,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Carry on the sweep in --out without redoing finished episodes.
+    #[arg(long)]
+    pub resume: bool,
+}
+
+/// Runs `m4d eval`.
+pub fn run(args: Args) -> Result<()> {
+    let tasks = if args.tasks.is_empty() {
+        TaskId::TABLE_III.to_vec()
+    } else {
+        args.tasks.iter().map(|t| TaskId::parse(t)).collect::<m4d_env::Result<Vec<_>>>()?
+    };
+    let agent_names = args
+        .agents
+        .iter()
+        .map(|a| {
+            agents::check_name(a)?;
+            Ok(*agents::AGENTS.iter().find(|n| *n == a).expect("checked"))
+        })
+        .collect::<Result<Vec<&'static str>>>()?;
+    m4d_controllers::Preset::parse(&args.controller).map_err(anyhow::Error::msg)?;
+    ObjectKind::parse(&args.object)?;
+    Placement::parse(&args.placement)?;
+    if args.trials == 0 {
+        anyhow::bail!("--trials must be at least 1");
+    }
+    let sweep = Sweep {
+        spec: SweepSpec {
+            controller: args.controller.clone(),
+            object: args.object.clone(),
+            placement: args.placement.clone(),
+            seed_base: args.seed,
+            render: args.render,
+            image_size: args.size,
+        },
+        tasks: tasks.clone(),
+        agents: agent_names.clone(),
+        trials: args.trials,
+        jobs: args.jobs,
+        video: args.video,
+    };
+    let started = std::time::Instant::now();
+    let records = sweep.run(&args.out, args.resume)?;
+    let wall = started.elapsed().as_secs_f64();
+    output::write_json(&args.out.join("results.json"), &records)?;
+    let table = report::table(&records, &tasks, &agent_names);
+    output::write_atomic(&args.out.join("table.md"), table.as_bytes())?;
+    let plot = report::bar_plot(&records, &tasks, &agent_names)?;
+    output::write_png(&args.out.join("success.png"), &plot)?;
+    println!("{table}");
+    let episode_seconds: f64 = records.iter().map(|r| r.wall_s).sum();
+    println!(
+        "{} episodes in {}; this run {:.1} s wall on {} jobs; {:.1} episode-seconds of work ({:.1} episodes/min per job)",
+        records.len(),
+        args.out.display(),
+        wall,
+        args.jobs,
+        episode_seconds,
+        60.0 * records.len() as f64 / episode_seconds.max(1e-9)
+    );
+    Ok(())
+}

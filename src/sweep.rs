@@ -1,0 +1,245 @@
+//! Evaluation sweeps: tasks x agents x seeds on worker threads, each worker with its own envs
+//! (and GL contexts), results appended per episode so that an interrupted sweep resumes
+//! without redoing finished episodes.
+
+use std::collections::{HashMap, VecDeque};
+use std::io::Write;
+use std::path::Path;
+use std::sync::Mutex;
+
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use m4d_controllers::{ControllerConfig, Preset};
+use m4d_env::episode::{EpisodeOutcome, run_episode};
+use m4d_env::{ActionMode, CameraImage, Env, EnvConfig, ObjectKind, Placement, TaskId};
+
+use crate::agents;
+
+/// The settings a sweep's episodes share: a resumed sweep must keep them.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepSpec {
+    /// Controller preset executing `ee_goal` actions.
+    pub controller: String,
+    /// Object name.
+    pub object: String,
+    /// Placement name.
+    pub placement: String,
+    /// First seed; trial k uses seed `seed_base + k`.
+    pub seed_base: u64,
+    /// Render camera images for the agents (needed by image-based policies and videos).
+    pub render: bool,
+    /// Image size (px).
+    pub image_size: usize,
+}
+
+/// One evaluated episode.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct EpisodeRecord {
+    /// Task name.
+    pub task: String,
+    /// Agent name.
+    pub agent: String,
+    /// Trial index.
+    pub trial: u64,
+    /// What happened.
+    #[serde(flatten)]
+    pub outcome: EpisodeOutcome,
+    /// Wall-clock seconds the episode took (not deterministic).
+    pub wall_s: f64,
+}
+
+/// One unit of work.
+#[derive(Debug, Clone, Copy)]
+struct Job {
+    task: TaskId,
+    agent: &'static str,
+    trial: u64,
+}
+
+/// A sweep to run.
+pub struct Sweep {
+    /// The shared settings.
+    pub spec: SweepSpec,
+    /// Tasks to evaluate.
+    pub tasks: Vec<TaskId>,
+    /// Agents to evaluate.
+    pub agents: Vec<&'static str>,
+    /// Trials per task and agent.
+    pub trials: u64,
+    /// Worker threads.
+    pub jobs: usize,
+    /// Write an animated GIF of each episode.
+    pub video: bool,
+}
+
+/// File names inside a sweep folder.
+pub const SPEC_FILE: &str = "sweep.json";
+/// Per-episode records, one JSON object a line, appended as episodes finish.
+pub const LOG_FILE: &str = "results.jsonl";
+
+/// Reads the finished records of an earlier run; a line cut short by a kill is dropped.
+fn read_log(path: &Path) -> Result<Vec<EpisodeRecord>> {
+    let Ok(text) = std::fs::read_to_string(path) else { return Ok(Vec::new()) };
+    let mut records = Vec::new();
+    for (number, line) in text.lines().enumerate() {
+        match serde_json::from_str::<EpisodeRecord>(line) {
+            Ok(record) => records.push(record),
+            Err(error) => tracing::warn!("{}:{}: dropped an unreadable record ({error})", path.display(), number + 1),
+        }
+    }
+    Ok(records)
+}
+
+impl Sweep {
+    /// Runs the sweep into `out` (refused if it holds another run, unless `resume`), returning
+    /// every record of the sweep (earlier ones included), sorted.
+    pub fn run(&self, out: &Path, resume: bool) -> Result<Vec<EpisodeRecord>> {
+        crate::output::ensure_dir(out)?;
+        let spec_path = out.join(SPEC_FILE);
+        let non_empty = std::fs::read_dir(out)?.next().is_some();
+        if non_empty && !resume {
+            bail!(
+                "{} is not empty; pass --resume to carry on the sweep there, or choose another folder",
+                out.display()
+            );
+        }
+        if spec_path.exists() {
+            let earlier: SweepSpec = serde_json::from_str(&std::fs::read_to_string(&spec_path)?)
+                .with_context(|| format!("{} is not a sweep description", spec_path.display()))?;
+            if earlier != self.spec {
+                bail!("{} was run with {earlier:?}; this run asks for {:?}", out.display(), self.spec);
+            }
+        } else if non_empty {
+            bail!("{} holds files but no {SPEC_FILE}: it is not a sweep to resume", out.display());
+        }
+        crate::output::write_json(&spec_path, &self.spec)?;
+        let log_path = out.join(LOG_FILE);
+        let mut records: Vec<EpisodeRecord> = read_log(&log_path)?;
+        let queue: VecDeque<Job> = self
+            .tasks
+            .iter()
+            .flat_map(|&task| {
+                self.agents.iter().flat_map(move |&agent| (0..self.trials).map(move |trial| Job { task, agent, trial }))
+            })
+            .filter(|job| {
+                !records.iter().any(|r| r.task == job.task.name() && r.agent == job.agent && r.trial == job.trial)
+            })
+            .collect();
+        let total = self.tasks.len() as u64 * self.agents.len() as u64 * self.trials;
+        let bar = ProgressBar::new(total).with_position(total - queue.len() as u64);
+        bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} episodes {elapsed} eta {eta} {msg}")?);
+        let queue = Mutex::new(queue);
+        let log = Mutex::new(
+            std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(&log_path)
+                .with_context(|| format!("cannot open {}", log_path.display()))?,
+        );
+        let fresh = Mutex::new(Vec::new());
+        let video_dir = out.join("videos");
+        if self.video {
+            crate::output::ensure_dir(&video_dir)?;
+        }
+        std::thread::scope(|scope| -> Result<()> {
+            let workers: Vec<_> = (0..self.jobs.max(1))
+                .map(|_| {
+                    scope.spawn(|| -> Result<()> {
+                        let mut envs: HashMap<(TaskId, ActionMode), Env> = HashMap::new();
+                        loop {
+                            let Some(job) = queue.lock().expect("queue lock").pop_front() else { return Ok(()) };
+                            let (record, frames) = self.run_job(job, &mut envs)?;
+                            if self.video {
+                                let name = format!("{}_{}_{:03}.gif", job.task.name(), job.agent, job.trial);
+                                crate::output::write_gif(&video_dir.join(name), &frames)?;
+                            }
+                            let line = serde_json::to_string(&record)?;
+                            {
+                                let mut file = log.lock().expect("log lock");
+                                writeln!(file, "{line}")?;
+                                file.flush()?;
+                            }
+                            bar.set_message(format!(
+                                "{} {} #{}: {}",
+                                record.task,
+                                record.agent,
+                                record.trial,
+                                if record.outcome.success { "success" } else { "failure" }
+                            ));
+                            bar.inc(1);
+                            fresh.lock().expect("records lock").push(record);
+                        }
+                    })
+                })
+                .collect();
+            for worker in workers {
+                worker.join().map_err(|_| anyhow::anyhow!("a sweep worker panicked"))??;
+            }
+            Ok(())
+        })?;
+        bar.finish();
+        records.extend(fresh.into_inner().expect("records lock"));
+        records.retain(|r| {
+            self.tasks.iter().any(|t| t.name() == r.task)
+                && self.agents.contains(&r.agent.as_str())
+                && r.trial < self.trials
+        });
+        records.sort_by(|a, b| (&a.task, &a.agent, a.trial).cmp(&(&b.task, &b.agent, b.trial)));
+        records.dedup_by(|a, b| a.task == b.task && a.agent == b.agent && a.trial == b.trial);
+        Ok(records)
+    }
+
+    /// Runs one episode, with frames for the video when asked.
+    fn run_job(
+        &self,
+        job: Job,
+        envs: &mut HashMap<(TaskId, ActionMode), Env>,
+    ) -> Result<(EpisodeRecord, Vec<Vec<CameraImage>>)> {
+        let object = ObjectKind::parse(&self.spec.object)?;
+        let mut agent = agents::make(job.agent, job.task, object)?;
+        let mode = agent.action_mode();
+        let env = match envs.entry((job.task, mode)) {
+            std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
+            std::collections::hash_map::Entry::Vacant(e) => e.insert(Env::new(self.env_config(job.task, mode)?)?),
+        };
+        let seed = self.spec.seed_base + job.trial;
+        let started = std::time::Instant::now();
+        let mut frames = Vec::new();
+        let outcome = run_episode(env, agent.as_mut(), seed, |t| {
+            if self.video && t.step.info.step % VIDEO_STRIDE == 1 {
+                frames.push(t.step.obs.images.clone());
+            }
+            Ok(())
+        })
+        .with_context(|| format!("{} with {} (seed {seed})", job.task.name(), job.agent))?;
+        let record = EpisodeRecord {
+            task: job.task.name().into(),
+            agent: job.agent.into(),
+            trial: job.trial,
+            outcome,
+            wall_s: started.elapsed().as_secs_f64(),
+        };
+        Ok((record, frames))
+    }
+
+    fn env_config(&self, task: TaskId, mode: ActionMode) -> Result<EnvConfig> {
+        let preset = Preset::parse(&self.spec.controller).map_err(anyhow::Error::msg)?;
+        let render = self.spec.render || self.video;
+        Ok(EnvConfig {
+            task: Some(task),
+            object: ObjectKind::parse(&self.spec.object)?,
+            placement: Placement::parse(&self.spec.placement)?,
+            action_mode: mode,
+            controller: ControllerConfig::preset(preset),
+            render,
+            observe_images: render,
+            image_width: self.spec.image_size,
+            image_height: self.spec.image_size,
+            ..EnvConfig::default()
+        })
+    }
+}
+
+/// Every this many env steps a video frame is kept (2 frames a second at 10 Hz).
+const VIDEO_STRIDE: usize = 5;
