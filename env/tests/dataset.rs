@@ -1,0 +1,112 @@
+//! Demonstration datasets: episode files round-trip, corrupt and truncated files are named,
+//! a non-empty folder is refused without resume, and resume reconciles what a killed run left.
+
+mod common;
+
+use common::small_config;
+use m4d_env::dataset::{
+    DatasetSpec, DatasetWriter, EPISODE_FORMAT, EpisodeData, EpisodeMeta, INDEX_FILE, episode_file_name, load_episodes,
+    validate,
+};
+use m4d_env::{Action, Env, GlBackend, JointVelocityAction};
+
+fn spec() -> DatasetSpec {
+    DatasetSpec {
+        task: "reach-easy".into(),
+        object: "banana".into(),
+        placement: "nominal".into(),
+        agent: "expert".into(),
+        controller: "rem-qp".into(),
+        cameras: vec!["wrist".into(), "front".into(), "rear".into()],
+        image_size: [64, 64],
+        env_dt: 0.1,
+    }
+}
+
+/// A short recorded episode from a rendering env.
+fn episode(env: &mut Env, seed: u64, steps: usize) -> EpisodeData {
+    let s = spec();
+    let meta = EpisodeMeta {
+        format: EPISODE_FORMAT.into(),
+        task: s.task,
+        object: s.object,
+        placement: s.placement,
+        agent: s.agent,
+        seed,
+        success: seed % 2 == 0,
+        collided: false,
+        steps: 0,
+        env_dt: s.env_dt,
+        cameras: s.cameras,
+        image_size: s.image_size,
+        phases: Vec::new(),
+    };
+    let mut data = EpisodeData::new(meta);
+    let (mut obs, _) = env.reset(seed).unwrap();
+    for k in 0..steps {
+        let action =
+            Action::JointVelocity(JointVelocityAction { base: [0.1, 0.0, 0.0], gripper: 1.0, ..Default::default() });
+        let step = env.step(&action).unwrap();
+        let ee_goal = [0.5, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+        data.push(&obs, &ee_goal, &action.to_flat(), if k < 2 { "navigate" } else { "place" }).unwrap();
+        obs = step.obs;
+    }
+    data
+}
+
+#[test]
+fn datasets_round_trip_validate_and_resume() {
+    let mut env = Env::new(small_config(GlBackend::Egl)).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let mut writer = DatasetWriter::open(dir.path(), spec(), false).unwrap();
+    let first = episode(&mut env, 0, 4);
+    writer.add(&first).unwrap();
+    writer.add(&episode(&mut env, 1, 3)).unwrap();
+    assert!(writer.add(&episode(&mut env, 1, 3)).unwrap_err().to_string().contains("already"));
+
+    // round trip, bit for bit
+    let read = EpisodeData::read(&dir.path().join(episode_file_name(0))).unwrap();
+    assert_eq!(read, first);
+    assert_eq!(read.meta.phases, ["navigate", "place"]);
+    let summary = validate(dir.path()).unwrap();
+    assert_eq!((summary.episodes, summary.successes, summary.steps), (2, 1, 7));
+    assert!(summary.invalid.is_empty());
+    assert_eq!(summary.phase_steps["place"], 3);
+
+    // a non-empty folder is refused without resume; another spec is refused with it
+    let error = DatasetWriter::open(dir.path(), spec(), false).unwrap_err().to_string();
+    assert!(error.contains("not empty") && error.contains("--resume"), "{error}");
+    let other = DatasetSpec { task: "pick-place-easy".into(), ..spec() };
+    assert!(DatasetWriter::open(dir.path(), other, true).is_err());
+
+    // a killed run: episode 2 written but not indexed, a temporary file left behind
+    std::fs::write(dir.path().join(episode_file_name(2)), episode(&mut env, 2, 2).to_bytes().unwrap()).unwrap();
+    std::fs::write(dir.path().join(".episode_000003.safetensors.tmp99"), b"partial").unwrap();
+    let resumed = DatasetWriter::open(dir.path(), spec(), true).unwrap();
+    let seeds: Vec<u64> = resumed.index().episodes.iter().map(|e| e.seed).collect();
+    assert_eq!(seeds, [0, 1, 2]);
+    assert!(!dir.path().join(".episode_000003.safetensors.tmp99").exists());
+    assert!(validate(dir.path()).unwrap().invalid.is_empty());
+
+    // a truncated file and a flipped byte are both reported by name
+    let path1 = dir.path().join(episode_file_name(1));
+    let bytes = std::fs::read(&path1).unwrap();
+    std::fs::write(&path1, &bytes[..bytes.len() / 2]).unwrap();
+    let path2 = dir.path().join(episode_file_name(2));
+    let mut bytes2 = std::fs::read(&path2).unwrap();
+    let last = bytes2.len() - 10;
+    bytes2[last] ^= 0xff;
+    std::fs::write(&path2, &bytes2).unwrap();
+    let summary = validate(dir.path()).unwrap();
+    let bad: Vec<&str> = summary.invalid.iter().map(|(f, _)| f.as_str()).collect();
+    assert_eq!(bad, [episode_file_name(1), episode_file_name(2)]);
+    assert!(summary.invalid.iter().all(|(_, reason)| reason.contains("checksum")), "{:?}", summary.invalid);
+    let error = load_episodes(dir.path()).unwrap_err().to_string();
+    assert!(error.contains(&episode_file_name(1)), "{error}");
+    // the structural check catches a truncated file even without the index
+    let error = EpisodeData::read(&path1).unwrap_err().to_string();
+    assert!(error.contains(&episode_file_name(1)) && error.contains("safetensors"), "{error}");
+    // a broken index is named too
+    std::fs::write(dir.path().join(INDEX_FILE), "{ not json").unwrap();
+    assert!(validate(dir.path()).unwrap_err().to_string().contains(INDEX_FILE));
+}

@@ -1,0 +1,144 @@
+//! `m4d collect`, `m4d dataset info` and `m4d eval` end to end: a killed collection resumes
+//! into a valid dataset without duplicates, a sweep's table matches its results, and bad
+//! input is named.
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+
+fn m4d(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_m4d")).args(args).output().expect("run m4d")
+}
+
+fn text(output: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&output.stdout), String::from_utf8_lossy(&output.stderr))
+}
+
+fn episode_files(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".safetensors"))
+        .collect();
+    names.sort();
+    names
+}
+
+#[test]
+fn a_killed_collection_resumes_into_a_valid_dataset_without_duplicates() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("data");
+    let out_s = out.to_str().unwrap();
+    let args = ["collect", "--task", "reach-easy", "--episodes", "4", "--size", "32", "--out", out_s];
+    // start a collection and kill it once the first episode is on disk
+    let mut child = Command::new(env!("CARGO_BIN_EXE_m4d")).args(args).stderr(Stdio::null()).spawn().unwrap();
+    let started = std::time::Instant::now();
+    while (!out.exists() || episode_files(&out).is_empty()) && started.elapsed().as_secs() < 120 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let before = episode_files(&out);
+    assert!(!before.is_empty() && before.len() < 4, "killed after {before:?}");
+    // a second plain run refuses the folder
+    let refused = m4d(&args);
+    assert!(!refused.status.success() && text(&refused).contains("--resume"), "{}", text(&refused));
+    // resume finishes the rest
+    let resumed = m4d(&[&args[..], &["--resume"]].concat());
+    assert!(resumed.status.success(), "{}", text(&resumed));
+    let after = episode_files(&out);
+    assert_eq!(after, (0..4).map(|s| format!("episode_{s:06}.safetensors")).collect::<Vec<_>>());
+    let info = m4d(&["dataset", "info", out_s, "--json"]);
+    assert!(info.status.success(), "{}", text(&info));
+    let summary: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    assert_eq!(summary["episodes"], 4);
+    assert_eq!(summary["successes"], 4);
+    assert!(summary["invalid"].as_array().unwrap().is_empty());
+    let index: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("index.json")).unwrap()).unwrap();
+    let seeds: Vec<u64> = index["episodes"].as_array().unwrap().iter().map(|e| e["seed"].as_u64().unwrap()).collect();
+    assert_eq!(seeds, [0, 1, 2, 3]);
+    // a corrupted file is named by dataset info
+    let victim = out.join("episode_000002.safetensors");
+    let bytes = std::fs::read(&victim).unwrap();
+    std::fs::write(&victim, &bytes[..bytes.len() - 100]).unwrap();
+    let info = m4d(&["dataset", "info", out_s]);
+    assert!(!info.status.success());
+    assert!(text(&info).contains("INVALID episode_000002.safetensors"), "{}", text(&info));
+}
+
+#[test]
+fn a_sweep_writes_a_table_that_matches_its_results_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sweep");
+    let out_s = out.to_str().unwrap();
+    let run = |trials: &str, extra: &[&str]| {
+        let args = [
+            &["eval", "--tasks", "reach-easy,open-door-kitchen", "--trials", trials, "--jobs", "2", "--out", out_s][..],
+            extra,
+        ]
+        .concat();
+        m4d(&args)
+    };
+    let first = run("2", &[]);
+    assert!(first.status.success(), "{}", text(&first));
+    // extend the sweep to 3 trials: only the new ones run
+    let log_lines = |p: &Path| std::fs::read_to_string(p.join("results.jsonl")).unwrap().lines().count();
+    assert_eq!(log_lines(&out), 4);
+    let refused = run("3", &[]);
+    assert!(!refused.status.success() && text(&refused).contains("--resume"));
+    let second = run("3", &["--resume"]);
+    assert!(second.status.success(), "{}", text(&second));
+    assert_eq!(log_lines(&out), 6, "finished episodes are not redone");
+
+    let results: Vec<serde_json::Value> =
+        serde_json::from_slice(&std::fs::read(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(results.len(), 6);
+    let table = std::fs::read_to_string(out.join("table.md")).unwrap();
+    for (task, label) in [("reach-easy", "Reaching (easy)"), ("open-door-kitchen", "Open Door (kitchen)")] {
+        let of: Vec<&serde_json::Value> = results.iter().filter(|r| r["task"] == task).collect();
+        assert_eq!(of.len(), 3);
+        let rate = |key: &str| 100.0 * of.iter().filter(|r| r[key] == true).count() as f64 / 3.0;
+        let row = table.lines().find(|l| l.starts_with(&format!("| {label} |"))).unwrap();
+        assert_eq!(row, format!("| {label} | {:.1} | {:.1} |", rate("success"), rate("collided")));
+    }
+    assert!(table.contains("| **Average** |"));
+    let png = image::open(out.join("success.png")).unwrap();
+    assert!(png.width() > 400);
+    // the same seeds give the same episodes
+    let again_dir = dir.path().join("again");
+    let again = m4d(&["eval", "--tasks", "reach-easy", "--trials", "1", "--out", again_dir.to_str().unwrap()]);
+    assert!(again.status.success());
+    let again: Vec<serde_json::Value> =
+        serde_json::from_slice(&std::fs::read(again_dir.join("results.json")).unwrap()).unwrap();
+    let strip = |r: &serde_json::Value| {
+        let mut r = r.clone();
+        r.as_object_mut().unwrap().remove("wall_s");
+        r
+    };
+    assert_eq!(strip(&again[0]), strip(results.iter().find(|r| r["task"] == "reach-easy" && r["trial"] == 0).unwrap()));
+}
+
+#[test]
+fn unknown_names_and_another_runs_folder_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    for (args, expected) in [
+        (vec!["eval", "--agents", "oracle", "--out", out], "valid: expert"),
+        (vec!["eval", "--tasks", "juggle", "--out", out], "valid: wbc-two-table, reach-easy"),
+        (vec!["eval", "--object", "apple", "--out", out], "valid: banana, croissant, eggplant"),
+        (vec!["eval", "--placement", "moved", "--out", out], "valid: nominal, shifted"),
+        (
+            vec!["collect", "--task", "reach-easy", "--episodes", "1", "--agent", "oracle", "--out", out],
+            "valid: expert",
+        ),
+        (vec!["dataset", "info", out], "index.json"),
+    ] {
+        let output = m4d(&args);
+        assert!(!output.status.success(), "{args:?}");
+        assert!(text(&output).contains(expected), "{args:?}: {}", text(&output));
+    }
+    std::fs::write(dir.path().join("notes.txt"), "someone else's").unwrap();
+    let output = m4d(&["eval", "--tasks", "reach-easy", "--trials", "1", "--resume", "--out", out]);
+    assert!(!output.status.success() && text(&output).contains("not a sweep"), "{}", text(&output));
+    let output = m4d(&["collect", "--task", "reach-easy", "--episodes", "1", "--resume", "--out", out]);
+    assert!(!output.status.success() && text(&output).contains("not a dataset"), "{}", text(&output));
+}
