@@ -1,10 +1,10 @@
 //! The agents that `m4d collect` and `m4d eval` can run, by name.
 
 use anyhow::{Result, bail};
-use m4d_env::{Agent, ObjectKind, ScriptedExpert, TaskId};
+use m4d_env::{Agent, DecoupledPlanner, ObjectKind, ScriptedExpert, TaskId};
 
 /// Names of the agents, as `--agent` and `--agents` spell them.
-pub const AGENTS: [&str; 1] = ["expert"];
+pub const AGENTS: [&str; 2] = ["expert", "planner"];
 
 /// Checks an agent name, listing the valid ones.
 pub fn check_name(name: &str) -> Result<()> {
@@ -19,6 +19,7 @@ pub fn make(name: &str, task: TaskId, object: ObjectKind) -> Result<Box<dyn Agen
     check_name(name)?;
     Ok(match name {
         "expert" => Box::new(ScriptedExpert::new(task, object)),
+        "planner" => Box::new(DecoupledPlanner::new(task, object)),
         _ => unreachable!("checked above"),
     })
 }

@@ -33,12 +33,22 @@ pub struct ScriptedExpert {
     step_started: f64,
     /// The TCP pose when the current step started.
     step_start_pose: Isometry3<f64>,
+    /// Why the expert could not plan the episode, if it could not.
+    failure: Option<String>,
 }
 
 impl ScriptedExpert {
     /// The expert of `task` moving `object`.
     pub fn new(task: TaskId, object: ObjectKind) -> Self {
-        Self { task, object, steps: None, current: 0, step_started: 0.0, step_start_pose: Isometry3::identity() }
+        Self {
+            task,
+            object,
+            steps: None,
+            current: 0,
+            step_started: 0.0,
+            step_start_pose: Isometry3::identity(),
+            failure: None,
+        }
     }
 
     /// The name of the step in progress ("done" after the last, "plan" before the first act).
@@ -47,6 +57,12 @@ impl ScriptedExpert {
             None => "plan",
             Some(steps) => steps.get(self.current).map_or("done", |s| s.name),
         }
+    }
+
+    /// Why the expert could not plan the episode (no base path around the obstacles), if so:
+    /// it then holds still and the episode runs into its time limit.
+    pub fn failure(&self) -> Option<&str> {
+        self.failure.as_deref()
     }
 
     /// Whether the current step is finished in this state.
@@ -107,12 +123,19 @@ impl Agent for ScriptedExpert {
     fn reset(&mut self, _seed: u64) {
         self.steps = None;
         self.current = 0;
+        self.failure = None;
     }
 
     fn act(&mut self, _obs: &Observation, physics: &Physics) -> Result<Action> {
         let time = physics.time();
         if self.steps.is_none() {
-            self.steps = Some(plan(self.task, physics, self.object)?);
+            self.steps = Some(match plan(self.task, physics, self.object)? {
+                Ok(steps) => steps,
+                Err(reason) => {
+                    self.failure = Some(reason);
+                    Vec::new()
+                }
+            });
             self.step_started = time;
             self.step_start_pose = physics.ee_pose().to_isometry();
         }

@@ -23,8 +23,8 @@ impl Default for BaseFootprint {
     }
 }
 
-/// Radius around the start and goal inside which the hard clearance does not apply: the base
-/// may start or end near a table (m).
+/// Radius around a start or goal that has less than the hard clearance inside which the hard
+/// clearance does not apply: the base may start or end near a table (m).
 const ENDPOINT_ZONE: f64 = 0.5;
 
 /// The cost of entering a cell, per metre travelled (scaled to integers for A*).
@@ -44,10 +44,18 @@ pub fn plan_path(
     let (width, height) = map.size();
     let start_cell = map.cell(start);
     let goal_cell = map.cell(goal);
+    // an end that is itself tight (the base starts or stops close to furniture) may be left or
+    // reached through tight cells near it
+    let tight = |p: [f64; 2]| map.clearance_at(p) < footprint.hard;
+    let (tight_start, tight_goal) = (tight(start), tight(goal));
     let near = |p: [f64; 2], q: [f64; 2]| (p[0] - q[0]).hypot(p[1] - q[1]) < ENDPOINT_ZONE;
     let passable = |col: usize, row: usize| {
         let p = map.centre(col, row);
-        map.cell_clearance(col, row) >= footprint.hard || near(p, start) || near(p, goal)
+        (col, row) == start_cell
+            || (col, row) == goal_cell
+            || map.cell_clearance(col, row) >= footprint.hard
+            || (tight_start && near(p, start))
+            || (tight_goal && near(p, goal))
     };
     let heuristic = |&(c, r): &(usize, usize)| {
         let dx = c.abs_diff(goal_cell.0) as f64;

@@ -4,7 +4,7 @@
 use mujoco_rs::prelude::MjtObjBase;
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
-use crate::error::{EnvError, Result};
+use crate::error::Result;
 use crate::objects::ObjectKind;
 use crate::physics::Physics;
 use crate::task::{DOOR_OPEN_ANGLE, TaskId};
@@ -110,6 +110,8 @@ struct Planner<'a> {
     /// Where the base will be when the next navigation starts.
     base: [f64; 2],
     steps: Vec<PlanStep>,
+    /// Why the plan cannot be carried out, if it cannot.
+    failure: Option<String>,
 }
 
 impl<'a> Planner<'a> {
@@ -121,6 +123,7 @@ impl<'a> Planner<'a> {
             footprint: BaseFootprint::default(),
             base: [x, y],
             steps: Vec::new(),
+            failure: None,
         }
     }
 
@@ -137,12 +140,12 @@ impl<'a> Planner<'a> {
         gripper: f64,
     ) -> Result<()> {
         let turn = approach.behind(FINAL_LEG);
-        let mut path = plan_path(&self.map, self.base, turn, &self.footprint).ok_or_else(|| {
-            EnvError::InvalidState(format!(
-                "the expert found no base path from {:.2?} to {:.2?} around the obstacles",
-                self.base, turn
-            ))
-        })?;
+        let Some(mut path) = plan_path(&self.map, self.base, turn, &self.footprint) else {
+            self.failure.get_or_insert_with(|| {
+                format!("the expert found no base path from {:.2?} to {:.2?} around the obstacles", self.base, turn)
+            });
+            return Ok(());
+        };
         let stand = approach.behind(STAND_OFF);
         path.extend([stand, approach.target]);
         let length = super::navigation::path_length(&path);
@@ -205,8 +208,9 @@ impl<'a> Planner<'a> {
     }
 }
 
-/// The plan of `task` from the current (just reset) state.
-pub fn plan(task: TaskId, physics: &Physics, object: ObjectKind) -> Result<Vec<PlanStep>> {
+/// The plan of `task` from the current (just reset) state, or why there is none (no base path
+/// around the obstacles).
+pub fn plan(task: TaskId, physics: &Physics, object: ObjectKind) -> Result<std::result::Result<Vec<PlanStep>, String>> {
     let mut planner = Planner::new(physics);
     let current = physics.ee_pose().to_isometry().rotation;
     const PLUS_X: [f64; 2] = [1.0, 0.0];
@@ -277,7 +281,10 @@ pub fn plan(task: TaskId, physics: &Physics, object: ObjectKind) -> Result<Vec<P
             planner.push("pull_door", 30.0, StepKind::PullDoor { door, grasp });
         }
     }
-    Ok(planner.steps)
+    Ok(match planner.failure {
+        Some(reason) => Err(reason),
+        None => Ok(planner.steps),
+    })
 }
 
 /// The TCP goal that pulls the door towards `angle` (rad, opening positive).

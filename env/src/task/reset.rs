@@ -65,14 +65,14 @@ fn layout(task: TaskId) -> Layout {
             robot: [0.6, 0.5, 0.0],
             object: Some([2.72, 0.2, 0.75, FRAC_PI_2]),
             goal: Some(("target_mark", [1.3, 2.8, 0.9], [0.3, 0.0])),
-            obstacles: &[[1.9, 1.8]],
+            obstacles: &[[2.2, 1.3]],
             obstacle_jitter: 0.15,
         },
         TaskId::OpenDoorKitchen => Layout {
             robot: [1.5, 0.9, FRAC_PI_2],
             object: None,
             goal: None,
-            obstacles: &[[2.9, 1.6]],
+            obstacles: &[[3.0, 1.6]],
             obstacle_jitter: 0.15,
         },
     }
