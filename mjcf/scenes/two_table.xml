@@ -23,14 +23,14 @@
       <geom name="table_b_leg3" type="cylinder" size="0.025 0.355" pos="-0.55 -0.35 0.355" material="wood_dark"/>
       <site name="table_b_surface" pos="0 0 0.75" size="0.6 0.4 0.001" type="box" rgba="0 0 0 0" group="4"/>
     </body>
-    <!-- open container: inner 0.28 x 0.28 x 0.07 m -->
+    <!-- open container: inner 0.22 x 0.22 x 0.07 m -->
     <body name="container" mocap="true" pos="0.5 2.85 0.75">
-      <geom name="container_floor" type="box" size="0.15 0.15 0.005" pos="0 0 0.005" material="container_blue"/>
-      <geom name="container_wall_px" type="box" size="0.005 0.15 0.035" pos="0.145 0 0.045" material="container_blue"/>
-      <geom name="container_wall_nx" type="box" size="0.005 0.15 0.035" pos="-0.145 0 0.045" material="container_blue"/>
-      <geom name="container_wall_py" type="box" size="0.14 0.005 0.035" pos="0 0.145 0.045" material="container_blue"/>
-      <geom name="container_wall_ny" type="box" size="0.14 0.005 0.035" pos="0 -0.145 0.045" material="container_blue"/>
-      <site name="container_inside" type="box" size="0.14 0.14 0.04" pos="0 0 0.05" rgba="0 0 0 0" group="4"/>
+      <geom name="container_floor" type="box" size="0.12 0.12 0.005" pos="0 0 0.005" material="container_blue"/>
+      <geom name="container_wall_px" type="box" size="0.005 0.12 0.035" pos="0.115 0 0.045" material="container_blue"/>
+      <geom name="container_wall_nx" type="box" size="0.005 0.12 0.035" pos="-0.115 0 0.045" material="container_blue"/>
+      <geom name="container_wall_py" type="box" size="0.11 0.005 0.035" pos="0 0.115 0.045" material="container_blue"/>
+      <geom name="container_wall_ny" type="box" size="0.11 0.005 0.035" pos="0 -0.115 0.045" material="container_blue"/>
+      <site name="container_inside" type="box" size="0.11 0.11 0.04" pos="0 0 0.05" rgba="0 0 0 0" group="4"/>
     </body>
     <!-- optional obstacles between the tables, parked off stage unless a task places them -->
     <body name="obstacle_0" mocap="true" pos="-20 -20 0">
