@@ -5,8 +5,12 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::action::{Action, ActionMode, EeGoalAction, EeTwistAction, JointVelocityAction};
 use crate::error::{EnvError, Result};
+use crate::expert::ScriptedExpert;
+use crate::objects::ObjectKind;
 use crate::observation::Observation;
 use crate::physics::Physics;
+use crate::planner::DecoupledPlanner;
+use crate::task::TaskId;
 
 /// Maps observations to actions. `physics` is the privileged simulator state: scripted
 /// experts read it, learned policies must not.
@@ -19,6 +23,25 @@ pub trait Agent {
     fn reset(&mut self, _seed: u64) {}
     /// The action for the current observation.
     fn act(&mut self, obs: &Observation, physics: &Physics) -> Result<Action>;
+}
+
+/// Names of the built-in task agents: the scripted expert and the decoupled planner baseline.
+pub const BUILTIN_AGENTS: [&str; 2] = ["expert", "planner"];
+
+/// The built-in agent `name` for episodes of `task` with `object`; an unknown name lists the
+/// valid ones.
+pub fn builtin(name: &str, task: TaskId, object: ObjectKind) -> Result<Box<dyn Agent + Send>> {
+    Ok(match name {
+        "expert" => Box::new(ScriptedExpert::new(task, object)),
+        "planner" => Box::new(DecoupledPlanner::new(task, object)),
+        _ => {
+            return Err(EnvError::UnknownName {
+                kind: "agent",
+                value: name.to_owned(),
+                valid: BUILTIN_AGENTS.iter().map(|n| n.to_string()).collect(),
+            });
+        }
+    })
 }
 
 /// Sends the zero action: the base stands, the arm holds (in `ee_goal` mode: the goal is the

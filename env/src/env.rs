@@ -271,16 +271,7 @@ impl Env {
             _ => Vec::new(),
         };
         let lidar = self.config.lidar.then(|| lidar::scan(&mut self.physics, self.config.lidar_beams));
-        let p = &self.physics;
-        Ok(Observation {
-            images,
-            ee_pose: p.ee_pose(),
-            cam_angle: p.cam_angle(),
-            base_pose: p.base_pose(),
-            arm_qpos: p.arm_qpos(),
-            gripper: p.gripper_opening(),
-            lidar,
-        })
+        Ok(Observation { images, lidar, ..Observation::proprioceptive(&self.physics) })
     }
 
     /// Collision damper points of the base near obstacles (none when the dampers are off).

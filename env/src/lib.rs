@@ -28,7 +28,7 @@ pub mod task;
 pub mod wbc;
 
 pub use action::{Action, ActionMode, EeGoalAction, EeTwistAction, JointVelocityAction};
-pub use agent::{Agent, RandomAgent, ZeroAgent};
+pub use agent::{Agent, BUILTIN_AGENTS, RandomAgent, ZeroAgent};
 pub use assets::{ModelSource, SceneId};
 pub use config::{EnvConfig, ResetNoise};
 pub use env::Env;

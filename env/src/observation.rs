@@ -26,6 +26,19 @@ pub struct Observation {
 }
 
 impl Observation {
+    /// The proprioceptive part of the observation of the current state (no images, no lidar).
+    pub fn proprioceptive(physics: &crate::physics::Physics) -> Self {
+        Observation {
+            images: Vec::new(),
+            ee_pose: physics.ee_pose(),
+            cam_angle: physics.cam_angle(),
+            base_pose: physics.base_pose(),
+            arm_qpos: physics.arm_qpos(),
+            gripper: physics.gripper_opening(),
+            lidar: None,
+        }
+    }
+
     /// The proprioceptive part as one vector: ee_pose (7), cam_angle, base_pose (3), arm_qpos (7),
     /// gripper.
     pub fn proprio(&self) -> Vec<f64> {

@@ -28,7 +28,8 @@ pub struct PyEnv {
 }
 
 impl PyEnv {
-    fn env(&mut self) -> PyResult<&mut Env> {
+    /// The Rust env, or an error once closed.
+    pub(crate) fn env(&mut self) -> PyResult<&mut Env> {
         self.env.as_mut().ok_or_else(|| EpisodeError::new_err("the env is closed"))
     }
 }

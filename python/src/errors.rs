@@ -40,7 +40,8 @@ pub fn to_py(py: Python<'_>, error: EnvError) -> PyErr {
         | EnvError::MissingElement { .. }
         | EnvError::UnknownName { .. }
         | EnvError::InvalidConfig { .. }
-        | EnvError::Io { .. } => ConfigError::new_err(message),
+        | EnvError::Io { .. }
+        | EnvError::BadFile { .. } => ConfigError::new_err(message),
     }
 }
 

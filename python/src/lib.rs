@@ -1,6 +1,7 @@
 //! `m4diffuser._core`: the Rust environments seen from Python. The pure-Python package
 //! `m4diffuser` wraps them as Gymnasium environments.
 
+mod agents;
 mod convert;
 mod env;
 mod errors;
@@ -35,6 +36,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(controller_presets, m)?)?;
     m.add_function(wrap_pyfunction!(default_config_json, m)?)?;
     m.add_function(wrap_pyfunction!(wbc::run_wbc_episode, m)?)?;
+    m.add_function(wrap_pyfunction!(agents::run_agent_episode, m)?)?;
+    m.add_function(wrap_pyfunction!(agents::agent_action_mode, m)?)?;
+    m.add_class::<agents::PyAgent>()?;
     m.add_class::<env::PyEnv>()?;
     m.add_class::<vec_env::PyVecEnv>()?;
     errors::register(m)?;
