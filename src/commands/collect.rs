@@ -5,10 +5,10 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use m4d_controllers::{ControllerConfig, Preset};
+use m4d_controllers::ControllerConfig;
 use m4d_env::dataset::{DatasetSpec, DatasetWriter, EPISODE_FORMAT, EpisodeData, EpisodeMeta};
 use m4d_env::episode::run_episode;
-use m4d_env::{ActionMode, Env, EnvConfig, ObjectKind, Placement, TaskId};
+use m4d_env::{ActionMode, Env, EnvConfig, TaskId};
 
 use crate::agents;
 
@@ -27,15 +27,8 @@ pub struct Args {
     /// The demonstrating agent.
     #[arg(long, default_value = "expert")]
     pub agent: String,
-    /// Controller preset that executes the expert's TCP goals.
-    #[arg(long, default_value = "rem-qp")]
-    pub controller: String,
-    /// Object: banana, croissant or eggplant.
-    #[arg(long, default_value = "banana")]
-    pub object: String,
-    /// Goal placement: nominal or shifted.
-    #[arg(long, default_value = "nominal")]
-    pub placement: String,
+    #[command(flatten)]
+    pub variant: super::EpisodeVariant,
     /// Image size of the recorded camera images (square, px).
     #[arg(long, default_value_t = 96)]
     pub size: usize,
@@ -56,9 +49,7 @@ pub struct Args {
 /// Runs `m4d collect`.
 pub fn run(args: Args) -> Result<()> {
     let task = TaskId::parse(&args.task)?;
-    let object = ObjectKind::parse(&args.object)?;
-    let placement = Placement::parse(&args.placement)?;
-    let preset = Preset::parse(&args.controller).map_err(anyhow::Error::msg)?;
+    let (preset, object, placement) = args.variant.parse()?;
     agents::check_name(&args.agent)?;
     if args.episodes == 0 {
         anyhow::bail!("--episodes must be at least 1");

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use anyhow::Result;
-use m4d_env::{ObjectKind, Placement, TaskId};
+use m4d_env::TaskId;
 
 use crate::report;
 use crate::sweep::{Sweep, SweepSpec};
@@ -25,15 +25,8 @@ pub struct Args {
     /// Worker threads.
     #[arg(long, default_value_t = 2)]
     pub jobs: usize,
-    /// Controller preset that executes `ee_goal` actions.
-    #[arg(long, default_value = "rem-qp")]
-    pub controller: String,
-    /// Object: banana, croissant or eggplant.
-    #[arg(long, default_value = "banana")]
-    pub object: String,
-    /// Goal placement: nominal or shifted.
-    #[arg(long, default_value = "nominal")]
-    pub placement: String,
+    #[command(flatten)]
+    pub variant: super::EpisodeVariant,
     /// Seed of trial 0 (trial k uses seed + k); away from the collection seeds by default.
     #[arg(long, default_value_t = 100_000)]
     pub seed: u64,
@@ -69,17 +62,15 @@ pub fn run(args: Args) -> Result<()> {
             Ok(*agents::AGENTS.iter().find(|n| *n == a).expect("checked"))
         })
         .collect::<Result<Vec<&'static str>>>()?;
-    m4d_controllers::Preset::parse(&args.controller).map_err(anyhow::Error::msg)?;
-    ObjectKind::parse(&args.object)?;
-    Placement::parse(&args.placement)?;
+    args.variant.parse()?;
     if args.trials == 0 {
         anyhow::bail!("--trials must be at least 1");
     }
     let sweep = Sweep {
         spec: SweepSpec {
-            controller: args.controller.clone(),
-            object: args.object.clone(),
-            placement: args.placement.clone(),
+            controller: args.variant.controller.clone(),
+            object: args.variant.object.clone(),
+            placement: args.variant.placement.clone(),
             seed_base: args.seed,
             render: args.render,
             image_size: args.size,

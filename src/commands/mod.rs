@@ -9,6 +9,7 @@ pub mod render;
 pub mod rollout;
 pub mod wbc_bench;
 
+use m4d_controllers::Preset;
 use m4d_env::{EnvConfig, ObjectKind, Placement, SceneId, TaskId, VisualProfile};
 
 /// Options shared by the commands that build an env.
@@ -56,5 +57,30 @@ impl SceneArgs {
             profile: VisualProfile::parse(&self.profile)?,
             ..EnvConfig::default()
         })
+    }
+}
+
+/// The controller and task variant of the commands that run task episodes.
+#[derive(clap::Args, Debug, Clone)]
+pub struct EpisodeVariant {
+    /// Controller preset that executes `ee_goal` actions.
+    #[arg(long, default_value = "rem-qp")]
+    pub controller: String,
+    /// Object: banana, croissant or eggplant.
+    #[arg(long, default_value = "banana")]
+    pub object: String,
+    /// Goal placement: nominal or shifted.
+    #[arg(long, default_value = "nominal")]
+    pub placement: String,
+}
+
+impl EpisodeVariant {
+    /// The parsed names; an unknown one lists the valid ones.
+    pub fn parse(&self) -> anyhow::Result<(Preset, ObjectKind, Placement)> {
+        Ok((
+            Preset::parse(&self.controller).map_err(anyhow::Error::msg)?,
+            ObjectKind::parse(&self.object)?,
+            Placement::parse(&self.placement)?,
+        ))
     }
 }
