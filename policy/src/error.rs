@@ -14,6 +14,9 @@ pub enum PolicyError {
     /// A file could not be read, written or parsed.
     #[error("{path}: {reason}")]
     File { path: PathBuf, reason: String },
+    /// A configuration value is invalid.
+    #[error("config field '{field}': {reason}")]
+    Config { field: &'static str, reason: String },
     /// A field of a saved file is invalid.
     #[error("{path}: field '{field}' {reason}")]
     InvalidField { path: PathBuf, field: &'static str, reason: String },

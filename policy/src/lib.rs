@@ -4,8 +4,18 @@
 //! the pieces that the policies are built from, starting with the min-max normalizer that every
 //! checkpoint carries.
 
+pub mod config;
+pub mod ema;
 pub mod error;
+pub mod model;
+pub mod nets;
 pub mod normalizer;
+pub mod rotation;
+pub mod scheduler;
 
+pub use config::{ActionSpace, DiffusionConfig, Network};
+pub use ema::EmaSchedule;
 pub use error::{PolicyError, Result};
+pub use model::{DiffusionModel, ObsBatch};
 pub use normalizer::MinMaxNormalizer;
+pub use scheduler::NoiseSchedule;

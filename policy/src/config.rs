@@ -1,0 +1,231 @@
+//! `DiffusionConfig`: everything that defines a diffusion policy and its training, with
+//! documented defaults, validated before use and saved as `config.json` with each checkpoint.
+
+use crate::ema::EmaSchedule;
+use crate::error::{PolicyError, Result};
+use crate::rotation::EE_GOAL_DIM;
+
+/// The denoising network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Network {
+    /// M4Diffuser: a transformer encoder fuses view and proprio tokens into h; the denoiser
+    /// attends to h by cross-attention.
+    Transformer,
+    /// Diffusion Policy's 1-D conditional U-Net over the action sequence (FiLM conditioning).
+    Unet,
+}
+
+/// What the policy predicts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ActionSpace {
+    /// TCP position, 6-D rotation, gripper and camera pan in the world frame (11 values),
+    /// executed by a whole-body controller.
+    EeGoal,
+    /// Base twist, arm joint velocities, gripper and camera pan rate (12 values).
+    JointVelocity,
+}
+
+impl ActionSpace {
+    /// Values per action.
+    pub fn dim(self) -> usize {
+        match self {
+            ActionSpace::EeGoal => EE_GOAL_DIM,
+            ActionSpace::JointVelocity => 12,
+        }
+    }
+}
+
+/// A diffusion policy and its training.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DiffusionConfig {
+    /// Denoiser. Default transformer.
+    pub network: Network,
+    /// Action space. Default ee_goal.
+    pub action_space: ActionSpace,
+    /// Camera views, in order. Default wrist, front, rear.
+    pub views: Vec<String>,
+    /// Side of the square images the policy sees after cropping (px). Default 84.
+    pub crop_size: usize,
+    /// Side of the recorded images (px). Default 96.
+    pub image_size: usize,
+    /// Proprioception values per observation. Default 19.
+    pub proprio_dim: usize,
+    /// Predicted action sequence length. Default 16.
+    pub horizon: usize,
+    /// Observations the policy conditions on. Default 2.
+    pub obs_steps: usize,
+    /// Actions executed from each predicted chunk. Default 8.
+    pub action_steps: usize,
+    /// Width of the token and feature space. Default 128.
+    pub width: usize,
+    /// Transformer encoder layers (transformer network). Default 2.
+    pub encoder_layers: usize,
+    /// Denoiser layers (transformer network) or U-Net levels. Default 2.
+    pub denoiser_layers: usize,
+    /// Attention heads. Default 4.
+    pub heads: usize,
+    /// Channels of the per-view conv encoder's stages. Default [16, 32, 64].
+    pub encoder_channels: Vec<usize>,
+    /// GroupNorm groups of the conv encoder. Default 8.
+    pub groups: usize,
+    /// Training diffusion steps. Default 100.
+    pub diffusion_steps: usize,
+    /// DDIM steps at inference. Default 10.
+    pub inference_steps: usize,
+    /// Clip predicted clean actions to [-1, 1]. Default true.
+    pub clip_sample: bool,
+    /// Peak learning rate. Default 1e-4.
+    pub learning_rate: f64,
+    /// AdamW weight decay. Default 1e-3.
+    pub weight_decay: f64,
+    /// Linear warm-up steps before the cosine decay. Default 100.
+    pub warmup_steps: usize,
+    /// Optimiser steps. Default 2000.
+    pub train_steps: usize,
+    /// Batch size. Default 32.
+    pub batch_size: usize,
+    /// EMA of the weights. Default Diffusion Policy's.
+    pub ema: EmaSchedule,
+    /// Seed of initialisation, batching, augmentation and noise. Default 0.
+    pub seed: u64,
+}
+
+impl Default for DiffusionConfig {
+    fn default() -> Self {
+        Self {
+            network: Network::Transformer,
+            action_space: ActionSpace::EeGoal,
+            views: ["wrist", "front", "rear"].map(String::from).to_vec(),
+            crop_size: 84,
+            image_size: 96,
+            proprio_dim: 19,
+            horizon: 16,
+            obs_steps: 2,
+            action_steps: 8,
+            width: 128,
+            encoder_layers: 2,
+            denoiser_layers: 2,
+            heads: 4,
+            encoder_channels: vec![16, 32, 64],
+            groups: 8,
+            diffusion_steps: 100,
+            inference_steps: 10,
+            clip_sample: true,
+            learning_rate: 1e-4,
+            weight_decay: 1e-3,
+            warmup_steps: 100,
+            train_steps: 2000,
+            batch_size: 32,
+            ema: EmaSchedule::default(),
+            seed: 0,
+        }
+    }
+}
+
+fn bad(field: &'static str, reason: impl Into<String>) -> PolicyError {
+    PolicyError::Config { field, reason: reason.into() }
+}
+
+impl DiffusionConfig {
+    /// Values per action.
+    pub fn action_dim(&self) -> usize {
+        self.action_space.dim()
+    }
+
+    /// Checks every field, naming the first bad one.
+    pub fn validate(&self) -> Result<()> {
+        if self.views.is_empty() {
+            return Err(bad("views", "at least one camera view is needed"));
+        }
+        if self.crop_size == 0 || self.crop_size > self.image_size {
+            return Err(bad(
+                "crop_size",
+                format!("{} must be in 1..={} (image_size)", self.crop_size, self.image_size),
+            ));
+        }
+        for (field, value) in [
+            ("proprio_dim", self.proprio_dim),
+            ("horizon", self.horizon),
+            ("obs_steps", self.obs_steps),
+            ("action_steps", self.action_steps),
+            ("width", self.width),
+            ("encoder_layers", self.encoder_layers),
+            ("denoiser_layers", self.denoiser_layers),
+            ("heads", self.heads),
+            ("groups", self.groups),
+            ("diffusion_steps", self.diffusion_steps),
+            ("inference_steps", self.inference_steps),
+            ("train_steps", self.train_steps),
+            ("batch_size", self.batch_size),
+        ] {
+            if value == 0 {
+                return Err(bad(field, "must be at least 1"));
+            }
+        }
+        if self.action_steps > self.horizon || self.obs_steps > self.horizon {
+            return Err(bad(
+                "action_steps",
+                format!("obs_steps and action_steps must not exceed horizon {}", self.horizon),
+            ));
+        }
+        if self.width % self.heads != 0 {
+            return Err(bad("heads", format!("width {} must be divisible by heads {}", self.width, self.heads)));
+        }
+        if self.encoder_channels.is_empty() || self.encoder_channels.iter().any(|&c| c == 0 || c % self.groups != 0) {
+            return Err(bad("encoder_channels", format!("each must be a positive multiple of groups {}", self.groups)));
+        }
+        if self.inference_steps > self.diffusion_steps {
+            return Err(bad("inference_steps", format!("must not exceed diffusion_steps {}", self.diffusion_steps)));
+        }
+        let halvings = self.denoiser_layers - 1;
+        if self.network == Network::Unet && self.horizon % (1 << halvings) != 0 {
+            return Err(bad(
+                "horizon",
+                format!("the U-Net halves it {halvings} times: it must be divisible by {}", 1 << halvings),
+            ));
+        }
+        if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
+            return Err(bad("learning_rate", "must be positive"));
+        }
+        Ok(())
+    }
+
+    /// Reads and validates a config file (JSON or TOML by extension).
+    pub fn load(path: &std::path::Path) -> Result<Self> {
+        let file = |reason: String| PolicyError::File { path: path.to_owned(), reason };
+        let text = std::fs::read_to_string(path).map_err(|e| file(e.to_string()))?;
+        let config: Self = if path.extension().is_some_and(|e| e == "toml") {
+            toml::from_str(&text).map_err(|e| file(e.to_string()))?
+        } else {
+            serde_json::from_str(&text).map_err(|e| file(e.to_string()))?
+        };
+        config.validate()?;
+        Ok(config)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_bad_fields_are_named() {
+        DiffusionConfig::default().validate().unwrap();
+        let cases: [(DiffusionConfig, &str); 4] = [
+            (DiffusionConfig { heads: 3, ..Default::default() }, "heads"),
+            (DiffusionConfig { crop_size: 120, ..Default::default() }, "crop_size"),
+            (DiffusionConfig { action_steps: 32, ..Default::default() }, "action_steps"),
+            (DiffusionConfig { views: vec![], ..Default::default() }, "views"),
+        ];
+        for (config, field) in cases {
+            let error = config.validate().unwrap_err().to_string();
+            assert!(error.contains(field), "{error}");
+        }
+        let json = serde_json::to_string(&DiffusionConfig::default()).unwrap();
+        assert_eq!(serde_json::from_str::<DiffusionConfig>(&json).unwrap(), DiffusionConfig::default());
+        assert!(serde_json::from_str::<DiffusionConfig>(r#"{"widht": 3}"#).is_err());
+    }
+}

@@ -1,0 +1,9 @@
+//! The networks of the policies, in candle: a per-view conv encoder with GroupNorm, attention
+//! blocks, the diffusion-step embedding, M4Diffuser's transformer (encoder and cross-attention
+//! denoiser) and Diffusion Policy's 1-D conditional U-Net.
+
+pub mod attention;
+pub mod embedding;
+pub mod transformer;
+pub mod unet;
+pub mod vision;

@@ -1,0 +1,170 @@
+//! Diffusion Policy's 1-D conditional U-Net (Chi et al. 2023): residual convolution blocks over
+//! the action sequence with FiLM conditioning on the observation features and the diffusion
+//! step, downsampled and upsampled with skip connections.
+
+use candle_core::{Module, Result, Tensor};
+use candle_nn::{
+    Conv1d, Conv1dConfig, ConvTranspose1d, ConvTranspose1dConfig, GroupNorm, Linear, VarBuilder, conv_transpose1d,
+    conv1d, group_norm, linear,
+};
+
+use super::embedding::StepEmbedding;
+use crate::config::DiffusionConfig;
+
+/// Convolution, GroupNorm, SiLU.
+#[derive(Debug, Clone)]
+struct ConvBlock {
+    conv: Conv1d,
+    norm: GroupNorm,
+}
+
+impl ConvBlock {
+    fn new(input: usize, output: usize, groups: usize, vb: VarBuilder) -> Result<Self> {
+        let config = Conv1dConfig { padding: 2, ..Default::default() };
+        Ok(Self {
+            conv: conv1d(input, output, 5, config, vb.pp("conv"))?,
+            norm: group_norm(groups, output, 1e-5, vb.pp("norm"))?,
+        })
+    }
+
+    fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        self.norm.forward(&self.conv.forward(x)?)?.silu()
+    }
+}
+
+/// Two conv blocks with FiLM (per-channel scale and bias from the condition) between them.
+#[derive(Debug, Clone)]
+struct ResidualBlock {
+    first: ConvBlock,
+    second: ConvBlock,
+    film: Linear,
+    skip: Option<Conv1d>,
+    channels: usize,
+}
+
+impl ResidualBlock {
+    fn new(input: usize, output: usize, cond: usize, groups: usize, vb: VarBuilder) -> Result<Self> {
+        let skip =
+            if input != output { Some(conv1d(input, output, 1, Default::default(), vb.pp("skip"))?) } else { None };
+        Ok(Self {
+            first: ConvBlock::new(input, output, groups, vb.pp("first"))?,
+            second: ConvBlock::new(output, output, groups, vb.pp("second"))?,
+            film: linear(cond, 2 * output, vb.pp("film"))?,
+            skip,
+            channels: output,
+        })
+    }
+
+    fn forward(&self, x: &Tensor, cond: &Tensor) -> Result<Tensor> {
+        let h = self.first.forward(x)?;
+        let film = self.film.forward(&cond.silu()?)?.unsqueeze(2)?;
+        let scale = film.narrow(1, 0, self.channels)?;
+        let bias = film.narrow(1, self.channels, self.channels)?;
+        let h = self.second.forward(&(h.broadcast_mul(&(scale + 1.0)?)?.broadcast_add(&bias)?))?;
+        let residual = match &self.skip {
+            Some(skip) => skip.forward(x)?,
+            None => x.clone(),
+        };
+        h + residual
+    }
+}
+
+/// The U-Net denoiser: predicts the noise of `(B, H, A)` noisy actions from a global condition.
+#[derive(Debug, Clone)]
+pub struct ConditionalUnet1d {
+    step: StepEmbedding,
+    down: Vec<(ResidualBlock, ResidualBlock, Option<Conv1d>)>,
+    middle: (ResidualBlock, ResidualBlock),
+    up: Vec<(ResidualBlock, ResidualBlock, Option<ConvTranspose1d>)>,
+    out: ConvBlock,
+    final_conv: Conv1d,
+}
+
+impl ConditionalUnet1d {
+    /// The U-Net of `config` conditioned on `global_cond` observation features.
+    pub fn new(config: &DiffusionConfig, global_cond: usize, vb: VarBuilder) -> Result<Self> {
+        let w = config.width;
+        let groups = config.groups;
+        let cond = global_cond + w;
+        let levels: Vec<usize> = (0..config.denoiser_layers).map(|l| w << l).collect();
+        let mut down = Vec::new();
+        let mut input = config.action_dim();
+        for (l, &channels) in levels.iter().enumerate() {
+            let last = l + 1 == levels.len();
+            let vb = vb.pp(format!("down{l}"));
+            let sample = if last {
+                None
+            } else {
+                Some(conv1d(
+                    channels,
+                    channels,
+                    3,
+                    Conv1dConfig { stride: 2, padding: 1, ..Default::default() },
+                    vb.pp("sample"),
+                )?)
+            };
+            down.push((
+                ResidualBlock::new(input, channels, cond, groups, vb.pp("a"))?,
+                ResidualBlock::new(channels, channels, cond, groups, vb.pp("b"))?,
+                sample,
+            ));
+            input = channels;
+        }
+        let top = *levels.last().expect("at least one level");
+        let middle = (
+            ResidualBlock::new(top, top, cond, groups, vb.pp("mid_a"))?,
+            ResidualBlock::new(top, top, cond, groups, vb.pp("mid_b"))?,
+        );
+        let mut up = Vec::new();
+        for (l, pair) in levels.windows(2).enumerate().rev() {
+            let (lower, upper) = (pair[0], pair[1]);
+            let vb = vb.pp(format!("up{l}"));
+            let sample = conv_transpose1d(
+                lower,
+                lower,
+                4,
+                ConvTranspose1dConfig { stride: 2, padding: 1, ..Default::default() },
+                vb.pp("sample"),
+            )?;
+            up.push((
+                ResidualBlock::new(2 * upper, lower, cond, groups, vb.pp("a"))?,
+                ResidualBlock::new(lower, lower, cond, groups, vb.pp("b"))?,
+                Some(sample),
+            ));
+        }
+        Ok(Self {
+            step: StepEmbedding::new(w, vb.pp("step"))?,
+            down,
+            middle,
+            up,
+            out: ConvBlock::new(levels[0], levels[0], groups, vb.pp("out"))?,
+            final_conv: conv1d(levels[0], config.action_dim(), 1, Default::default(), vb.pp("final"))?,
+        })
+    }
+
+    /// The predicted noise `(B, H, A)` for noisy actions at steps `(B,)` given `(B, C)` features.
+    pub fn forward(&self, noisy: &Tensor, steps: &Tensor, global_cond: &Tensor) -> Result<Tensor> {
+        let cond = Tensor::cat(&[self.step.forward(steps)?, global_cond.clone()], 1)?;
+        let mut x = noisy.transpose(1, 2)?.contiguous()?;
+        let mut skips = Vec::new();
+        for (a, b, sample) in &self.down {
+            x = b.forward(&a.forward(&x, &cond)?, &cond)?;
+            skips.push(x.clone());
+            if let Some(sample) = sample {
+                x = sample.forward(&x)?;
+            }
+        }
+        x = self.middle.1.forward(&self.middle.0.forward(&x, &cond)?, &cond)?;
+        for (a, b, sample) in &self.up {
+            // the deepest unused skip has x's resolution and channels (the first level's is
+            // never used, as in Diffusion Policy)
+            let skip = skips.pop().expect("one skip per level");
+            x = b.forward(&a.forward(&Tensor::cat(&[x, skip], 1)?, &cond)?, &cond)?;
+            if let Some(sample) = sample {
+                x = sample.forward(&x)?;
+            }
+        }
+        let x = self.final_conv.forward(&self.out.forward(&x)?)?;
+        x.transpose(1, 2)?.contiguous()
+    }
+}

@@ -1,0 +1,116 @@
+//! The networks of both variants: output shapes, a loss that falls when fitting a tiny dataset,
+//! sampling, and weights that round-trip through safetensors bit for bit.
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarBuilder, VarMap};
+use m4d_policy::model::blank_obs;
+use m4d_policy::{ActionSpace, DiffusionConfig, DiffusionModel, Network, ObsBatch};
+
+fn tiny(network: Network, action_space: ActionSpace, views: usize) -> DiffusionConfig {
+    DiffusionConfig {
+        network,
+        action_space,
+        views: ["wrist", "front", "rear"][..views].iter().map(|v| v.to_string()).collect(),
+        crop_size: 24,
+        image_size: 24,
+        horizon: 8,
+        obs_steps: 2,
+        action_steps: 4,
+        width: 32,
+        encoder_layers: 1,
+        denoiser_layers: 2,
+        heads: 4,
+        encoder_channels: vec![8, 16],
+        groups: 4,
+        diffusion_steps: 20,
+        inference_steps: 5,
+        ..DiffusionConfig::default()
+    }
+}
+
+fn model(config: &DiffusionConfig) -> (VarMap, DiffusionModel) {
+    config.validate().unwrap();
+    let varmap = VarMap::new();
+    let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
+    let model = DiffusionModel::new(config, vb).unwrap();
+    (varmap, model)
+}
+
+#[test]
+fn every_variant_predicts_noise_and_samples_of_the_action_shape() {
+    let device = Device::Cpu;
+    for (network, space, views) in [
+        (Network::Transformer, ActionSpace::EeGoal, 3),
+        (Network::Unet, ActionSpace::EeGoal, 3),
+        (Network::Unet, ActionSpace::JointVelocity, 3),
+        (Network::Unet, ActionSpace::JointVelocity, 1),
+    ] {
+        let config = tiny(network, space, views);
+        let (_, model) = model(&config);
+        let obs = blank_obs(&config, 3, &device).unwrap();
+        let noisy = Tensor::randn(0f32, 1.0, (3, config.horizon, config.action_dim()), &device).unwrap();
+        let steps = Tensor::new(&[0f32, 5.0, 19.0], &device).unwrap();
+        let eps = model.predict_noise(&noisy, &steps, &model.condition(&obs).unwrap()).unwrap();
+        assert_eq!(eps.dims(), &[3, config.horizon, config.action_dim()], "{network:?} {space:?} {views}");
+        let sample = model.sample_ddim(&obs, &noisy).unwrap();
+        assert_eq!(sample.dims(), noisy.dims());
+        let values: Vec<f32> = sample.flatten_all().unwrap().to_vec1().unwrap();
+        assert!(values.iter().all(|v| v.is_finite() && v.abs() <= 1.0 + 1e-5), "clipped to [-1, 1]");
+    }
+}
+
+#[test]
+fn the_loss_falls_on_a_tiny_dataset_and_weights_round_trip() {
+    let device = Device::Cpu;
+    let config = tiny(Network::Transformer, ActionSpace::JointVelocity, 1);
+    let (varmap, model) = model(&config);
+    // actions that depend on the proprioception: a ramp scaled by its first value
+    let batch = 8;
+    let proprio = Tensor::randn(0f32, 0.5, (batch, config.obs_steps, config.proprio_dim), &device).unwrap();
+    let ramp = Tensor::arange(0u32, config.horizon as u32, &device).unwrap().to_dtype(DType::F32).unwrap();
+    let ramp = ((ramp / config.horizon as f64).unwrap() - 0.5).unwrap().reshape((1, config.horizon, 1)).unwrap();
+    let scale = proprio.narrow(1, 0, 1).unwrap().narrow(2, 0, 1).unwrap();
+    let actions = ramp
+        .broadcast_mul(&scale)
+        .unwrap()
+        .broadcast_as((batch, config.horizon, config.action_dim()))
+        .unwrap()
+        .contiguous()
+        .unwrap();
+    let obs = ObsBatch { images: blank_obs(&config, batch, &device).unwrap().images, proprio };
+    let mut optimizer = AdamW::new(varmap.all_vars(), ParamsAdamW { lr: 3e-3, ..Default::default() }).unwrap();
+    let steps: Vec<usize> = (0..batch).map(|k| (k * 7) % config.diffusion_steps).collect();
+    let noise = Tensor::randn(0f32, 1.0, actions.dims(), &device).unwrap();
+    let first = model.loss(&obs, &actions, &steps, &noise).unwrap().to_scalar::<f32>().unwrap();
+    let mut last = first;
+    for _ in 0..60 {
+        let loss = model.loss(&obs, &actions, &steps, &noise).unwrap();
+        optimizer.backward_step(&loss).unwrap();
+        last = loss.to_scalar::<f32>().unwrap();
+    }
+    assert!(last < 0.5 * first, "loss {first} -> {last}");
+
+    // save and load: the same weights, bit for bit, and the same predictions
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("model.safetensors");
+    varmap.save(&path).unwrap();
+    let mut loaded = VarMap::new();
+    let vb = VarBuilder::from_varmap(&loaded, DType::F32, &device);
+    let copy = DiffusionModel::new(&config, vb).unwrap();
+    loaded.load(&path).unwrap();
+    let condition = model.condition(&obs).unwrap();
+    let t = Tensor::new(&[3f32; 8], &device).unwrap();
+    let a: Vec<f32> = model.predict_noise(&actions, &t, &condition).unwrap().flatten_all().unwrap().to_vec1().unwrap();
+    let b: Vec<f32> = copy
+        .predict_noise(&actions, &t, &copy.condition(&obs).unwrap())
+        .unwrap()
+        .flatten_all()
+        .unwrap()
+        .to_vec1()
+        .unwrap();
+    assert_eq!(a, b);
+    for (name, var) in varmap.data().lock().unwrap().iter() {
+        let other = loaded.data().lock().unwrap()[name].as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        assert_eq!(var.as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap(), other, "{name}");
+    }
+}
