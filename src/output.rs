@@ -14,7 +14,7 @@ pub fn ensure_dir(dir: &Path) -> Result<()> {
 /// Writes `bytes` to `path` through a temporary file and a rename, so that a reader never sees
 /// a half-written file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    Ok(m4d_env::atomic::write_atomic(path, bytes)?)
+    Ok(m4d_policy::atomic::write_atomic(path, bytes)?)
 }
 
 /// Writes a value as pretty JSON, atomically.

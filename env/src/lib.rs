@@ -5,10 +5,8 @@
 pub mod action;
 pub mod agent;
 pub mod assets;
-pub mod atomic;
 pub mod collision;
 pub mod config;
-pub mod dataset;
 pub mod env;
 pub mod episode;
 pub mod error;

@@ -171,7 +171,7 @@ impl DiffusionConfig {
                 format!("obs_steps and action_steps must not exceed horizon {}", self.horizon),
             ));
         }
-        if self.width % self.heads != 0 {
+        if !self.width.is_multiple_of(self.heads) {
             return Err(bad("heads", format!("width {} must be divisible by heads {}", self.width, self.heads)));
         }
         if self.encoder_channels.is_empty() || self.encoder_channels.iter().any(|&c| c == 0 || c % self.groups != 0) {
@@ -181,7 +181,7 @@ impl DiffusionConfig {
             return Err(bad("inference_steps", format!("must not exceed diffusion_steps {}", self.diffusion_steps)));
         }
         let halvings = self.denoiser_layers - 1;
-        if self.network == Network::Unet && self.horizon % (1 << halvings) != 0 {
+        if self.network == Network::Unet && !self.horizon.is_multiple_of(1 << halvings) {
             return Err(bad(
                 "horizon",
                 format!("the U-Net halves it {halvings} times: it must be divisible by {}", 1 << halvings),

@@ -14,6 +14,9 @@ pub enum PolicyError {
     /// A file could not be read, written or parsed.
     #[error("{path}: {reason}")]
     File { path: PathBuf, reason: String },
+    /// A dataset cannot be written or resumed as asked.
+    #[error("{0}")]
+    Dataset(String),
     /// A configuration value is invalid.
     #[error("config field '{field}': {reason}")]
     Config { field: &'static str, reason: String },

@@ -4,7 +4,9 @@
 //! the pieces that the policies are built from, starting with the min-max normalizer that every
 //! checkpoint carries.
 
+pub mod atomic;
 pub mod config;
+pub mod dataset;
 pub mod ema;
 pub mod error;
 pub mod model;

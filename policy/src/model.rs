@@ -12,8 +12,8 @@ use crate::scheduler::NoiseSchedule;
 /// The denoiser of either network.
 #[derive(Debug, Clone)]
 enum Denoiser {
-    Transformer(CrossAttentionDenoiser),
-    Unet(ConditionalUnet1d),
+    Transformer(Box<CrossAttentionDenoiser>),
+    Unet(Box<ConditionalUnet1d>),
 }
 
 /// A diffusion policy's networks and noise schedule.
@@ -43,13 +43,13 @@ impl DiffusionModel {
         let (encoder, denoiser) = match config.network {
             Network::Transformer => (
                 ObsEncoder::new(config, true, vb.pp("encoder"))?,
-                Denoiser::Transformer(CrossAttentionDenoiser::new(config, vb.pp("denoiser"))?),
+                Denoiser::Transformer(Box::new(CrossAttentionDenoiser::new(config, vb.pp("denoiser"))?)),
             ),
             Network::Unet => {
                 let tokens = config.obs_steps * (config.views.len() + 1);
                 (
                     ObsEncoder::new(config, false, vb.pp("encoder"))?,
-                    Denoiser::Unet(ConditionalUnet1d::new(config, tokens * config.width, vb.pp("denoiser"))?),
+                    Denoiser::Unet(Box::new(ConditionalUnet1d::new(config, tokens * config.width, vb.pp("denoiser"))?)),
                 )
             }
         };

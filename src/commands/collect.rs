@@ -6,9 +6,9 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use m4d_controllers::ControllerConfig;
-use m4d_env::dataset::{DatasetSpec, DatasetWriter, EPISODE_FORMAT, EpisodeData, EpisodeMeta};
 use m4d_env::episode::run_episode;
 use m4d_env::{ActionMode, Env, EnvConfig, TaskId};
+use m4d_policy::dataset::{DatasetSpec, DatasetWriter, EPISODE_FORMAT, EpisodeData, EpisodeMeta};
 
 use crate::agents;
 
@@ -100,9 +100,18 @@ pub fn run(args: Args) -> Result<()> {
             phases: Vec::new(),
         };
         let mut data = EpisodeData::new(meta);
+        let cameras = &args.cameras;
         let outcome = run_episode(&mut env, agent.as_mut(), seed, |t| {
             let joint = m4d_env::Action::JointVelocity(t.env.last_joint_command()).to_flat();
-            data.push(t.obs, &t.action.to_flat(), &joint, t.phase)
+            let rgb = cameras
+                .iter()
+                .map(|c| t.obs.image(c).map(|i| i.rgb.as_slice()))
+                .collect::<Option<Vec<&[u8]>>>()
+                .ok_or_else(|| {
+                    m4d_env::EnvError::InvalidState("a camera image is missing from the observation".into())
+                })?;
+            data.push(&rgb, &t.obs.proprio(), &t.action.to_flat(), &joint, t.phase)
+                .map_err(|e| m4d_env::EnvError::InvalidState(e.to_string()))
         })
         .with_context(|| format!("episode seed {seed}"))?;
         data.meta.success = outcome.success;

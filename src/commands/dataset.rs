@@ -21,7 +21,7 @@ pub enum Command {
 pub fn run(command: Command) -> Result<()> {
     match command {
         Command::Info { dir, json } => {
-            let summary = m4d_env::dataset::validate(&dir)?;
+            let summary = m4d_policy::dataset::validate(&dir)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&summary)?);
             } else {

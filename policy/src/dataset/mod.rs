@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use crate::atomic::write_atomic;
-use crate::error::{EnvError, Result};
+use crate::error::{PolicyError, Result};
 
 /// Layout version of the index.
 pub const INDEX_FORMAT: &str = "m4d-dataset/1";
@@ -74,14 +74,14 @@ pub fn episode_file_name(seed: u64) -> String {
     format!("episode_{seed:06}.safetensors")
 }
 
-fn bad(path: &Path, reason: impl Into<String>) -> EnvError {
-    EnvError::BadFile { path: path.to_owned(), reason: reason.into() }
+fn bad(path: &Path, reason: impl Into<String>) -> PolicyError {
+    PolicyError::File { path: path.to_owned(), reason: reason.into() }
 }
 
 fn read_index(dir: &Path) -> Result<DatasetIndex> {
     let path = dir.join(INDEX_FILE);
     let text =
-        std::fs::read_to_string(&path).map_err(|e| EnvError::Io { path: path.clone(), reason: e.to_string() })?;
+        std::fs::read_to_string(&path).map_err(|e| PolicyError::File { path: path.clone(), reason: e.to_string() })?;
     let index: DatasetIndex = serde_json::from_str(&text).map_err(|e| bad(&path, e.to_string()))?;
     if index.format != INDEX_FORMAT {
         return Err(bad(&path, format!("format '{}', expected '{INDEX_FORMAT}'", index.format)));
@@ -102,7 +102,7 @@ impl DatasetWriter {
     /// index are validated and indexed, index entries whose file is gone are dropped, and
     /// leftover temporary files are removed.
     pub fn open(dir: &Path, spec: DatasetSpec, resume: bool) -> Result<Self> {
-        let io = |e: std::io::Error| EnvError::Io { path: dir.to_owned(), reason: e.to_string() };
+        let io = |e: std::io::Error| PolicyError::File { path: dir.to_owned(), reason: e.to_string() };
         std::fs::create_dir_all(dir).map_err(io)?;
         let names: Vec<String> = std::fs::read_dir(dir)
             .map_err(io)?
@@ -111,7 +111,7 @@ impl DatasetWriter {
         let has_index = names.iter().any(|n| n == INDEX_FILE);
         if !resume {
             if !names.is_empty() {
-                return Err(EnvError::InvalidState(format!(
+                return Err(PolicyError::Dataset(format!(
                     "{} is not empty ({} entries); pass --resume to carry on the dataset there, or choose another folder",
                     dir.display(),
                     names.len()
@@ -124,7 +124,7 @@ impl DatasetWriter {
         }
         if !has_index {
             if names.iter().any(|n| !n.starts_with('.')) {
-                return Err(EnvError::InvalidState(format!(
+                return Err(PolicyError::Dataset(format!(
                     "{} holds files but no {INDEX_FILE}: it is not a dataset to resume",
                     dir.display()
                 )));
@@ -133,7 +133,7 @@ impl DatasetWriter {
         }
         let mut index = read_index(dir)?;
         if index.spec != spec {
-            return Err(EnvError::InvalidState(format!(
+            return Err(PolicyError::Dataset(format!(
                 "{} was collected with {:?}; this run asks for {:?}",
                 dir.display(),
                 index.spec,
@@ -152,7 +152,8 @@ impl DatasetWriter {
                 continue;
             }
             // finished but not indexed: keep it if it is whole and belongs to this dataset
-            let bytes = std::fs::read(&path).map_err(|e| EnvError::Io { path: path.clone(), reason: e.to_string() })?;
+            let bytes =
+                std::fs::read(&path).map_err(|e| PolicyError::File { path: path.clone(), reason: e.to_string() })?;
             match EpisodeData::from_bytes(&bytes) {
                 Ok(data) if name == &episode_file_name(data.meta.seed) => {
                     index.episodes.push(entry(name, &data, &bytes));
@@ -182,7 +183,7 @@ impl DatasetWriter {
     /// Writes one episode file (atomically) and then the updated index (atomically).
     pub fn add(&mut self, data: &EpisodeData) -> Result<()> {
         if self.has(data.meta.seed) {
-            return Err(EnvError::InvalidState(format!("episode seed {} is already in the dataset", data.meta.seed)));
+            return Err(PolicyError::Dataset(format!("episode seed {} is already in the dataset", data.meta.seed)));
         }
         let bytes = data.to_bytes()?;
         let name = episode_file_name(data.meta.seed);
@@ -193,7 +194,7 @@ impl DatasetWriter {
     }
 
     fn write_index(&self) -> Result<()> {
-        let text = serde_json::to_string_pretty(&self.index).map_err(|e| EnvError::InvalidState(e.to_string()))?;
+        let text = serde_json::to_string_pretty(&self.index).map_err(|e| PolicyError::Dataset(e.to_string()))?;
         write_atomic(&self.dir.join(INDEX_FILE), text.as_bytes())
     }
 }

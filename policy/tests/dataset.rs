@@ -1,14 +1,10 @@
 //! Demonstration datasets: episode files round-trip, corrupt and truncated files are named,
 //! a non-empty folder is refused without resume, and resume reconciles what a killed run left.
 
-mod common;
-
-use common::small_config;
-use m4d_env::dataset::{
+use m4d_policy::dataset::{
     DatasetSpec, DatasetWriter, EPISODE_FORMAT, EpisodeData, EpisodeMeta, INDEX_FILE, episode_file_name, load_episodes,
     validate,
 };
-use m4d_env::{Action, Env, GlBackend, JointVelocityAction};
 
 fn spec() -> DatasetSpec {
     DatasetSpec {
@@ -23,8 +19,8 @@ fn spec() -> DatasetSpec {
     }
 }
 
-/// A short recorded episode from a rendering env.
-fn episode(env: &mut Env, seed: u64, steps: usize) -> EpisodeData {
+/// A short synthetic episode: images and proprioception that vary with the step and seed.
+fn episode(seed: u64, steps: usize) -> EpisodeData {
     let s = spec();
     let meta = EpisodeMeta {
         format: EPISODE_FORMAT.into(),
@@ -42,27 +38,30 @@ fn episode(env: &mut Env, seed: u64, steps: usize) -> EpisodeData {
         phases: Vec::new(),
     };
     let mut data = EpisodeData::new(meta);
-    let (mut obs, _) = env.reset(seed).unwrap();
+    let pixels = 64 * 64 * 3;
     for k in 0..steps {
-        let action =
-            Action::JointVelocity(JointVelocityAction { base: [0.1, 0.0, 0.0], gripper: 1.0, ..Default::default() });
-        let step = env.step(&action).unwrap();
+        let images: Vec<Vec<u8>> = (0..3).map(|c| vec![(seed as usize * 31 + k * 7 + c) as u8; pixels]).collect();
+        let rgb: Vec<&[u8]> = images.iter().map(Vec::as_slice).collect();
+        let proprio: Vec<f64> = (0..19).map(|i| (i + k) as f64 * 0.1 + seed as f64).collect();
         let ee_goal = [0.5, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
-        data.push(&obs, &ee_goal, &action.to_flat(), if k < 2 { "navigate" } else { "place" }).unwrap();
-        obs = step.obs;
+        let joint = [0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+        data.push(&rgb, &proprio, &ee_goal, &joint, if k < 2 { "navigate" } else { "place" }).unwrap();
     }
     data
 }
 
 #[test]
 fn datasets_round_trip_validate_and_resume() {
-    let mut env = Env::new(small_config(GlBackend::Egl)).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let mut writer = DatasetWriter::open(dir.path(), spec(), false).unwrap();
-    let first = episode(&mut env, 0, 4);
+    let first = episode(0, 4);
     writer.add(&first).unwrap();
-    writer.add(&episode(&mut env, 1, 3)).unwrap();
-    assert!(writer.add(&episode(&mut env, 1, 3)).unwrap_err().to_string().contains("already"));
+    writer.add(&episode(1, 3)).unwrap();
+    assert!(writer.add(&episode(1, 3)).unwrap_err().to_string().contains("already"));
+    // a step of the wrong shape is refused, naming what is wrong
+    let mut short = episode(9, 0);
+    let error = short.push(&[&[0u8; 10]], &[0.0; 19], &[0.0; 9], &[0.0; 12], "x").unwrap_err().to_string();
+    assert!(error.contains("camera images") || error.contains("image bytes"), "{error}");
 
     // round trip, bit for bit
     let read = EpisodeData::read(&dir.path().join(episode_file_name(0))).unwrap();
@@ -80,7 +79,7 @@ fn datasets_round_trip_validate_and_resume() {
     assert!(DatasetWriter::open(dir.path(), other, true).is_err());
 
     // a killed run: episode 2 written but not indexed, a temporary file left behind
-    std::fs::write(dir.path().join(episode_file_name(2)), episode(&mut env, 2, 2).to_bytes().unwrap()).unwrap();
+    std::fs::write(dir.path().join(episode_file_name(2)), episode(2, 2).to_bytes().unwrap()).unwrap();
     std::fs::write(dir.path().join(".episode_000003.safetensors.tmp99"), b"partial").unwrap();
     let resumed = DatasetWriter::open(dir.path(), spec(), true).unwrap();
     let seeds: Vec<u64> = resumed.index().episodes.iter().map(|e| e.seed).collect();

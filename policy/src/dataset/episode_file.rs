@@ -7,9 +7,14 @@ use std::path::Path;
 
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 
-use crate::action::ActionMode;
-use crate::error::{EnvError, Result};
-use crate::observation::Observation;
+use crate::error::{PolicyError, Result};
+
+/// Values of the env's flat `ee_goal` action: TCP position, quaternion (w, x, y, z), gripper,
+/// camera pan angle.
+pub const EE_GOAL_LEN: usize = 9;
+/// Values of the env's flat `joint_velocity` action: base twist, seven arm joint velocities,
+/// gripper, camera pan rate.
+pub const JOINT_VELOCITY_LEN: usize = 12;
 
 /// Layout version written into every file.
 pub const FORMAT: &str = "m4d-episode/1";
@@ -99,31 +104,40 @@ impl EpisodeData {
         }
     }
 
-    /// Appends one step: the observation the action was chosen from, the action in both forms
-    /// and the phase.
-    pub fn push(&mut self, obs: &Observation, ee_goal: &[f64], joint_velocity: &[f64], phase: &str) -> Result<()> {
+    /// Appends one step: the camera images the action was chosen from (one `height * width *
+    /// 3` buffer per camera, in the order of `meta.cameras`), the proprioception, the action in
+    /// both forms and the phase.
+    pub fn push(
+        &mut self,
+        rgb: &[&[u8]],
+        proprio: &[f64],
+        ee_goal: &[f64],
+        joint_velocity: &[f64],
+        phase: &str,
+    ) -> Result<()> {
         let [width, height] = self.meta.image_size;
-        for (k, camera) in self.meta.cameras.iter().enumerate() {
-            let image = obs.image(camera).ok_or_else(|| {
-                EnvError::InvalidState(format!("the observation has no image of camera '{camera}' to record"))
-            })?;
-            if image.width != width || image.height != height {
-                return Err(EnvError::InvalidState(format!(
-                    "camera '{camera}' image is {}x{}, the recording expects {width}x{height}",
-                    image.width, image.height
-                )));
+        let shape = |what: String, expected: usize, got: usize| PolicyError::Shape { what, expected, got };
+        if rgb.len() != self.meta.cameras.len() {
+            return Err(shape("camera images of a step".into(), self.meta.cameras.len(), rgb.len()));
+        }
+        for (camera, image) in self.meta.cameras.iter().zip(rgb) {
+            if image.len() != width * height * 3 {
+                return Err(shape(format!("camera '{camera}' image bytes"), width * height * 3, image.len()));
             }
-            self.rgb[k].extend_from_slice(&image.rgb);
         }
-        let lengths = [(ee_goal.len(), ActionMode::EeGoal), (joint_velocity.len(), ActionMode::JointVelocity)];
-        if let Some((got, mode)) = lengths.into_iter().find(|(n, mode)| *n != mode.flat_len()) {
-            return Err(EnvError::InvalidState(format!(
-                "a '{}' action has {got} values, expected {}",
-                mode.name(),
-                mode.flat_len()
-            )));
+        for (what, values, expected) in [
+            ("proprioception", proprio, PROPRIO_FIELDS.len()),
+            ("ee_goal action", ee_goal, EE_GOAL_LEN),
+            ("joint_velocity action", joint_velocity, JOINT_VELOCITY_LEN),
+        ] {
+            if values.len() != expected {
+                return Err(shape(what.into(), expected, values.len()));
+            }
         }
-        self.proprio.extend(obs.proprio().iter().map(|&v| v as f32));
+        for (k, image) in rgb.iter().enumerate() {
+            self.rgb[k].extend_from_slice(image);
+        }
+        self.proprio.extend(proprio.iter().map(|&v| v as f32));
         self.ee_goal.extend(ee_goal.iter().map(|&v| v as f32));
         self.joint_velocity.extend(joint_velocity.iter().map(|&v| v as f32));
         let index = match self.meta.phases.iter().position(|p| p == phase) {
@@ -133,7 +147,7 @@ impl EpisodeData {
                 self.meta.phases.len() - 1
             }
         };
-        self.phase.push(u8::try_from(index).map_err(|_| EnvError::InvalidState("more than 256 phases".into()))?);
+        self.phase.push(u8::try_from(index).map_err(|_| PolicyError::Dataset("more than 256 phases".into()))?);
         self.meta.steps += 1;
         Ok(())
     }
@@ -147,27 +161,27 @@ impl EpisodeData {
             (f32_bytes(&self.proprio), f32_bytes(&self.ee_goal), f32_bytes(&self.joint_velocity));
         let mut tensors: Vec<(String, TensorView)> = Vec::new();
         fn view(dtype: Dtype, shape: Vec<usize>, data: &[u8]) -> Result<TensorView<'_>> {
-            TensorView::new(dtype, shape, data).map_err(|e| EnvError::InvalidState(format!("episode tensor: {e}")))
+            TensorView::new(dtype, shape, data).map_err(|e| PolicyError::Dataset(format!("episode tensor: {e}")))
         }
         for (camera, rgb) in self.meta.cameras.iter().zip(&self.rgb) {
             tensors.push((format!("rgb.{camera}"), view(Dtype::U8, vec![t, height, width, 3], rgb)?));
         }
         tensors.push(("proprio".into(), view(Dtype::F32, vec![t, PROPRIO_FIELDS.len()], &proprio)?));
-        tensors.push(("action.ee_goal".into(), view(Dtype::F32, vec![t, ActionMode::EeGoal.flat_len()], &ee_goal)?));
-        let jv = ActionMode::JointVelocity.flat_len();
+        tensors.push(("action.ee_goal".into(), view(Dtype::F32, vec![t, EE_GOAL_LEN], &ee_goal)?));
+        let jv = JOINT_VELOCITY_LEN;
         tensors.push(("action.joint_velocity".into(), view(Dtype::F32, vec![t, jv], &joint_velocity)?));
         tensors.push(("phase".into(), view(Dtype::U8, vec![t], &self.phase)?));
-        let meta = serde_json::to_string(&self.meta).map_err(|e| EnvError::InvalidState(e.to_string()))?;
+        let meta = serde_json::to_string(&self.meta).map_err(|e| PolicyError::Dataset(e.to_string()))?;
         let metadata = HashMap::from([("episode".to_owned(), meta)]);
-        safetensors::serialize(tensors, Some(metadata))
-            .map_err(|e| EnvError::InvalidState(format!("episode file: {e}")))
+        safetensors::serialize(tensors, Some(metadata)).map_err(|e| PolicyError::Dataset(format!("episode file: {e}")))
     }
 
     /// Reads and validates an episode file: every tensor present with the shape and type the
     /// metadata implies.
     pub fn read(path: &Path) -> Result<Self> {
-        let bytes = std::fs::read(path).map_err(|e| EnvError::Io { path: path.to_owned(), reason: e.to_string() })?;
-        Self::from_bytes(&bytes).map_err(|reason| EnvError::BadFile { path: path.to_owned(), reason })
+        let bytes =
+            std::fs::read(path).map_err(|e| PolicyError::File { path: path.to_owned(), reason: e.to_string() })?;
+        Self::from_bytes(&bytes).map_err(|reason| PolicyError::File { path: path.to_owned(), reason })
     }
 
     /// Parses and validates the bytes of an episode file.
@@ -203,9 +217,8 @@ impl EpisodeData {
             .map(|camera| get(&format!("rgb.{camera}"), Dtype::U8, vec![t, height, width, 3]))
             .collect::<std::result::Result<Vec<_>, _>>()?;
         let proprio = floats(get("proprio", Dtype::F32, vec![t, PROPRIO_FIELDS.len()])?);
-        let ee_goal = floats(get("action.ee_goal", Dtype::F32, vec![t, ActionMode::EeGoal.flat_len()])?);
-        let joint_velocity =
-            floats(get("action.joint_velocity", Dtype::F32, vec![t, ActionMode::JointVelocity.flat_len()])?);
+        let ee_goal = floats(get("action.ee_goal", Dtype::F32, vec![t, EE_GOAL_LEN])?);
+        let joint_velocity = floats(get("action.joint_velocity", Dtype::F32, vec![t, JOINT_VELOCITY_LEN])?);
         let phase = get("phase", Dtype::U8, vec![t])?;
         if let Some(bad) = phase.iter().find(|&&p| p as usize >= meta.phases.len()) {
             return Err(format!("phase index {bad} beyond the {} phase names", meta.phases.len()));
