@@ -42,8 +42,8 @@ fn inverse_kinematics_reaches_poses_of_known_configurations() {
             let reached = tcp(base, &solution);
             assert!((reached.translation.vector - goal.translation.vector).norm() < 0.003);
             assert!(reached.rotation.angle_to(&goal.rotation) < 0.03);
-            for i in 0..7 {
-                assert!(solution[i] >= panda::Q_MIN[i] && solution[i] <= panda::Q_MAX[i]);
+            for (i, q) in solution.iter().enumerate() {
+                assert!(*q >= panda::Q_MIN[i] && *q <= panda::Q_MAX[i]);
             }
             solved += 1;
         }

@@ -14,6 +14,12 @@ pub enum PolicyError {
     /// A file could not be read, written or parsed.
     #[error("{path}: {reason}")]
     File { path: PathBuf, reason: String },
+    /// A tensor operation failed.
+    #[error("tensor: {0}")]
+    Tensor(String),
+    /// Training stopped: the loss is not finite.
+    #[error("the training loss became {loss} at step {step}; the last good checkpoint is kept")]
+    NonFiniteLoss { step: u64, loss: f32 },
     /// A dataset cannot be written or resumed as asked.
     #[error("{0}")]
     Dataset(String),

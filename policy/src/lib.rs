@@ -9,11 +9,13 @@ pub mod config;
 pub mod dataset;
 pub mod ema;
 pub mod error;
+pub mod init;
 pub mod model;
 pub mod nets;
 pub mod normalizer;
 pub mod rotation;
 pub mod scheduler;
+pub mod train;
 
 pub use config::{ActionSpace, DiffusionConfig, Network};
 pub use ema::EmaSchedule;

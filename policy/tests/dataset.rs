@@ -29,7 +29,7 @@ fn episode(seed: u64, steps: usize) -> EpisodeData {
         placement: s.placement,
         agent: s.agent,
         seed,
-        success: seed % 2 == 0,
+        success: seed.is_multiple_of(2),
         collided: false,
         steps: 0,
         env_dt: s.env_dt,

@@ -31,8 +31,8 @@ fn tiny(network: Network, action_space: ActionSpace, views: usize) -> DiffusionC
 fn model(config: &DiffusionConfig) -> (VarMap, DiffusionModel) {
     config.validate().unwrap();
     let varmap = VarMap::new();
-    let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
-    let model = DiffusionModel::new(config, vb).unwrap();
+    let store = m4d_policy::init::SeededVarMap::new(varmap.clone(), 1);
+    let model = DiffusionModel::new(config, store.builder(&Device::Cpu)).unwrap();
     (varmap, model)
 }
 

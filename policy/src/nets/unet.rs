@@ -3,10 +3,7 @@
 //! step, downsampled and upsampled with skip connections.
 
 use candle_core::{Module, Result, Tensor};
-use candle_nn::{
-    Conv1d, Conv1dConfig, ConvTranspose1d, ConvTranspose1dConfig, GroupNorm, Linear, VarBuilder, conv_transpose1d,
-    conv1d, group_norm, linear,
-};
+use candle_nn::{Conv1d, Conv1dConfig, GroupNorm, Linear, VarBuilder, conv1d, group_norm, linear};
 
 use super::embedding::StepEmbedding;
 use crate::config::DiffusionConfig;
@@ -75,7 +72,7 @@ pub struct ConditionalUnet1d {
     step: StepEmbedding,
     down: Vec<(ResidualBlock, ResidualBlock, Option<Conv1d>)>,
     middle: (ResidualBlock, ResidualBlock),
-    up: Vec<(ResidualBlock, ResidualBlock, Option<ConvTranspose1d>)>,
+    up: Vec<(ResidualBlock, ResidualBlock, Conv1d)>,
     out: ConvBlock,
     final_conv: Conv1d,
 }
@@ -119,17 +116,13 @@ impl ConditionalUnet1d {
         for (l, pair) in levels.windows(2).enumerate().rev() {
             let (lower, upper) = (pair[0], pair[1]);
             let vb = vb.pp(format!("up{l}"));
-            let sample = conv_transpose1d(
-                lower,
-                lower,
-                4,
-                ConvTranspose1dConfig { stride: 2, padding: 1, ..Default::default() },
-                vb.pp("sample"),
-            )?;
+            // nearest-neighbour doubling then a convolution: candle has no backward for
+            // transposed 1-D convolutions
+            let sample = conv1d(lower, lower, 3, Conv1dConfig { padding: 1, ..Default::default() }, vb.pp("sample"))?;
             up.push((
                 ResidualBlock::new(2 * upper, lower, cond, groups, vb.pp("a"))?,
                 ResidualBlock::new(lower, lower, cond, groups, vb.pp("b"))?,
-                Some(sample),
+                sample,
             ));
         }
         Ok(Self {
@@ -160,9 +153,10 @@ impl ConditionalUnet1d {
             // never used, as in Diffusion Policy)
             let skip = skips.pop().expect("one skip per level");
             x = b.forward(&a.forward(&Tensor::cat(&[x, skip], 1)?, &cond)?, &cond)?;
-            if let Some(sample) = sample {
-                x = sample.forward(&x)?;
-            }
+            let (batch, channels, length) = x.dims3()?;
+            let doubled =
+                x.unsqueeze(3)?.broadcast_as((batch, channels, length, 2))?.reshape((batch, channels, 2 * length))?;
+            x = sample.forward(&doubled)?;
         }
         let x = self.final_conv.forward(&self.out.forward(&x)?)?;
         x.transpose(1, 2)?.contiguous()

@@ -1,0 +1,158 @@
+//! Checkpoints: `config.json`, `normalizer.json` and `model.safetensors` (the EMA weights), each
+//! written atomically, plus `train_state.safetensors` and `train_state.json` (raw weights and
+//! the step) to resume training. Loading checks every file against the others and names the
+//! file and field that do not fit.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use candle_core::{Device, Tensor};
+use candle_nn::VarMap;
+
+use crate::atomic::write_atomic;
+use crate::config::DiffusionConfig;
+use crate::error::{PolicyError, Result};
+use crate::init::SeededVarMap;
+use crate::model::DiffusionModel;
+use crate::normalizer::MinMaxNormalizer;
+
+/// File names of a checkpoint.
+pub const CONFIG_FILE: &str = "config.json";
+/// The normalisers.
+pub const NORMALIZER_FILE: &str = "normalizer.json";
+/// The EMA weights.
+pub const MODEL_FILE: &str = "model.safetensors";
+/// The raw weights for resuming.
+pub const STATE_FILE: &str = "train_state.safetensors";
+/// The step for resuming.
+pub const STATE_JSON: &str = "train_state.json";
+
+/// The normalisers saved with a checkpoint.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Normalizers {
+    /// Of the proprioception.
+    pub proprio: MinMaxNormalizer,
+    /// Of the actions (in the config's action space).
+    pub action: MinMaxNormalizer,
+}
+
+/// Progress saved for resuming.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainState {
+    /// Optimiser steps done.
+    pub step: u64,
+    /// Loss of the last step.
+    pub loss: f32,
+}
+
+/// A loaded policy: its config, normalisers and model with the EMA weights.
+pub struct Checkpoint {
+    /// The folder it was loaded from.
+    pub dir: PathBuf,
+    /// The config.
+    pub config: DiffusionConfig,
+    /// The normalisers.
+    pub normalizers: Normalizers,
+    /// The model.
+    pub model: DiffusionModel,
+}
+
+fn file_error(path: &Path, reason: impl Into<String>) -> PolicyError {
+    PolicyError::File { path: path.to_owned(), reason: reason.into() }
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+    let text = std::fs::read_to_string(path).map_err(|e| file_error(path, e.to_string()))?;
+    serde_json::from_str(&text).map_err(|e| file_error(path, e.to_string()))
+}
+
+/// Writes tensors as safetensors through a temporary file and a rename.
+pub fn save_tensors(path: &Path, tensors: &HashMap<String, Tensor>) -> Result<()> {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let temp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
+    candle_core::safetensors::save(tensors, &temp).map_err(|e| file_error(&temp, e.to_string()))?;
+    std::fs::rename(&temp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&temp);
+        file_error(path, e.to_string())
+    })
+}
+
+/// Loads tensors into the variables of `varmap`, requiring every variable with its shape.
+pub fn load_into(varmap: &VarMap, path: &Path, device: &Device) -> Result<()> {
+    let tensors = candle_core::safetensors::load(path, device).map_err(|e| file_error(path, e.to_string()))?;
+    for (name, var) in varmap.data().lock().expect("var map lock").iter() {
+        let tensor = tensors.get(name).ok_or_else(|| file_error(path, format!("tensor '{name}' is missing")))?;
+        if tensor.shape() != var.shape() {
+            return Err(PolicyError::InvalidField {
+                path: path.to_owned(),
+                field: "tensor shape",
+                reason: format!("'{name}' is {:?}, the config builds {:?}", tensor.dims(), var.dims()),
+            });
+        }
+        var.set(tensor).map_err(|e| file_error(path, e.to_string()))?;
+    }
+    Ok(())
+}
+
+/// Writes the config and normalisers of a run.
+pub fn save_meta(dir: &Path, config: &DiffusionConfig, normalizers: &Normalizers) -> Result<()> {
+    let json = |v: &dyn erased::Json| v.to_json();
+    write_atomic(&dir.join(CONFIG_FILE), json(config).as_bytes())?;
+    write_atomic(&dir.join(NORMALIZER_FILE), json(normalizers).as_bytes())
+}
+
+mod erased {
+    /// Pretty JSON of a serialisable value.
+    pub trait Json {
+        fn to_json(&self) -> String;
+    }
+    impl<T: serde::Serialize> Json for T {
+        fn to_json(&self) -> String {
+            serde_json::to_string_pretty(self).expect("checkpoint files serialize")
+        }
+    }
+}
+
+impl Checkpoint {
+    /// Loads the checkpoint in `dir` with its EMA weights.
+    pub fn load(dir: &Path, device: &Device) -> Result<Self> {
+        let config_path = dir.join(CONFIG_FILE);
+        let config: DiffusionConfig = read_json(&config_path)?;
+        config.validate().map_err(|e| file_error(&config_path, e.to_string()))?;
+        let normalizer_path = dir.join(NORMALIZER_FILE);
+        let normalizers: Normalizers = read_json(&normalizer_path)?;
+        for (field, got, expected) in [
+            ("proprio", normalizers.proprio.dim(), config.proprio_dim),
+            ("action", normalizers.action.dim(), config.action_dim()),
+        ] {
+            if got != expected {
+                return Err(PolicyError::InvalidField {
+                    path: normalizer_path,
+                    field,
+                    reason: format!("has {got} dimensions, the config's has {expected}"),
+                });
+            }
+        }
+        let varmap = VarMap::new();
+        let store = SeededVarMap::new(varmap.clone(), config.seed);
+        let model = DiffusionModel::new(&config, store.builder(device))?;
+        load_into(&varmap, &dir.join(MODEL_FILE), device)?;
+        Ok(Self { dir: dir.to_owned(), config, normalizers, model })
+    }
+}
+
+/// Reads the training progress of a run, if it has any.
+pub fn load_state(dir: &Path) -> Result<Option<TrainState>> {
+    let path = dir.join(STATE_JSON);
+    if !path.exists() {
+        return Ok(None);
+    }
+    read_json(&path).map(Some)
+}
+
+/// Writes the training progress of a run.
+pub fn save_state(dir: &Path, state: &TrainState) -> Result<()> {
+    write_atomic(&dir.join(STATE_JSON), serde_json::to_string_pretty(state).expect("state serializes").as_bytes())
+}
