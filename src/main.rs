@@ -4,6 +4,7 @@ mod agents;
 mod commands;
 mod output;
 mod plots;
+mod policy_agent;
 mod report;
 mod sweep;
 
@@ -36,6 +37,8 @@ enum Command {
     Dataset(commands::dataset::Command),
     /// Success and collision sweeps over tasks x agents x seeds (Table III).
     Eval(commands::eval::Args),
+    /// Train a diffusion policy on a recorded dataset.
+    Train(commands::train::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -53,6 +56,7 @@ fn main() -> std::process::ExitCode {
         Command::Collect(args) => commands::collect::run(args),
         Command::Dataset(command) => commands::dataset::run(command),
         Command::Eval(args) => commands::eval::run(args),
+        Command::Train(args) => commands::train::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -53,7 +53,8 @@ pub struct EpisodeRecord {
 #[derive(Debug, Clone, Copy)]
 struct Job {
     task: TaskId,
-    agent: &'static str,
+    /// Index into the sweep's agents.
+    agent: usize,
     trial: u64,
 }
 
@@ -63,8 +64,8 @@ pub struct Sweep {
     pub spec: SweepSpec,
     /// Tasks to evaluate.
     pub tasks: Vec<TaskId>,
-    /// Agents to evaluate.
-    pub agents: Vec<&'static str>,
+    /// Agents to evaluate (names or checkpoint paths).
+    pub agents: Vec<String>,
     /// Trials per task and agent.
     pub trials: u64,
     /// Worker threads.
@@ -120,10 +121,12 @@ impl Sweep {
             .tasks
             .iter()
             .flat_map(|&task| {
-                self.agents.iter().flat_map(move |&agent| (0..self.trials).map(move |trial| Job { task, agent, trial }))
+                (0..self.agents.len())
+                    .flat_map(move |agent| (0..self.trials).map(move |trial| Job { task, agent, trial }))
             })
             .filter(|job| {
-                !records.iter().any(|r| r.task == job.task.name() && r.agent == job.agent && r.trial == job.trial)
+                let agent = &self.agents[job.agent];
+                !records.iter().any(|r| r.task == job.task.name() && &r.agent == agent && r.trial == job.trial)
             })
             .collect();
         let total = self.tasks.len() as u64 * self.agents.len() as u64 * self.trials;
@@ -146,12 +149,13 @@ impl Sweep {
             let workers: Vec<_> = (0..self.jobs.max(1))
                 .map(|_| {
                     scope.spawn(|| -> Result<()> {
-                        let mut envs: HashMap<(TaskId, ActionMode), Env> = HashMap::new();
+                        let mut envs: HashMap<(TaskId, ActionMode, Option<usize>), Env> = HashMap::new();
                         loop {
                             let Some(job) = queue.lock().expect("queue lock").pop_front() else { return Ok(()) };
                             let (record, frames) = self.run_job(job, &mut envs)?;
                             if self.video {
-                                let name = format!("{}_{}_{:03}.gif", job.task.name(), job.agent, job.trial);
+                                let agent = self.agents[job.agent].replace(['/', '\\'], "_");
+                                let name = format!("{}_{agent}_{:03}.gif", job.task.name(), job.trial);
                                 crate::output::write_gif(&video_dir.join(name), &frames)?;
                             }
                             let line = serde_json::to_string(&record)?;
@@ -181,9 +185,7 @@ impl Sweep {
         bar.finish();
         records.extend(fresh.into_inner().expect("records lock"));
         records.retain(|r| {
-            self.tasks.iter().any(|t| t.name() == r.task)
-                && self.agents.contains(&r.agent.as_str())
-                && r.trial < self.trials
+            self.tasks.iter().any(|t| t.name() == r.task) && self.agents.contains(&r.agent) && r.trial < self.trials
         });
         records.sort_by(|a, b| (&a.task, &a.agent, a.trial).cmp(&(&b.task, &b.agent, b.trial)));
         records.dedup_by(|a, b| a.task == b.task && a.agent == b.agent && a.trial == b.trial);
@@ -194,14 +196,17 @@ impl Sweep {
     fn run_job(
         &self,
         job: Job,
-        envs: &mut HashMap<(TaskId, ActionMode), Env>,
+        envs: &mut HashMap<(TaskId, ActionMode, Option<usize>), Env>,
     ) -> Result<(EpisodeRecord, Vec<Vec<CameraImage>>)> {
         let object = ObjectKind::parse(&self.spec.object)?;
-        let mut agent = agents::make(job.agent, job.task, object)?;
-        let mode = agent.action_mode();
-        let env = match envs.entry((job.task, mode)) {
+        let name = &self.agents[job.agent];
+        let mut agent = agents::make(name, job.task, object)?;
+        let (mode, images) = (agent.action_mode(), agent.image_size());
+        let env = match envs.entry((job.task, mode, images)) {
             std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
-            std::collections::hash_map::Entry::Vacant(e) => e.insert(Env::new(self.env_config(job.task, mode)?)?),
+            std::collections::hash_map::Entry::Vacant(e) => {
+                e.insert(Env::new(self.env_config(job.task, mode, images)?)?)
+            }
         };
         let seed = self.spec.seed_base + job.trial;
         let started = std::time::Instant::now();
@@ -212,10 +217,10 @@ impl Sweep {
             }
             Ok(())
         })
-        .with_context(|| format!("{} with {} (seed {seed})", job.task.name(), job.agent))?;
+        .with_context(|| format!("{} with {name} (seed {seed})", job.task.name()))?;
         let record = EpisodeRecord {
             task: job.task.name().into(),
-            agent: job.agent.into(),
+            agent: name.clone(),
             trial: job.trial,
             outcome,
             wall_s: started.elapsed().as_secs_f64(),
@@ -223,9 +228,11 @@ impl Sweep {
         Ok((record, frames))
     }
 
-    fn env_config(&self, task: TaskId, mode: ActionMode) -> Result<EnvConfig> {
+    /// The env of `task` for an agent of `mode` that needs images of side `images`, if any.
+    fn env_config(&self, task: TaskId, mode: ActionMode, images: Option<usize>) -> Result<EnvConfig> {
         let preset = Preset::parse(&self.spec.controller).map_err(anyhow::Error::msg)?;
-        let render = self.spec.render || self.video;
+        let render = self.spec.render || self.video || images.is_some();
+        let size = images.unwrap_or(self.spec.image_size);
         Ok(EnvConfig {
             task: Some(task),
             object: ObjectKind::parse(&self.spec.object)?,
@@ -234,8 +241,8 @@ impl Sweep {
             controller: ControllerConfig::preset(preset),
             render,
             observe_images: render,
-            image_width: self.spec.image_size,
-            image_height: self.spec.image_size,
+            image_width: size,
+            image_height: size,
             ..EnvConfig::default()
         })
     }

@@ -19,6 +19,11 @@ pub trait Agent {
     fn name(&self) -> &str;
     /// The action mode the agent sends: the env it runs in must be configured for it.
     fn action_mode(&self) -> ActionMode;
+    /// The side of the square camera images the agent needs in its observations, if it needs
+    /// images at all (learned policies do; privileged agents do not).
+    fn image_size(&self) -> Option<usize> {
+        None
+    }
     /// Called at the start of each episode with the episode's seed.
     fn reset(&mut self, _seed: u64) {}
     /// The action for the current observation.

@@ -54,14 +54,10 @@ pub fn run(args: Args) -> Result<()> {
     } else {
         args.tasks.iter().map(|t| TaskId::parse(t)).collect::<m4d_env::Result<Vec<_>>>()?
     };
-    let agent_names = args
-        .agents
-        .iter()
-        .map(|a| {
-            agents::check_name(a)?;
-            Ok(*agents::AGENTS.iter().find(|n| *n == a).expect("checked"))
-        })
-        .collect::<Result<Vec<&'static str>>>()?;
+    for agent in &args.agents {
+        agents::check_name(agent)?;
+    }
+    let agent_names: Vec<&str> = args.agents.iter().map(String::as_str).collect();
     args.variant.parse()?;
     if args.trials == 0 {
         anyhow::bail!("--trials must be at least 1");
@@ -76,7 +72,7 @@ pub fn run(args: Args) -> Result<()> {
             image_size: args.size,
         },
         tasks: tasks.clone(),
-        agents: agent_names.clone(),
+        agents: args.agents.clone(),
         trials: args.trials,
         jobs: args.jobs,
         video: args.video,

@@ -7,6 +7,7 @@ pub mod eval;
 pub mod info;
 pub mod render;
 pub mod rollout;
+pub mod train;
 pub mod wbc_bench;
 
 use m4d_controllers::Preset;

@@ -1,0 +1,70 @@
+//! The learning pipeline end to end on a tiny scale: demonstrations from `m4d collect`, a
+//! policy from `m4d train` (refusing data that does not fit and runs it would overwrite,
+//! resuming), and `m4d eval` running the checkpoint as an agent.
+
+use std::process::{Command, Output};
+
+fn m4d(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_m4d")).args(args).output().expect("run m4d")
+}
+
+fn text(output: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&output.stdout), String::from_utf8_lossy(&output.stderr))
+}
+
+const TINY: &str = r#"{"network": "unet", "action_space": "joint_velocity", "views": ["wrist"], "image_size": 32,
+ "crop_size": 28, "horizon": 8, "obs_steps": 2, "action_steps": 4, "width": 32, "denoiser_layers": 2, "heads": 4,
+ "encoder_channels": [8, 16], "groups": 4, "diffusion_steps": 20, "inference_steps": 5, "train_steps": 20,
+ "warmup_steps": 5, "batch_size": 8}"#;
+
+#[test]
+fn collect_train_resume_and_evaluate_a_policy() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = |name: &str| dir.path().join(name).to_str().unwrap().to_owned();
+    let collected =
+        m4d(&["collect", "--task", "reach-easy", "--episodes", "2", "--size", "32", "--out", &path("data")]);
+    assert!(collected.status.success(), "{}", text(&collected));
+    std::fs::write(path("tiny.json"), TINY).unwrap();
+
+    // a config whose view or image size the dataset lacks is refused before training
+    let other = TINY.replace(r#""views": ["wrist"]"#, r#""views": ["ceiling"]"#);
+    std::fs::write(path("other.json"), other).unwrap();
+    let refused = m4d(&["train", "--config", &path("other.json"), "--data", &path("data"), "--out", &path("bad")]);
+    assert!(!refused.status.success() && text(&refused).contains("ceiling"), "{}", text(&refused));
+    assert!(!dir.path().join("bad").join("model.safetensors").exists());
+
+    let trained = m4d(&["train", "--config", &path("tiny.json"), "--data", &path("data"), "--out", &path("run")]);
+    assert!(trained.status.success(), "{}", text(&trained));
+    assert!(text(&trained).contains("samples/s"));
+    for file in ["model.safetensors", "config.json", "normalizer.json", "train_state.json"] {
+        assert!(dir.path().join("run").join(file).is_file(), "{file}");
+    }
+    let again = m4d(&["train", "--config", &path("tiny.json"), "--data", &path("data"), "--out", &path("run")]);
+    assert!(!again.status.success() && text(&again).contains("--resume"), "{}", text(&again));
+    let longer = TINY.replace(r#""train_steps": 20"#, r#""train_steps": 30"#);
+    std::fs::write(path("longer.json"), longer).unwrap();
+    let mismatched =
+        m4d(&["train", "--config", &path("longer.json"), "--data", &path("data"), "--out", &path("run"), "--resume"]);
+    assert!(!mismatched.status.success() && text(&mismatched).contains("another config"), "{}", text(&mismatched));
+    let resumed =
+        m4d(&["train", "--config", &path("tiny.json"), "--data", &path("data"), "--out", &path("run"), "--resume"]);
+    assert!(resumed.status.success() && text(&resumed).contains("0 steps"), "{}", text(&resumed));
+
+    // the checkpoint runs as an agent of a sweep (rendering its camera at its image size)
+    let evaluated =
+        m4d(&["eval", "--agents", &path("run"), "--tasks", "reach-easy", "--trials", "1", "--out", &path("eval")]);
+    assert!(evaluated.status.success(), "{}", text(&evaluated));
+    let results: Vec<serde_json::Value> =
+        serde_json::from_slice(&std::fs::read(path("eval/results.json")).unwrap()).unwrap();
+    assert_eq!(results.len(), 1);
+    assert_eq!(results[0]["agent"], path("run"));
+    assert!(results[0]["steps"].as_u64().unwrap() > 0);
+
+    // a truncated checkpoint is named
+    let model = dir.path().join("run").join("model.safetensors");
+    let bytes = std::fs::read(&model).unwrap();
+    std::fs::write(&model, &bytes[..bytes.len() / 3]).unwrap();
+    let broken =
+        m4d(&["eval", "--agents", &path("run"), "--tasks", "reach-easy", "--trials", "1", "--out", &path("eval2")]);
+    assert!(!broken.status.success() && text(&broken).contains("model.safetensors"), "{}", text(&broken));
+}
