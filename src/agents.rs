@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Result, bail};
+use anyhow::{Result, anyhow};
 use m4d_env::{Agent, BUILTIN_AGENTS, ObjectKind, TaskId};
 
 use crate::policy_agent::PolicyAgent;
@@ -27,16 +27,18 @@ fn checkpoint_dir(name: &str) -> Option<PathBuf> {
     path.join("config.json").is_file().then(|| path.to_owned())
 }
 
-/// Checks an agent name, listing the valid ones.
-pub fn check_name(name: &str) -> Result<()> {
-    if BUILTIN_AGENTS.contains(&name) || checkpoint_dir(name).is_some() {
-        return Ok(());
-    }
-    bail!(
+/// The error of an unknown agent name, listing the valid ones.
+fn unknown(name: &str) -> anyhow::Error {
+    anyhow!(
         "unknown agent '{name}'; valid: {}, {}, or the path of a checkpoint folder",
         BUILTIN_AGENTS.join(", "),
         POLICY_AGENTS.join(", ")
     )
+}
+
+/// Checks an agent name, listing the valid ones.
+pub fn check_name(name: &str) -> Result<()> {
+    if BUILTIN_AGENTS.contains(&name) || checkpoint_dir(name).is_some() { Ok(()) } else { Err(unknown(name)) }
 }
 
 /// The agent `name` for episodes of `task` with `object`.
@@ -44,11 +46,6 @@ pub fn make(name: &str, task: TaskId, object: ObjectKind) -> Result<Box<dyn Agen
     if BUILTIN_AGENTS.contains(&name) {
         return Ok(m4d_env::agent::builtin(name, task, object)?);
     }
-    match checkpoint_dir(name) {
-        Some(dir) => Ok(Box::new(PolicyAgent::load(name, &dir)?)),
-        None => {
-            check_name(name)?;
-            unreachable!("check_name refuses unknown names")
-        }
-    }
+    let dir = checkpoint_dir(name).ok_or_else(|| unknown(name))?;
+    Ok(Box::new(PolicyAgent::load(name, &dir)?))
 }

@@ -5,18 +5,26 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{PolicyError, Result};
 
+fn io(path: &Path, what: &str, e: std::io::Error) -> PolicyError {
+    PolicyError::File { path: path.to_owned(), reason: format!("{what}: {e}") }
+}
+
 /// Writes `bytes` to `path` through a temporary file and a rename, so that a reader (or a run
 /// killed half way) never sees a half-written file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let io = |p: &Path, what: &str, e: std::io::Error| PolicyError::File {
-        path: p.to_owned(),
-        reason: format!("{what}: {e}"),
-    };
+    write_atomic_with(path, |temp| std::fs::write(temp, bytes).map_err(|e| io(temp, "cannot write", e)))
+}
+
+/// Lets `write` fill a temporary file beside `path`, then renames it over `path`; the
+/// temporary file is removed if either step fails.
+pub fn write_atomic_with(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
     let name = path
         .file_name()
         .ok_or_else(|| PolicyError::File { path: path.to_owned(), reason: "the path has no file name".into() })?;
     let temp: PathBuf = path.with_file_name(format!(".{}.tmp{}", name.to_string_lossy(), std::process::id()));
-    std::fs::write(&temp, bytes).map_err(|e| io(&temp, "cannot write", e))?;
+    write(&temp).inspect_err(|_| {
+        let _ = std::fs::remove_file(&temp);
+    })?;
     std::fs::rename(&temp, path).map_err(|e| {
         let _ = std::fs::remove_file(&temp);
         io(path, "cannot rename into place", e)

@@ -2,8 +2,7 @@
 //! a non-empty folder is refused without resume, and resume reconciles what a killed run left.
 
 use m4d_policy::dataset::{
-    DatasetSpec, DatasetWriter, EPISODE_FORMAT, EpisodeData, EpisodeMeta, INDEX_FILE, episode_file_name, load_episodes,
-    validate,
+    DatasetSpec, DatasetWriter, EpisodeData, EpisodeMeta, INDEX_FILE, episode_file_name, load_episodes, validate,
 };
 
 fn spec() -> DatasetSpec {
@@ -21,22 +20,7 @@ fn spec() -> DatasetSpec {
 
 /// A short synthetic episode: images and proprioception that vary with the step and seed.
 fn episode(seed: u64, steps: usize) -> EpisodeData {
-    let s = spec();
-    let meta = EpisodeMeta {
-        format: EPISODE_FORMAT.into(),
-        task: s.task,
-        object: s.object,
-        placement: s.placement,
-        agent: s.agent,
-        seed,
-        success: seed.is_multiple_of(2),
-        collided: false,
-        steps: 0,
-        env_dt: s.env_dt,
-        cameras: s.cameras,
-        image_size: s.image_size,
-        phases: Vec::new(),
-    };
+    let meta = EpisodeMeta { success: seed.is_multiple_of(2), ..spec().episode_meta(seed) };
     let mut data = EpisodeData::new(meta);
     let pixels = 64 * 64 * 3;
     for k in 0..steps {

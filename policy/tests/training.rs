@@ -3,7 +3,7 @@
 //! mismatched checkpoint names the file and the field.
 
 use candle_core::{Device, Tensor};
-use m4d_policy::dataset::{DatasetSpec, EPISODE_FORMAT, EpisodeData, EpisodeMeta};
+use m4d_policy::dataset::{DatasetSpec, EpisodeData, EpisodeMeta};
 use m4d_policy::train::{Checkpoint, Normalizers, Trainer, TrainingData, learning_rate};
 use m4d_policy::{ActionSpace, DiffusionConfig, Network};
 
@@ -24,22 +24,7 @@ fn spec() -> DatasetSpec {
 
 /// An episode whose joint-velocity actions follow its proprioception (a smooth ramp).
 fn episode(seed: u64, steps: usize) -> EpisodeData {
-    let s = spec();
-    let meta = EpisodeMeta {
-        format: EPISODE_FORMAT.into(),
-        task: s.task,
-        object: s.object,
-        placement: s.placement,
-        agent: s.agent,
-        seed,
-        success: true,
-        collided: false,
-        steps: 0,
-        env_dt: 0.1,
-        cameras: s.cameras,
-        image_size: s.image_size,
-        phases: Vec::new(),
-    };
+    let meta = EpisodeMeta { success: true, ..spec().episode_meta(seed) };
     let mut data = EpisodeData::new(meta);
     for k in 0..steps {
         let phase = k as f64 / steps as f64;

@@ -8,7 +8,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use m4d_controllers::ControllerConfig;
 use m4d_env::episode::run_episode;
 use m4d_env::{ActionMode, Env, EnvConfig, TaskId};
-use m4d_policy::dataset::{DatasetSpec, DatasetWriter, EPISODE_FORMAT, EpisodeData, EpisodeMeta};
+use m4d_policy::dataset::{DatasetSpec, DatasetWriter, EpisodeData};
 
 use crate::agents;
 
@@ -84,22 +84,7 @@ pub fn run(args: Args) -> Result<()> {
     let (mut written, mut failed) = (0, 0);
     for seed in seeds {
         let mut agent = agents::make(&args.agent, task, object)?;
-        let meta = EpisodeMeta {
-            format: EPISODE_FORMAT.into(),
-            task: task.name().into(),
-            object: object.name().into(),
-            placement: placement.name().into(),
-            agent: args.agent.clone(),
-            seed,
-            success: false,
-            collided: false,
-            steps: 0,
-            env_dt: env.config().env_dt,
-            cameras: args.cameras.clone(),
-            image_size: [args.size, args.size],
-            phases: Vec::new(),
-        };
-        let mut data = EpisodeData::new(meta);
+        let mut data = EpisodeData::new(writer.index().spec.episode_meta(seed));
         let cameras = &args.cameras;
         let outcome = run_episode(&mut env, agent.as_mut(), seed, |t| {
             let joint = m4d_env::Action::JointVelocity(t.env.last_joint_command()).to_flat();

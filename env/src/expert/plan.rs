@@ -93,6 +93,14 @@ fn frame(x: Vector3<f64>, y: Vector3<f64>, z: Vector3<f64>) -> UnitQuaternion<f6
     UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])))
 }
 
+/// The tool orientation, in the frame of a door turned by `door` (world), that grasps its
+/// upright handle: the tool points into the door (door y), its fingers close along the door
+/// (door x); of the two such orientations, the one closest to `current` (world).
+pub fn handle_grasp_rotation(door: &UnitQuaternion<f64>, current: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+    let (x, y) = (Vector3::x(), Vector3::y());
+    closest_of([1.0, -1.0].map(|s| frame((x * s).cross(&y), x * s, y)), &(door.inverse() * current))
+}
+
 fn closest_of(candidates: [UnitQuaternion<f64>; 2], current: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
     let [a, b] = candidates;
     if a.angle_to(current) <= b.angle_to(current) { a } else { b }
@@ -255,14 +263,9 @@ pub fn plan(task: TaskId, physics: &Physics, object: ObjectKind) -> Result<std::
             );
             let handle_site = physics.id_of("site", MjtObjBase::mjOBJ_SITE, "handle_grasp")?;
             let handle_local = door.inverse() * Point3::from(Vector3::from(physics.data().site_xpos()[handle_site]));
-            // the tool points into the door, its fingers closing along the door around the
-            // upright handle
-            let (x_door, y_door) = (Vector3::x(), Vector3::y());
-            let current_local = door.rotation.inverse() * current;
-            let rotation =
-                closest_of([1.0, -1.0].map(|s| frame((x_door * s).cross(&y_door), x_door * s, y_door)), &current_local);
+            let rotation = handle_grasp_rotation(&door.rotation, &current);
             let grasp =
-                Isometry3::from_parts(Translation3::from(handle_local.coords + y_door * HANDLE_DEPTH), rotation);
+                Isometry3::from_parts(Translation3::from(handle_local.coords + Vector3::y() * HANDLE_DEPTH), rotation);
             let world_grasp = door * grasp;
             let approach_dir = world_grasp.rotation * Vector3::z();
             let facing = [approach_dir.x, approach_dir.y];

@@ -23,7 +23,7 @@ use crate::agent::Agent;
 use crate::error::Result;
 use crate::expert::map::ClearanceMap;
 use crate::expert::navigation::{BaseFootprint, plan_path, point_at, progress_of};
-use crate::expert::plan::top_down_across;
+use crate::expert::plan::{handle_grasp_rotation, top_down_across};
 use crate::objects::ObjectKind;
 use crate::observation::Observation;
 use crate::physics::Physics;
@@ -446,15 +446,7 @@ fn goal_body(task: TaskId) -> &'static str {
 fn handle_grasp(handle: &Isometry3<f64>, angle: f64, back: f64, current: &UnitQuaternion<f64>) -> Isometry3<f64> {
     let hinge = handle * Isometry3::translation(-0.45, 0.05, 0.0);
     let handle_in_hinge = Isometry3::translation(0.45, -0.05 - back, 0.0);
-    let (x, y) = (Vector3::x(), Vector3::y());
-    let frames = [1.0, -1.0].map(|s: f64| {
-        let rotation =
-            nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[(x * s).cross(&y), x * s, y]));
-        UnitQuaternion::from_rotation_matrix(&rotation)
-    });
-    let world = |r: &UnitQuaternion<f64>| hinge.rotation * *r;
-    let rotation =
-        if world(&frames[0]).angle_to(current) <= world(&frames[1]).angle_to(current) { frames[0] } else { frames[1] };
+    let rotation = handle_grasp_rotation(&hinge.rotation, current);
     let turn = Isometry3::rotation(Vector3::z() * -angle);
     hinge * turn * Isometry3::from_parts(handle_in_hinge.translation, rotation)
 }

@@ -39,6 +39,28 @@ pub struct DatasetSpec {
     pub env_dt: f64,
 }
 
+impl DatasetSpec {
+    /// The description of a new episode `seed` of this dataset, before it is run (no steps,
+    /// not yet successful).
+    pub fn episode_meta(&self, seed: u64) -> EpisodeMeta {
+        EpisodeMeta {
+            format: EPISODE_FORMAT.into(),
+            task: self.task.clone(),
+            object: self.object.clone(),
+            placement: self.placement.clone(),
+            agent: self.agent.clone(),
+            seed,
+            success: false,
+            collided: false,
+            steps: 0,
+            env_dt: self.env_dt,
+            cameras: self.cameras.clone(),
+            image_size: self.image_size,
+            phases: Vec::new(),
+        }
+    }
+}
+
 /// One episode in the index.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]

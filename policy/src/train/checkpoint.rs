@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use candle_core::{Device, Tensor};
 use candle_nn::VarMap;
 
-use crate::atomic::write_atomic;
+use crate::atomic::{write_atomic, write_atomic_with};
 use crate::config::DiffusionConfig;
 use crate::error::{PolicyError, Result};
 use crate::init::SeededVarMap;
@@ -70,12 +70,8 @@ fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
 
 /// Writes tensors as safetensors through a temporary file and a rename.
 pub fn save_tensors(path: &Path, tensors: &HashMap<String, Tensor>) -> Result<()> {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let temp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
-    candle_core::safetensors::save(tensors, &temp).map_err(|e| file_error(&temp, e.to_string()))?;
-    std::fs::rename(&temp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&temp);
-        file_error(path, e.to_string())
+    write_atomic_with(path, |temp| {
+        candle_core::safetensors::save(tensors, temp).map_err(|e| file_error(temp, e.to_string()))
     })
 }
 
@@ -96,23 +92,15 @@ pub fn load_into(varmap: &VarMap, path: &Path, device: &Device) -> Result<()> {
     Ok(())
 }
 
-/// Writes the config and normalisers of a run.
-pub fn save_meta(dir: &Path, config: &DiffusionConfig, normalizers: &Normalizers) -> Result<()> {
-    let json = |v: &dyn erased::Json| v.to_json();
-    write_atomic(&dir.join(CONFIG_FILE), json(config).as_bytes())?;
-    write_atomic(&dir.join(NORMALIZER_FILE), json(normalizers).as_bytes())
+/// Writes a value as pretty JSON, atomically.
+fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
+    write_atomic(path, serde_json::to_string_pretty(value).expect("checkpoint files serialize").as_bytes())
 }
 
-mod erased {
-    /// Pretty JSON of a serialisable value.
-    pub trait Json {
-        fn to_json(&self) -> String;
-    }
-    impl<T: serde::Serialize> Json for T {
-        fn to_json(&self) -> String {
-            serde_json::to_string_pretty(self).expect("checkpoint files serialize")
-        }
-    }
+/// Writes the config and normalisers of a run.
+pub fn save_meta(dir: &Path, config: &DiffusionConfig, normalizers: &Normalizers) -> Result<()> {
+    write_json(&dir.join(CONFIG_FILE), config)?;
+    write_json(&dir.join(NORMALIZER_FILE), normalizers)
 }
 
 impl Checkpoint {
@@ -154,5 +142,5 @@ pub fn load_state(dir: &Path) -> Result<Option<TrainState>> {
 
 /// Writes the training progress of a run.
 pub fn save_state(dir: &Path, state: &TrainState) -> Result<()> {
-    write_atomic(&dir.join(STATE_JSON), serde_json::to_string_pretty(state).expect("state serializes").as_bytes())
+    write_json(&dir.join(STATE_JSON), state)
 }
