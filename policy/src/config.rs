@@ -71,6 +71,14 @@ pub struct DiffusionConfig {
     pub encoder_channels: Vec<usize>,
     /// GroupNorm groups of the conv encoder. Default 8.
     pub groups: usize,
+    /// Spatial-softmax keypoints per view. Default 32.
+    pub keypoints: usize,
+    /// Predict `ee_goal` poses relative to the TCP pose of the latest observation (position
+    /// offsets in world axes, rotations in the TCP frame), turned back into world-frame goals
+    /// before execution: the offsets span centimetres to decimetres where world positions span
+    /// the room and headings the full circle, so the normalised targets are far finer. Ignored
+    /// for `joint_velocity`. Default true.
+    pub relative_to_tcp: bool,
     /// Training diffusion steps. Default 100.
     pub diffusion_steps: usize,
     /// DDIM steps at inference. Default 10.
@@ -111,6 +119,8 @@ impl Default for DiffusionConfig {
             heads: 4,
             encoder_channels: vec![16, 32, 64],
             groups: 8,
+            keypoints: 32,
+            relative_to_tcp: true,
             diffusion_steps: 100,
             inference_steps: 10,
             clip_sample: true,
@@ -135,6 +145,11 @@ impl DiffusionConfig {
         self.action_space.dim()
     }
 
+    /// Whether `ee_goal` poses are predicted relative to the latest TCP pose.
+    pub fn predicts_relative_poses(&self) -> bool {
+        self.relative_to_tcp && self.action_space == ActionSpace::EeGoal
+    }
+
     /// Checks every field, naming the first bad one.
     pub fn validate(&self) -> Result<()> {
         if self.views.is_empty() {
@@ -156,6 +171,7 @@ impl DiffusionConfig {
             ("denoiser_layers", self.denoiser_layers),
             ("heads", self.heads),
             ("groups", self.groups),
+            ("keypoints", self.keypoints),
             ("diffusion_steps", self.diffusion_steps),
             ("inference_steps", self.inference_steps),
             ("train_steps", self.train_steps),

@@ -50,6 +50,17 @@ impl MinMaxNormalizer {
         Ok(Self { min, max })
     }
 
+    /// The same normaliser with `dims` mapped from the fixed range [lo, hi] instead of their
+    /// fitted one (for values bounded by construction, such as rotation-matrix entries, whose
+    /// fitted range can be tiny: min-max would blow their noise up to the full [-1, 1]).
+    pub fn with_fixed_range(mut self, dims: std::ops::Range<usize>, lo: f64, hi: f64) -> Self {
+        for d in dims {
+            self.min[d] = lo;
+            self.max[d] = hi;
+        }
+        self
+    }
+
     /// Number of dimensions.
     pub fn dim(&self) -> usize {
         self.min.len()

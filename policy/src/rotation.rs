@@ -51,6 +51,47 @@ pub fn quat_from_6d(r: [f64; 6]) -> [f64; 4] {
     if q[0] < 0.0 { q.map(|v| -v) } else { q }
 }
 
+/// The Hamilton product `a * b` of quaternions (w, x, y, z).
+pub fn quat_mul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+    let [aw, ax, ay, az] = a;
+    let [bw, bx, by, bz] = b;
+    [
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    ]
+}
+
+/// The inverse of a unit quaternion.
+pub fn quat_conj(q: [f64; 4]) -> [f64; 4] {
+    [q[0], -q[1], -q[2], -q[3]]
+}
+
+/// A TCP pose: position and unit quaternion (w, x, y, z), the first 7 proprio values.
+pub type TcpPose = [f64; 7];
+
+/// Makes a policy `ee_goal` vector relative to the TCP pose `tcp`: the position becomes an
+/// offset in world axes, the rotation one in the TCP frame.
+pub fn ee_goal_relative(v: &mut [f64], tcp: &TcpPose) {
+    let current = [tcp[3], tcp[4], tcp[5], tcp[6]];
+    for d in 0..3 {
+        v[d] -= tcp[d];
+    }
+    let goal = quat_from_6d([v[3], v[4], v[5], v[6], v[7], v[8]]);
+    v[3..9].copy_from_slice(&quat_to_6d(quat_mul(quat_conj(current), goal)));
+}
+
+/// Undoes [`ee_goal_relative`]: a relative policy `ee_goal` vector back in the world frame.
+pub fn ee_goal_absolute(v: &mut [f64], tcp: &TcpPose) {
+    let current = [tcp[3], tcp[4], tcp[5], tcp[6]];
+    for d in 0..3 {
+        v[d] += tcp[d];
+    }
+    let relative = quat_from_6d([v[3], v[4], v[5], v[6], v[7], v[8]]);
+    v[3..9].copy_from_slice(&quat_to_6d(quat_mul(current, relative)));
+}
+
 /// The env's flat `ee_goal` action (position, quaternion w x y z, gripper, cam pan: 9 values)
 /// as the policy's 11-value vector.
 pub fn ee_goal_to_policy(action: &[f64]) -> [f64; EE_GOAL_DIM] {
@@ -88,6 +129,25 @@ mod tests {
         let back = ee_goal_from_policy(&ee_goal_to_policy(&action));
         for (a, b) in action.iter().zip(back) {
             assert!((a - b).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn relative_goals_round_trip_and_a_goal_at_the_tcp_is_the_identity() {
+        let s = 0.5f64.sqrt();
+        let tcp: TcpPose = [1.0, -2.0, 0.8, 0.0, s, s, 0.0];
+        let goal = ee_goal_to_policy(&[1.3, -1.9, 0.5, 0.2, -0.7, 0.4, 0.56, 1.0, 0.3]);
+        let mut v = goal;
+        ee_goal_relative(&mut v, &tcp);
+        ee_goal_absolute(&mut v, &tcp);
+        for (a, b) in goal.iter().zip(v) {
+            assert!((a - b).abs() < 1e-9, "{goal:?} -> {v:?}");
+        }
+        let mut at_tcp = ee_goal_to_policy(&[1.0, -2.0, 0.8, 0.0, s, s, 0.0, 0.0, 0.0]);
+        ee_goal_relative(&mut at_tcp, &tcp);
+        let identity = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+        for (a, b) in at_tcp[..9].iter().zip(identity) {
+            assert!((a - b).abs() < 1e-9, "{at_tcp:?}");
         }
     }
 }

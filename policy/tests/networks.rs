@@ -60,6 +60,29 @@ fn every_variant_predicts_noise_and_samples_of_the_action_shape() {
 }
 
 #[test]
+fn every_weight_of_both_networks_receives_a_gradient() {
+    // a fused op without a backward (as candle's `softmax_last_dim`) silently freezes the
+    // weights before it: attention queries and keys, the vision keypoints
+    let device = Device::Cpu;
+    for network in [Network::Transformer, Network::Unet] {
+        let config = tiny(network, ActionSpace::EeGoal, 2);
+        let (varmap, model) = model(&config);
+        let images = Tensor::rand(0f32, 1.0, (2, config.obs_steps, 2, 3, 24, 24), &device).unwrap();
+        let proprio = Tensor::randn(0f32, 1.0, (2, config.obs_steps, config.proprio_dim), &device).unwrap();
+        let obs = ObsBatch { images, proprio };
+        let actions = Tensor::randn(0f32, 0.5, (2, config.horizon, config.action_dim()), &device).unwrap();
+        let noise = Tensor::randn(0f32, 1.0, actions.dims(), &device).unwrap();
+        let loss = model.loss(&obs, &actions, &[3, 11], &noise).unwrap();
+        let grads = loss.backward().unwrap();
+        for (name, var) in varmap.data().lock().unwrap().iter() {
+            let grad = grads.get(var.as_tensor()).unwrap_or_else(|| panic!("{network:?}: no gradient for {name}"));
+            let norm = grad.sqr().unwrap().sum_all().unwrap().to_scalar::<f32>().unwrap();
+            assert!(norm > 0.0 && norm.is_finite(), "{network:?}: gradient of {name} is {norm}");
+        }
+    }
+}
+
+#[test]
 fn the_loss_falls_on_a_tiny_dataset_and_weights_round_trip() {
     let device = Device::Cpu;
     let config = tiny(Network::Transformer, ActionSpace::JointVelocity, 1);

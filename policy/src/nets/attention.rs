@@ -1,7 +1,9 @@
 //! Multi-head attention and the pre-norm transformer blocks built from it.
 
 use candle_core::{D, Module, Result, Tensor};
-use candle_nn::{LayerNorm, Linear, VarBuilder, layer_norm, linear, ops::softmax_last_dim};
+use candle_nn::{Linear, VarBuilder, linear, ops::softmax};
+
+use super::norm::{LayerNorm, layer_norm};
 
 /// Multi-head attention of queries `x` over keys and values `memory`.
 #[derive(Debug, Clone)]
@@ -37,7 +39,9 @@ impl MultiHeadAttention {
         let k = self.split(&self.k.forward(memory)?)?;
         let v = self.split(&self.v.forward(memory)?)?;
         let scale = 1.0 / ((w / self.heads) as f64).sqrt();
-        let weights = softmax_last_dim(&(q.matmul(&k.transpose(D::Minus2, D::Minus1)?.contiguous()?)? * scale)?)?;
+        // `ops::softmax`, not `softmax_last_dim`: the fused kernel has no backward, so queries
+        // and keys would never learn
+        let weights = softmax(&(q.matmul(&k.transpose(D::Minus2, D::Minus1)?.contiguous()?)? * scale)?, D::Minus1)?;
         let mixed = weights.matmul(&v)?.transpose(1, 2)?.contiguous()?.reshape((b, n, w))?;
         self.out.forward(&mixed)
     }

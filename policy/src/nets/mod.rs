@@ -3,7 +3,9 @@
 //! denoiser) and Diffusion Policy's 1-D conditional U-Net.
 
 pub mod attention;
+pub mod conv;
 pub mod embedding;
+pub mod norm;
 pub mod transformer;
 pub mod unet;
 pub mod vision;

@@ -4,10 +4,11 @@
 //! to h.
 
 use candle_core::{Module, Result, Tensor};
-use candle_nn::{Init, LayerNorm, Linear, VarBuilder, layer_norm, linear};
+use candle_nn::{Init, Linear, VarBuilder, linear};
 
 use super::attention::Block;
 use super::embedding::StepEmbedding;
+use super::norm::{LayerNorm, layer_norm};
 use super::vision::ViewEncoder;
 use crate::config::DiffusionConfig;
 
@@ -29,7 +30,15 @@ impl ObsEncoder {
     pub fn new(config: &DiffusionConfig, fuse: bool, vb: VarBuilder) -> Result<Self> {
         let w = config.width;
         let views = (0..config.views.len())
-            .map(|v| ViewEncoder::new(&config.encoder_channels, config.groups, w, vb.pp(format!("view{v}"))))
+            .map(|v| {
+                ViewEncoder::new(
+                    &config.encoder_channels,
+                    config.groups,
+                    config.keypoints,
+                    w,
+                    vb.pp(format!("view{v}")),
+                )
+            })
             .collect::<Result<Vec<_>>>()?;
         let tokens = config.obs_steps * (config.views.len() + 1);
         let layers = if fuse { config.encoder_layers } else { 0 };

@@ -3,7 +3,9 @@
 //! step, downsampled and upsampled with skip connections.
 
 use candle_core::{Module, Result, Tensor};
-use candle_nn::{Conv1d, Conv1dConfig, GroupNorm, Linear, VarBuilder, conv1d, group_norm, linear};
+use candle_nn::{GroupNorm, Linear, VarBuilder, group_norm, linear};
+
+use super::conv::{ConvSeq, conv_seq};
 
 use super::embedding::StepEmbedding;
 use crate::config::DiffusionConfig;
@@ -11,15 +13,14 @@ use crate::config::DiffusionConfig;
 /// Convolution, GroupNorm, SiLU.
 #[derive(Debug, Clone)]
 struct ConvBlock {
-    conv: Conv1d,
+    conv: ConvSeq,
     norm: GroupNorm,
 }
 
 impl ConvBlock {
     fn new(input: usize, output: usize, groups: usize, vb: VarBuilder) -> Result<Self> {
-        let config = Conv1dConfig { padding: 2, ..Default::default() };
         Ok(Self {
-            conv: conv1d(input, output, 5, config, vb.pp("conv"))?,
+            conv: conv_seq(input, output, 5, 1, vb.pp("conv"))?,
             norm: group_norm(groups, output, 1e-5, vb.pp("norm"))?,
         })
     }
@@ -35,14 +36,13 @@ struct ResidualBlock {
     first: ConvBlock,
     second: ConvBlock,
     film: Linear,
-    skip: Option<Conv1d>,
+    skip: Option<ConvSeq>,
     channels: usize,
 }
 
 impl ResidualBlock {
     fn new(input: usize, output: usize, cond: usize, groups: usize, vb: VarBuilder) -> Result<Self> {
-        let skip =
-            if input != output { Some(conv1d(input, output, 1, Default::default(), vb.pp("skip"))?) } else { None };
+        let skip = if input != output { Some(conv_seq(input, output, 1, 1, vb.pp("skip"))?) } else { None };
         Ok(Self {
             first: ConvBlock::new(input, output, groups, vb.pp("first"))?,
             second: ConvBlock::new(output, output, groups, vb.pp("second"))?,
@@ -70,11 +70,11 @@ impl ResidualBlock {
 #[derive(Debug, Clone)]
 pub struct ConditionalUnet1d {
     step: StepEmbedding,
-    down: Vec<(ResidualBlock, ResidualBlock, Option<Conv1d>)>,
+    down: Vec<(ResidualBlock, ResidualBlock, Option<ConvSeq>)>,
     middle: (ResidualBlock, ResidualBlock),
-    up: Vec<(ResidualBlock, ResidualBlock, Conv1d)>,
+    up: Vec<(ResidualBlock, ResidualBlock, ConvSeq)>,
     out: ConvBlock,
-    final_conv: Conv1d,
+    final_conv: ConvSeq,
 }
 
 impl ConditionalUnet1d {
@@ -89,17 +89,7 @@ impl ConditionalUnet1d {
         for (l, &channels) in levels.iter().enumerate() {
             let last = l + 1 == levels.len();
             let vb = vb.pp(format!("down{l}"));
-            let sample = if last {
-                None
-            } else {
-                Some(conv1d(
-                    channels,
-                    channels,
-                    3,
-                    Conv1dConfig { stride: 2, padding: 1, ..Default::default() },
-                    vb.pp("sample"),
-                )?)
-            };
+            let sample = if last { None } else { Some(conv_seq(channels, channels, 3, 2, vb.pp("sample"))?) };
             down.push((
                 ResidualBlock::new(input, channels, cond, groups, vb.pp("a"))?,
                 ResidualBlock::new(channels, channels, cond, groups, vb.pp("b"))?,
@@ -118,7 +108,7 @@ impl ConditionalUnet1d {
             let vb = vb.pp(format!("up{l}"));
             // nearest-neighbour doubling then a convolution: candle has no backward for
             // transposed 1-D convolutions
-            let sample = conv1d(lower, lower, 3, Conv1dConfig { padding: 1, ..Default::default() }, vb.pp("sample"))?;
+            let sample = conv_seq(lower, lower, 3, 1, vb.pp("sample"))?;
             up.push((
                 ResidualBlock::new(2 * upper, lower, cond, groups, vb.pp("a"))?,
                 ResidualBlock::new(lower, lower, cond, groups, vb.pp("b"))?,
@@ -131,7 +121,7 @@ impl ConditionalUnet1d {
             middle,
             up,
             out: ConvBlock::new(levels[0], levels[0], groups, vb.pp("out"))?,
-            final_conv: conv1d(levels[0], config.action_dim(), 1, Default::default(), vb.pp("final"))?,
+            final_conv: conv_seq(levels[0], config.action_dim(), 1, 1, vb.pp("final"))?,
         })
     }
 

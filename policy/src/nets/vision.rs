@@ -1,28 +1,30 @@
 //! Per-view image encoder: strided 3x3 convolutions with GroupNorm (not BatchNorm, which EMA
-//! breaks) and SiLU, then a global average pool and a linear map to the token width. Strided
-//! convolutions stand in for max-pooling, whose backward candle supports only when the kernel
-//! equals the stride.
+//! breaks) and SiLU, then a spatial softmax (Diffusion Policy's pooling: each keypoint channel
+//! becomes the expected image position under its softmax) and a linear map to the token width.
+//! Strided convolutions stand in for max-pooling, whose backward candle supports only when the
+//! kernel equals the stride. A global average pool would throw away where things are in the
+//! image, which is what a policy needs most.
 
-use candle_core::{Module, Result, Tensor};
-use candle_nn::{Conv2d, Conv2dConfig, GroupNorm, Linear, VarBuilder, conv2d, group_norm, linear};
+use candle_core::{D, Device, Module, Result, Tensor};
+use candle_nn::{Conv2d, GroupNorm, Linear, VarBuilder, conv2d, group_norm, linear, ops::softmax};
+
+use super::conv::{Conv3x3, conv3x3};
 
 /// One stage: a stride-2 convolution and a stride-1 convolution, each with GroupNorm and SiLU.
 #[derive(Debug, Clone)]
 struct Stage {
-    down: Conv2d,
+    down: Conv3x3,
     down_norm: GroupNorm,
-    conv: Conv2d,
+    conv: Conv3x3,
     norm: GroupNorm,
 }
 
 impl Stage {
     fn new(input: usize, output: usize, groups: usize, vb: VarBuilder) -> Result<Self> {
-        let strided = Conv2dConfig { stride: 2, padding: 1, ..Default::default() };
-        let same = Conv2dConfig { padding: 1, ..Default::default() };
         Ok(Self {
-            down: conv2d(input, output, 3, strided, vb.pp("down"))?,
+            down: conv3x3(input, output, 2, vb.pp("down"))?,
             down_norm: group_norm(groups, output, 1e-5, vb.pp("down_norm"))?,
-            conv: conv2d(output, output, 3, same, vb.pp("conv"))?,
+            conv: conv3x3(output, output, 1, vb.pp("conv"))?,
             norm: group_norm(groups, output, 1e-5, vb.pp("norm"))?,
         })
     }
@@ -37,19 +39,31 @@ impl Stage {
 #[derive(Debug, Clone)]
 pub struct ViewEncoder {
     stages: Vec<Stage>,
+    keypoints: Conv2d,
     out: Linear,
 }
 
+/// Pixel-centre coordinates in [-1, 1] of a `size`-long axis.
+fn axis(size: usize, device: &Device) -> Result<Tensor> {
+    let values: Vec<f32> = (0..size).map(|i| (2.0 * i as f32 + 1.0) / size as f32 - 1.0).collect();
+    Tensor::from_vec(values, size, device)
+}
+
 impl ViewEncoder {
-    /// An encoder with one stage per entry of `channels`.
-    pub fn new(channels: &[usize], groups: usize, width: usize, vb: VarBuilder) -> Result<Self> {
+    /// An encoder with one stage per entry of `channels` and `keypoints` spatial-softmax
+    /// keypoints.
+    pub fn new(channels: &[usize], groups: usize, keypoints: usize, width: usize, vb: VarBuilder) -> Result<Self> {
         let mut stages = Vec::with_capacity(channels.len());
         let mut input = 3;
         for (k, &c) in channels.iter().enumerate() {
             stages.push(Stage::new(input, c, groups, vb.pp(format!("stage{k}")))?);
             input = c;
         }
-        Ok(Self { stages, out: linear(input, width, vb.pp("out"))? })
+        Ok(Self {
+            stages,
+            keypoints: conv2d(input, keypoints, 1, Default::default(), vb.pp("keypoints"))?,
+            out: linear(2 * keypoints, width, vb.pp("out"))?,
+        })
     }
 
     /// The features of a batch of images.
@@ -58,7 +72,12 @@ impl ViewEncoder {
         for stage in &self.stages {
             x = stage.forward(&x)?;
         }
-        let pooled = x.mean(3)?.mean(2)?;
-        self.out.forward(&pooled)
+        let maps = self.keypoints.forward(&x)?;
+        let (b, k, h, w) = maps.dims4()?;
+        let attention = softmax(&maps.reshape((b, k, h * w))?, D::Minus1)?.reshape((b, k, h, w))?;
+        let device = images.device();
+        let expected_x = attention.sum(2)?.broadcast_mul(&axis(w, device)?)?.sum(D::Minus1)?;
+        let expected_y = attention.sum(3)?.broadcast_mul(&axis(h, device)?)?.sum(D::Minus1)?;
+        self.out.forward(&Tensor::cat(&[expected_x, expected_y], 1)?)
     }
 }

@@ -1,10 +1,13 @@
 //! Training: demonstration windows with random-crop augmentation, AdamW with linear warm-up
-//! and cosine decay, EMA weights, checkpoints that resume, and NaN detection.
+//! and cosine decay, EMA weights, checkpoints that resume, NaN detection, and open-loop replay
+//! of the training windows.
 
 pub mod checkpoint;
+pub mod replay;
 pub mod samples;
 pub mod trainer;
 
 pub use checkpoint::{Checkpoint, Normalizers};
+pub use replay::{replay_error, replay_errors};
 pub use samples::TrainingData;
 pub use trainer::{Trainer, learning_rate};

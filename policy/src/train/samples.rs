@@ -1,6 +1,8 @@
 //! Demonstration windows: for every recorded step, the `obs_steps` observations up to it and
 //! the `horizon` actions from it (padded by repeating the first or last step at the episode's
-//! ends, as Diffusion Policy pads), batched as tensors with random-crop augmentation.
+//! ends, as Diffusion Policy pads), batched as tensors with random-crop augmentation. With
+//! `relative_to_tcp`, a window's `ee_goal` poses are taken relative to the TCP pose of its
+//! latest observation.
 
 use candle_core::{Device, Tensor};
 use rand::Rng;
@@ -11,7 +13,11 @@ use crate::dataset::{DatasetSpec, EpisodeData};
 use crate::error::{PolicyError, Result};
 use crate::model::ObsBatch;
 use crate::normalizer::MinMaxNormalizer;
-use crate::rotation::ee_goal_to_policy;
+use crate::rotation::{TcpPose, ee_goal_relative, ee_goal_to_policy};
+use crate::train::Normalizers;
+
+/// The 6-D rotation entries of a policy `ee_goal` vector.
+const ROTATION_DIMS: std::ops::Range<usize> = 3..9;
 
 /// One episode in training form.
 #[derive(Debug, Clone)]
@@ -20,8 +26,28 @@ struct Episode {
     images: Vec<Vec<u8>>,
     /// Normalised proprioception, `steps` rows.
     proprio: Vec<Vec<f32>>,
-    /// Normalised actions in the config's action space, `steps` rows.
-    actions: Vec<Vec<f32>>,
+    /// Actions in the config's action space, `steps` rows.
+    actions: Vec<Vec<f64>>,
+    /// TCP pose of every step: the origin of relative `ee_goal` poses.
+    tcp: Vec<TcpPose>,
+}
+
+impl Episode {
+    fn steps(&self) -> usize {
+        self.actions.len()
+    }
+
+    /// The `horizon` actions of the window at `t` (the last one repeated past the end), made
+    /// relative to the TCP pose at `t` when `relative` is set.
+    fn window_actions(&self, t: usize, horizon: usize, relative: bool) -> impl Iterator<Item = Vec<f64>> + '_ {
+        (0..horizon).map(move |h| {
+            let mut action = self.actions[(t + h).min(self.steps() - 1)].clone();
+            if relative {
+                ee_goal_relative(&mut action, &self.tcp[t]);
+            }
+            action
+        })
+    }
 }
 
 /// The demonstrations of a dataset, ready to batch.
@@ -53,17 +79,40 @@ impl TrainingData {
     /// Checks that the dataset suits `config` (cameras, image size) before any training, fits
     /// the normalisers and indexes the windows.
     pub fn new(config: &DiffusionConfig, spec: &DatasetSpec, episodes: &[EpisodeData]) -> Result<Self> {
+        Self::build(config, &[(spec, episodes)], None)
+    }
+
+    /// As [`TrainingData::new`] over several datasets (of several tasks, say) at once: one
+    /// policy learns them all, with normalisers fitted on their union.
+    pub fn from_datasets(config: &DiffusionConfig, datasets: &[(DatasetSpec, Vec<EpisodeData>)]) -> Result<Self> {
+        let borrowed: Vec<(&DatasetSpec, &[EpisodeData])> = datasets.iter().map(|(s, e)| (s, e.as_slice())).collect();
+        Self::build(config, &borrowed, None)
+    }
+
+    /// As [`TrainingData::new`], but normalised with a checkpoint's normalisers (to replay a
+    /// checkpoint on any dataset).
+    pub fn with_normalizers(
+        config: &DiffusionConfig,
+        spec: &DatasetSpec,
+        episodes: &[EpisodeData],
+        normalizers: &Normalizers,
+    ) -> Result<Self> {
+        Self::build(config, &[(spec, episodes)], Some(normalizers))
+    }
+
+    /// The indices of `config.views` among the cameras of a dataset that suits the config.
+    fn view_index(config: &DiffusionConfig, spec: &DatasetSpec) -> Result<Vec<usize>> {
         let mismatch = |field: &'static str, reason: String| PolicyError::Config { field, reason };
         if spec.image_size != [config.image_size, config.image_size] {
             return Err(mismatch(
                 "image_size",
                 format!(
-                    "the config expects {0}x{0} images, the dataset has {1}x{2}",
-                    config.image_size, spec.image_size[0], spec.image_size[1]
+                    "the config expects {0}x{0} images, the {1} dataset has {2}x{3}",
+                    config.image_size, spec.task, spec.image_size[0], spec.image_size[1]
                 ),
             ));
         }
-        let view_index: Vec<usize> = config
+        config
             .views
             .iter()
             .map(|v| {
@@ -71,29 +120,64 @@ impl TrainingData {
                     mismatch("views", format!("view '{v}' is not among the dataset's cameras {:?}", spec.cameras))
                 })
             })
-            .collect::<Result<_>>()?;
-        if episodes.is_empty() {
+            .collect()
+    }
+
+    fn build(
+        config: &DiffusionConfig,
+        datasets: &[(&DatasetSpec, &[EpisodeData])],
+        normalizers: Option<&Normalizers>,
+    ) -> Result<Self> {
+        let mut sources = Vec::new();
+        for (spec, episodes) in datasets {
+            let view_index = Self::view_index(config, spec)?;
+            sources.extend(episodes.iter().map(|e| (e, view_index.clone())));
+        }
+        if sources.is_empty() {
             return Err(PolicyError::Dataset("the dataset has no episodes".into()));
         }
-        let proprio_rows: Vec<Vec<f64>> =
-            episodes.iter().flat_map(|e| float_rows(&e.proprio, config.proprio_dim)).collect();
-        let action_rows: Vec<Vec<f64>> =
-            episodes.iter().flat_map(|e| episode_actions(e, config.action_space)).collect();
-        let proprio_normalizer = MinMaxNormalizer::fit(proprio_rows.iter().map(Vec::as_slice))?;
-        let action_normalizer = MinMaxNormalizer::fit(action_rows.iter().map(Vec::as_slice))?;
-        let normalize = |n: &MinMaxNormalizer, rows: Vec<Vec<f64>>| -> Result<Vec<Vec<f32>>> {
-            rows.iter().map(|r| Ok(n.normalize(r)?.iter().map(|&v| v as f32).collect())).collect()
+        let proprio_normalizer = match normalizers {
+            Some(n) => n.proprio.clone(),
+            None => {
+                let rows: Vec<Vec<f64>> =
+                    sources.iter().flat_map(|(e, _)| float_rows(&e.proprio, config.proprio_dim)).collect();
+                MinMaxNormalizer::fit(rows.iter().map(Vec::as_slice))?
+            }
         };
-        let mut prepared = Vec::with_capacity(episodes.len());
+        let mut prepared = Vec::with_capacity(sources.len());
         let mut windows = Vec::new();
-        for (k, e) in episodes.iter().enumerate() {
+        for (k, (e, view_index)) in sources.iter().enumerate() {
             windows.extend((0..e.meta.steps).map(|t| (k, t)));
+            let proprio = float_rows(&e.proprio, config.proprio_dim);
             prepared.push(Episode {
                 images: view_index.iter().map(|&v| e.rgb[v].clone()).collect(),
-                proprio: normalize(&proprio_normalizer, float_rows(&e.proprio, config.proprio_dim))?,
-                actions: normalize(&action_normalizer, episode_actions(e, config.action_space))?,
+                tcp: proprio.iter().map(|p| std::array::from_fn(|d| p[d])).collect(),
+                proprio: proprio
+                    .iter()
+                    .map(|r| Ok(proprio_normalizer.normalize(r)?.iter().map(|&v| v as f32).collect()))
+                    .collect::<Result<_>>()?,
+                actions: episode_actions(e, config.action_space),
             });
         }
+        let relative = config.predicts_relative_poses();
+        let action_normalizer = match normalizers {
+            Some(n) => n.action.clone(),
+            None => {
+                let fitted = MinMaxNormalizer::fit(
+                    windows
+                        .iter()
+                        .flat_map(|&(e, t)| prepared[e].window_actions(t, config.horizon, relative))
+                        .collect::<Vec<_>>()
+                        .iter()
+                        .map(Vec::as_slice),
+                )?;
+                match config.action_space {
+                    // 6-D rotation entries lie in [-1, 1] by construction
+                    ActionSpace::EeGoal => fitted.with_fixed_range(ROTATION_DIMS, -1.0, 1.0),
+                    ActionSpace::JointVelocity => fitted,
+                }
+            }
+        };
         Ok(Self { config: config.clone(), episodes: prepared, windows, proprio_normalizer, action_normalizer })
     }
 
@@ -122,10 +206,10 @@ impl TrainingData {
         let mut proprio = Vec::with_capacity(b * c.obs_steps * c.proprio_dim);
         let mut actions = Vec::with_capacity(b * c.horizon * c.action_dim());
         let mut rng = rng;
+        let relative = c.predicts_relative_poses();
         for &i in indices {
             let (e, t) = self.windows[i];
             let episode = &self.episodes[e];
-            let steps = episode.proprio.len();
             let (oy, ox) = match rng.as_deref_mut() {
                 Some(r) => (r.random_range(0..=size - crop), r.random_range(0..=size - crop)),
                 None => ((size - crop) / 2, (size - crop) / 2),
@@ -144,8 +228,8 @@ impl TrainingData {
                 }
                 proprio.extend_from_slice(&episode.proprio[step]);
             }
-            for h in 0..c.horizon {
-                actions.extend_from_slice(&episode.actions[(t + h).min(steps - 1)]);
+            for action in episode.window_actions(t, c.horizon, relative) {
+                actions.extend(self.action_normalizer.normalize(&action)?.iter().map(|&v| v as f32));
             }
         }
         let obs = ObsBatch {
