@@ -19,7 +19,7 @@ fn checkpoint_root() -> PathBuf {
 }
 
 /// The checkpoint folder of a policy agent name or path, if it is one.
-fn checkpoint_dir(name: &str) -> Option<PathBuf> {
+pub fn checkpoint_dir(name: &str) -> Option<PathBuf> {
     if POLICY_AGENTS.contains(&name) {
         return Some(checkpoint_root().join(name));
     }
@@ -28,7 +28,7 @@ fn checkpoint_dir(name: &str) -> Option<PathBuf> {
 }
 
 /// The error of an unknown agent name, listing the valid ones.
-fn unknown(name: &str) -> anyhow::Error {
+pub fn unknown(name: &str) -> anyhow::Error {
     anyhow!(
         "unknown agent '{name}'; valid: {}, {}, or the path of a checkpoint folder",
         BUILTIN_AGENTS.join(", "),

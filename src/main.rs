@@ -1,12 +1,12 @@
 //! `m4d`: the command line of m4diffuser.
 
-mod agents;
 mod commands;
 mod output;
 mod plots;
-mod policy_agent;
 mod report;
 mod sweep;
+
+use m4diffuser::agents;
 
 use clap::{Parser, Subcommand};
 

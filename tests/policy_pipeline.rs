@@ -33,12 +33,33 @@ fn collect_train_resume_and_evaluate_a_policy() {
     assert!(!refused.status.success() && text(&refused).contains("ceiling"), "{}", text(&refused));
     assert!(!dir.path().join("bad").join("model.safetensors").exists());
 
-    let trained = m4d(&["train", "--config", &path("tiny.json"), "--data", &path("data"), "--out", &path("run")]);
+    let trained = m4d(&[
+        "train",
+        "--config",
+        &path("tiny.json"),
+        "--data",
+        &path("data"),
+        "--out",
+        &path("run"),
+        "--eval-every",
+        "10",
+        "--eval-trials",
+        "1",
+    ]);
     assert!(trained.status.success(), "{}", text(&trained));
-    assert!(text(&trained).contains("samples/s"));
-    for file in ["model.safetensors", "config.json", "normalizer.json", "train_state.json"] {
+    assert!(text(&trained).contains("samples/s") && text(&trained).contains("replay error"), "{}", text(&trained));
+    for file in ["model.safetensors", "config.json", "normalizer.json", "train_state.json", "evals.jsonl"] {
         assert!(dir.path().join("run").join(file).is_file(), "{file}");
     }
+    // periodic rollouts through the sweep machinery: at step 10 and at the end
+    let evals: Vec<serde_json::Value> = std::fs::read_to_string(path("run/evals.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(evals.iter().map(|e| e["step"].as_u64().unwrap()).collect::<Vec<_>>(), [10, 20]);
+    assert!(evals.iter().all(|e| e["task"] == "reach-easy" && e["trials"] == 1));
+    assert!(dir.path().join("run/evals/step-20-reach-easy/results.jsonl").is_file());
     let again = m4d(&["train", "--config", &path("tiny.json"), "--data", &path("data"), "--out", &path("run")]);
     assert!(!again.status.success() && text(&again).contains("--resume"), "{}", text(&again));
     let longer = TINY.replace(r#""train_steps": 20"#, r#""train_steps": 30"#);

@@ -5,7 +5,7 @@ this package wraps them as Gymnasium environments registered as ``m4diffuser/<Na
 """
 
 from m4diffuser._core import __version__, controller_presets, run_wbc_episode, scenes
-from m4diffuser.agents import TABLE_III_TASKS, Agent, evaluate, make_agent
+from m4diffuser.agents import POLICY_AGENTS, TABLE_III_TASKS, Agent, PolicyAgent, evaluate, make_agent
 from m4diffuser.env import M4DEnv
 from m4diffuser.errors import ActionError, ConfigError, EpisodeError, M4DError, RenderError
 from m4diffuser.registration import ENVIRONMENTS, register_all
@@ -20,6 +20,8 @@ __all__ = [
     "run_wbc_episode",
     "M4DEnv",
     "Agent",
+    "PolicyAgent",
+    "POLICY_AGENTS",
     "make_agent",
     "evaluate",
     "TABLE_III_TASKS",

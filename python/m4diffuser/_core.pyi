@@ -57,11 +57,32 @@ class VecEnv:
     def step(self, actions: npt.NDArray[np.float64], reset_seeds: list[int]) -> tuple[Obs, npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.bool_], Info]: ...
     def close(self) -> None: ...
 
-def agent_action_mode(name: str) -> str:
-    """The action mode of built-in agent ``name`` (expert: ee_goal, planner: joint_velocity)."""
+def agent_requirements(name: str) -> tuple[str, int | None]:
+    """What agent ``name`` (built-in, policy name or checkpoint path) needs of an env: its action
+    mode and the side of the camera images it reads (None for the built-in agents)."""
+
+def checkpoint_dir(name: str) -> str:
+    """The checkpoint folder of a policy name (under ``M4D_CHECKPOINTS`` or ``checkpoints/``) or path."""
 
 def run_agent_episode(config_json: str, agent: str, seed: int, controller: str | None = None) -> str:
-    """One episode of a built-in agent in a task env, run with the GIL released: its outcome as JSON."""
+    """One episode of any agent in a task env, run with the GIL released: its outcome as JSON."""
+
+class Policy:
+    """A trained diffusion policy loaded from a checkpoint folder."""
+
+    def __init__(self, name: str, path: str) -> None: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def action_mode(self) -> str: ...
+    @property
+    def views(self) -> list[str]: ...
+    @property
+    def image_size(self) -> int: ...
+    @property
+    def config_json(self) -> str: ...
+    def reset(self, seed: int) -> None: ...
+    def act(self, images: list[npt.NDArray[np.uint8]], proprio: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]: ...
 
 class Agent:
     """A built-in agent (expert, planner) bound to the task env it was made for."""

@@ -1,15 +1,40 @@
-"""The built-in task agents (scripted expert, decoupled planner) and evaluation sweeps."""
+"""The built-in task agents (scripted expert, decoupled planner), trained diffusion policies
+and evaluation sweeps."""
 
 from __future__ import annotations
 
 import json
+import os
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 from typing import Any, Iterable
 
 import gymnasium
 import numpy as np
 
 from m4diffuser import _core
+from m4diffuser.env import PROPRIO_FIELDS
+from m4diffuser.errors import ConfigError
+
+#: The built-in agents; any other name is a trained policy.
+BUILTIN_AGENTS = ("expert", "planner")
+
+#: The trained policies of the paper's Table III, shipped under ``checkpoints/<name>``.
+POLICY_AGENTS = ("m4diffuser", "dp-multi-remqp", "dp-multi", "dp-single")
+
+#: The checkpoints shipped with the source tree (used when ``M4D_CHECKPOINTS`` is not set).
+_SHIPPED_CHECKPOINTS = Path(__file__).resolve().parents[2] / "checkpoints"
+
+
+def resolve_agent(name: str) -> str:
+    """The name ``m4d eval`` would use for agent ``name``: built-in names as they are, a
+    policy name as the path of its checkpoint folder (under ``M4D_CHECKPOINTS``, else the
+    checkpoints shipped with the source tree), any other string as a checkpoint path."""
+    if name in BUILTIN_AGENTS:
+        return name
+    if name in POLICY_AGENTS and "M4D_CHECKPOINTS" not in os.environ:
+        return str(_SHIPPED_CHECKPOINTS / name)
+    return str(_core.checkpoint_dir(name))
 
 #: The five tasks of the paper's Table III, in its row order.
 TABLE_III_TASKS = ("reach-easy", "reach-kitchen", "pick-place-easy", "pick-place-kitchen", "open-door-kitchen")
@@ -49,9 +74,84 @@ class Agent:
     __call__ = act
 
 
-def make_agent(name: str, env: gymnasium.Env) -> Agent:
-    """The built-in agent ``name`` for ``env`` (see :class:`Agent`)."""
-    return Agent(name, env)
+class PolicyAgent:
+    """A trained diffusion policy (``"m4diffuser"``, ``"dp-multi-remqp"``, ``"dp-multi"``,
+    ``"dp-single"`` or the path of a checkpoint folder written by ``m4d train``).
+
+    It acts on observation dicts alone (camera images of its ``views`` at ``image_size`` and
+    the proprioception), so it works with any env or vector-env copy that renders them. It keeps
+    an observation history and a queue of actions from its last sampled chunk: call
+    :meth:`reset` after every ``env.reset``. Given an ``env``, its cameras, image size and
+    action mode are checked up front (:class:`m4diffuser.ConfigError` if they do not fit).
+    """
+
+    def __init__(self, name: str, env: gymnasium.Env | None = None):
+        self._policy = _core.Policy(name, resolve_agent(name))
+        if env is not None:
+            self._check(env.unwrapped.config)
+
+    def _check(self, config: dict[str, Any]) -> None:
+        problems = []
+        if not (config["render"] and config["observe_images"]):
+            problems.append("the env does not render camera images (render=True)")
+        missing = [v for v in self.views if v not in config["cameras"]]
+        if missing:
+            problems.append(f"the env lacks the cameras {missing}")
+        size = self.image_size
+        if (config["image_width"], config["image_height"]) != (size, size):
+            problems.append(f"the env renders {config['image_width']}x{config['image_height']} images, not {size}x{size} (image_size={size})")
+        if config["action_mode"] != self.action_mode:
+            problems.append(f"it sends '{self.action_mode}' actions but the env's action_mode is '{config['action_mode']}'")
+        if problems:
+            raise ConfigError(f"policy '{self.name}' does not fit the env: " + "; ".join(problems))
+
+    @property
+    def name(self) -> str:
+        """The agent's name."""
+        return self._policy.name
+
+    @property
+    def action_mode(self) -> str:
+        """The action mode the policy sends."""
+        return self._policy.action_mode
+
+    @property
+    def views(self) -> list[str]:
+        """The camera views it reads, in order."""
+        return self._policy.views
+
+    @property
+    def image_size(self) -> int:
+        """The side of the square camera images it reads (px)."""
+        return self._policy.image_size
+
+    @property
+    def config(self) -> dict[str, Any]:
+        """The config it was trained with."""
+        return json.loads(self._policy.config_json)
+
+    def reset(self, seed: int | None = None) -> None:
+        """Starts a new episode (the sampling noise restarts from ``seed``)."""
+        self._policy.reset(0 if seed is None else int(seed))
+
+    def act(self, obs: dict[str, Any]) -> np.ndarray:
+        """The next action for observation ``obs`` (a dict as the envs return it)."""
+        try:
+            images = [np.ascontiguousarray(obs["rgb"][view], dtype=np.uint8) for view in self.views]
+            proprio = np.concatenate([np.asarray(obs[k], dtype=np.float64).reshape(-1) for k in PROPRIO_FIELDS])
+        except KeyError as missing:
+            raise ValueError(f"policy '{self.name}' needs the observation field {missing}") from None
+        return self._policy.act(images, proprio)
+
+    __call__ = act
+
+
+def make_agent(name: str, env: gymnasium.Env) -> Agent | PolicyAgent:
+    """The agent ``name`` for ``env``: a built-in :class:`Agent` (``"expert"``,
+    ``"planner"``) or a trained :class:`PolicyAgent` (a policy name or checkpoint path)."""
+    if name in BUILTIN_AGENTS:
+        return Agent(name, env)
+    return PolicyAgent(name, env)
 
 
 def evaluate(
@@ -67,17 +167,23 @@ def evaluate(
     """Runs tasks x agents x trials (trial ``k`` with seed ``seed + k``) on ``jobs`` threads
     and returns one record per episode, as ``m4d eval`` writes them to ``results.json``: task,
     agent, trial, seed, success, collided, collision_pairs, steps, sim_time, truncation,
-    final_phase, base_path, qp_failures. The episodes run in Rust with the GIL released."""
+    final_phase, base_path, qp_failures. Agents are built-in names, trained policy names or
+    checkpoint paths; policies get camera images at their size. The episodes run in Rust with
+    the GIL released."""
     tasks = list(TABLE_III_TASKS if tasks is None else tasks)
     agents = list(agents)
     if trials < 1 or jobs < 1:
         raise ValueError(f"trials and jobs must be at least 1, got trials={trials}, jobs={jobs}")
-    modes = {agent: _core.agent_action_mode(agent) for agent in agents}
+    resolved = {agent: resolve_agent(agent) for agent in agents}
+    needs = {agent: _core.agent_requirements(resolved[agent]) for agent in agents}
 
     def run(job: tuple[str, str, int]) -> dict[str, Any]:
         task, agent, trial = job
-        config = {"task": task, "object": object, "placement": placement, "action_mode": modes[agent], "render": False}
-        outcome = json.loads(_core.run_agent_episode(json.dumps(config), agent, seed + trial, controller))
+        mode, size = needs[agent]
+        config = {"task": task, "object": object, "placement": placement, "action_mode": mode, "render": size is not None}
+        if size is not None:
+            config.update(observe_images=True, image_width=size, image_height=size)
+        outcome = json.loads(_core.run_agent_episode(json.dumps(config), resolved[agent], seed + trial, controller))
         return {"task": task, "agent": agent, "trial": trial, **outcome}
 
     jobs_list = [(task, agent, trial) for task in tasks for agent in agents for trial in range(trials)]

@@ -1,5 +1,6 @@
-//! The built-in task agents (scripted expert, decoupled planner) from Python: as callables
-//! bound to an env, and as whole episodes run in Rust with the GIL released.
+//! The built-in task agents (scripted expert, decoupled planner) from Python as callables bound
+//! to an env, and whole episodes of any agent (trained policies included) run in Rust with the
+//! GIL released.
 
 use m4d_env::episode::run_episode;
 use m4d_env::{Action, Agent, Env, Observation, TaskId};
@@ -65,16 +66,22 @@ impl PyAgent {
     }
 }
 
-/// The action mode of built-in agent `name`.
-#[pyfunction]
-pub fn agent_action_mode(py: Python<'_>, name: &str) -> PyResult<&'static str> {
-    let agent = m4d_env::agent::builtin(name, TaskId::ReachEasy, m4d_env::ObjectKind::Banana)
-        .map_err(|e| errors::to_py(py, e))?;
-    Ok(agent.action_mode().name())
+/// The agent `name` (built-in, trained policy name or checkpoint path), or a `ConfigError`.
+fn make(name: &str, task: TaskId, object: m4d_env::ObjectKind) -> PyResult<Box<dyn Agent + Send>> {
+    m4diffuser::agents::make(name, task, object).map_err(|e| ConfigError::new_err(format!("{e:#}")))
 }
 
-/// Runs episode `seed` of built-in agent `agent` in an env built from a JSON `EnvConfig` (with a
-/// task and the agent's action mode) and returns the outcome as JSON. The GIL is released
+/// What agent `name` needs of an env: its action mode and the side of the camera images it
+/// reads (None for the privileged built-in agents).
+#[pyfunction]
+pub fn agent_requirements(name: &str) -> PyResult<(&'static str, Option<usize>)> {
+    let agent = make(name, TaskId::ReachEasy, m4d_env::ObjectKind::Banana)?;
+    Ok((agent.action_mode().name(), agent.image_size()))
+}
+
+/// Runs episode `seed` of agent `agent` (built-in, trained policy name or checkpoint path) in
+/// an env built from a JSON `EnvConfig` (with a task, the agent's action mode and, for
+/// policies, camera images of their size) and returns the outcome as JSON. The GIL is released
 /// while it runs, so threads run episodes in parallel.
 #[pyfunction]
 #[pyo3(signature = (config_json, agent, seed, controller = None))]
@@ -88,11 +95,10 @@ pub fn run_agent_episode(
     let config = config_from(config_json, controller)?;
     let task =
         config.task.ok_or_else(|| ConfigError::new_err("run_agent_episode needs a task (config field 'task')"))?;
-    let object = config.object;
+    let mut agent = make(agent, task, config.object)?;
     let outcome = py
         .detach(|| -> m4d_env::Result<_> {
             let mut env = Env::new(config)?;
-            let mut agent = m4d_env::agent::builtin(agent, task, object)?;
             run_episode(&mut env, agent.as_mut(), seed, |_| Ok(()))
         })
         .map_err(|e| errors::to_py(py, e))?;

@@ -5,6 +5,7 @@ mod agents;
 mod convert;
 mod env;
 mod errors;
+mod policy;
 mod vec_env;
 mod wbc;
 
@@ -37,8 +38,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(default_config_json, m)?)?;
     m.add_function(wrap_pyfunction!(wbc::run_wbc_episode, m)?)?;
     m.add_function(wrap_pyfunction!(agents::run_agent_episode, m)?)?;
-    m.add_function(wrap_pyfunction!(agents::agent_action_mode, m)?)?;
+    m.add_function(wrap_pyfunction!(agents::agent_requirements, m)?)?;
+    m.add_function(wrap_pyfunction!(policy::checkpoint_dir, m)?)?;
     m.add_class::<agents::PyAgent>()?;
+    m.add_class::<policy::PyPolicy>()?;
     m.add_class::<env::PyEnv>()?;
     m.add_class::<vec_env::PyVecEnv>()?;
     errors::register(m)?;

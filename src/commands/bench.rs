@@ -1,5 +1,6 @@
-//! `m4d bench`: stepping overhead against bare `mj_step` and rendering throughput, each
-//! measured against its baseline in the same run, written as a JSON report.
+//! `m4d bench`: stepping overhead against bare `mj_step`, rendering throughput, controller
+//! timings against the ReM-QP solve, and policy chunk latency and training throughput (see
+//! `bench_policy`), written as a JSON report.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -29,6 +30,9 @@ pub struct Args {
     /// Image sizes of the rendering benchmark.
     #[arg(long, value_delimiter = ',', default_value = "96,128,224")]
     pub sizes: Vec<usize>,
+    /// Folder of policy configs whose chunk latency and training throughput are measured.
+    #[arg(long, default_value = "configs")]
+    pub policy_configs: PathBuf,
 }
 
 #[derive(Serialize)]
@@ -66,6 +70,7 @@ struct Report {
     env_step: StepReport,
     render: Vec<RenderReport>,
     controller: Vec<TimingReport>,
+    policy: Vec<super::bench_policy::PolicyReport>,
 }
 
 /// Median time of `f` in microseconds over `n` calls (after a warm-up).
@@ -247,12 +252,35 @@ pub fn run(args: Args) -> Result<()> {
     for row in &controller {
         println!("{:<55} {:>8.2} us  ({:.2}x the ReM-QP solve)", row.name, row.median_us, row.ratio_to_rem_qp_solve);
     }
+    let mut configs: Vec<PathBuf> = std::fs::read_dir(&args.policy_configs)
+        .map_err(|e| anyhow::anyhow!("cannot list {}: {e}", args.policy_configs.display()))?
+        .filter_map(|entry| entry.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "json" || e == "toml"))
+        .collect();
+    configs.sort();
+    let mut policy = Vec::new();
+    for path in configs {
+        let row = super::bench_policy::bench_config(&path, args.quick)?;
+        println!(
+            "policy {:<22} chunk (DDIM {}, {} views) {:>6.1} ms ({:.2}x the {:.0} ms target), training {:>6.1} samples/s on {} threads",
+            row.config,
+            row.inference_steps,
+            row.views,
+            row.chunk_ms_median,
+            row.ratio_to_target,
+            super::bench_policy::CHUNK_TARGET_MS,
+            row.train_samples_per_second,
+            row.threads
+        );
+        policy.push(row);
+    }
     let report = Report {
         cpus: std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
         gl_backend,
         env_step,
         render,
         controller,
+        policy,
     };
     if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {
         output::ensure_dir(parent)?;

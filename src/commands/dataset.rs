@@ -1,4 +1,5 @@
-//! `m4d dataset info`: summarise a recorded dataset and validate every file.
+//! `m4d dataset info`: summarise a recorded dataset and validate every file; `m4d dataset
+//! replay`: how closely a checkpoint reproduces a dataset's actions open loop.
 
 use std::path::PathBuf;
 
@@ -15,6 +16,50 @@ pub enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Open-loop replay: sample a checkpoint's action chunks from the dataset's observations
+    /// and print the error against the recorded actions, per action dimension.
+    Replay {
+        /// The dataset folder.
+        dir: PathBuf,
+        /// The checkpoint folder (written by `m4d train`).
+        #[arg(long)]
+        checkpoint: PathBuf,
+        /// Windows to sample, spread evenly through the dataset.
+        #[arg(long, default_value_t = 256)]
+        windows: usize,
+    },
+}
+
+/// Names of the action dimensions of each action space, in the policy's layout.
+fn dimension_names(space: m4d_policy::ActionSpace) -> &'static [&'static str] {
+    match space {
+        m4d_policy::ActionSpace::EeGoal => &["x", "y", "z", "r1", "r2", "r3", "r4", "r5", "r6", "gripper", "cam_pan"],
+        m4d_policy::ActionSpace::JointVelocity => {
+            &["vx", "vy", "wz", "q1", "q2", "q3", "q4", "q5", "q6", "q7", "gripper", "cam_pan"]
+        }
+    }
+}
+
+/// Prints the open-loop replay errors of `checkpoint` on `windows` windows of `data`: per
+/// dimension in normalised units, and for relative `ee_goal` positions also in metres.
+pub fn print_replay(
+    checkpoint: &m4d_policy::train::Checkpoint,
+    data: &m4d_policy::train::TrainingData,
+    windows: usize,
+) -> Result<()> {
+    let config = &checkpoint.config;
+    let errors = m4d_policy::train::replay_errors(&checkpoint.model, data, windows, config.seed)?;
+    let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+    let names = dimension_names(config.action_space);
+    let per_dim: Vec<String> = names.iter().zip(&errors).map(|(n, e)| format!("{n} {e:.3}")).collect();
+    println!("open-loop replay error on {windows} windows: {mean:.4} (normalised units; {})", per_dim.join(", "));
+    if config.action_space == m4d_policy::ActionSpace::EeGoal {
+        let range = &checkpoint.normalizers.action;
+        let metres: Vec<String> =
+            (0..3).map(|d| format!("{} {:.3} m", names[d], errors[d] * (range.max[d] - range.min[d]) / 2.0)).collect();
+        println!("  position error {} (relative to the TCP)", metres.join(", "));
+    }
+    Ok(())
 }
 
 /// Runs a dataset subcommand.
@@ -53,6 +98,17 @@ pub fn run(command: Command) -> Result<()> {
                 bail!("{} of {} episode files are invalid", summary.invalid.len(), summary.episodes);
             }
             Ok(())
+        }
+        Command::Replay { dir, checkpoint, windows } => {
+            let checkpoint = m4d_policy::train::Checkpoint::load(&checkpoint, &candle_core::Device::Cpu)?;
+            let (spec, episodes) = m4d_policy::dataset::load_episodes(&dir)?;
+            let data = m4d_policy::train::TrainingData::with_normalizers(
+                &checkpoint.config,
+                &spec,
+                &episodes,
+                &checkpoint.normalizers,
+            )?;
+            print_replay(&checkpoint, &data, windows)
         }
     }
 }

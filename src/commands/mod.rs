@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod bench;
+pub mod bench_policy;
 pub mod collect;
 pub mod dataset;
 pub mod eval;

@@ -1,5 +1,5 @@
 //! `m4d train`: train a diffusion policy on a recorded dataset, with a progress bar, periodic
-//! atomic checkpoints and `--resume`.
+//! atomic checkpoints, periodic evaluation rollouts through the sweep machinery and `--resume`.
 
 use std::path::PathBuf;
 
@@ -7,8 +7,12 @@ use anyhow::{Context, Result, bail};
 use candle_core::Device;
 use indicatif::{ProgressBar, ProgressStyle};
 use m4d_policy::DiffusionConfig;
+use m4d_policy::dataset::DatasetSpec;
 use m4d_policy::dataset::load_episodes;
-use m4d_policy::train::{Normalizers, Trainer, TrainingData, checkpoint};
+use m4d_policy::train::{Checkpoint, Normalizers, Trainer, TrainingData, checkpoint};
+
+use crate::report;
+use crate::sweep::{Sweep, SweepSpec};
 
 /// Arguments of `m4d train`.
 #[derive(clap::Args, Debug)]
@@ -16,9 +20,10 @@ pub struct Args {
     /// Policy and training config (JSON or TOML; see configs/).
     #[arg(long)]
     pub config: PathBuf,
-    /// Dataset folder written by `m4d collect`.
-    #[arg(long)]
-    pub data: PathBuf,
+    /// Dataset folders written by `m4d collect`, comma separated: one policy learns them all
+    /// (the shipped agents learn every task they are scored on).
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub data: Vec<PathBuf>,
     /// Run folder: checkpoints go here.
     #[arg(long)]
     pub out: PathBuf,
@@ -28,14 +33,82 @@ pub struct Args {
     /// Write a checkpoint every this many steps (and at the end).
     #[arg(long, default_value_t = 250)]
     pub save_every: u64,
+    /// Every this many steps (and at the end), roll the checkpoint out in the dataset's task
+    /// (0: never), in the task of every dataset. Results go to `<out>/evals/step-<N>-<task>/` and one line per evaluation to
+    /// `<out>/evals.jsonl`.
+    #[arg(long, default_value_t = 0)]
+    pub eval_every: u64,
+    /// Episodes per evaluation (seeds 100000.., away from the collection seeds).
+    #[arg(long, default_value_t = 5)]
+    pub eval_trials: u64,
+    /// Worker threads of the evaluation rollouts.
+    #[arg(long, default_value_t = 1)]
+    pub eval_jobs: usize,
+}
+
+/// Training windows the final open-loop replay check samples.
+const REPLAY_WINDOWS: usize = 256;
+
+/// One line of `evals.jsonl`.
+#[derive(serde::Serialize)]
+struct EvalLine {
+    step: u64,
+    task: String,
+    trials: usize,
+    success_percent: f64,
+    collision_percent: f64,
+}
+
+/// Rolls the checkpoint in `run` out `trials` times in the dataset's task and variant.
+fn evaluate(run: &std::path::Path, spec: &DatasetSpec, step: u64, trials: u64, jobs: usize) -> Result<EvalLine> {
+    let task = m4d_env::TaskId::parse(&spec.task)?;
+    let agent = run.display().to_string();
+    let sweep = Sweep {
+        spec: SweepSpec {
+            controller: spec.controller.clone(),
+            object: spec.object.clone(),
+            placement: spec.placement.clone(),
+            seed_base: 100_000,
+            render: true,
+            image_size: spec.image_size[0],
+        },
+        tasks: vec![task],
+        agents: vec![agent.clone()],
+        trials,
+        jobs,
+        video: false,
+    };
+    let out = run.join("evals").join(format!("step-{step}-{}", spec.task));
+    if out.exists() {
+        std::fs::remove_dir_all(&out).with_context(|| format!("cannot clear {}", out.display()))?;
+    }
+    let records = sweep.run(&out, false)?;
+    crate::output::write_atomic(&out.join("table.md"), report::table(&records, &[task], &[agent.as_str()]).as_bytes())?;
+    let share = |f: fn(&crate::sweep::EpisodeRecord) -> bool| {
+        100.0 * records.iter().filter(|r| f(r)).count() as f64 / records.len().max(1) as f64
+    };
+    Ok(EvalLine {
+        step,
+        task: spec.task.clone(),
+        trials: records.len(),
+        success_percent: share(|r| r.outcome.success),
+        collision_percent: share(|r| r.outcome.collided),
+    })
 }
 
 /// Runs `m4d train`.
 pub fn run(args: Args) -> Result<()> {
     let config = DiffusionConfig::load(&args.config)?;
-    let (spec, episodes) = load_episodes(&args.data)?;
-    let data = TrainingData::new(&config, &spec, &episodes)
-        .with_context(|| format!("{} does not fit {}", args.data.display(), args.config.display()))?;
+    let datasets = args
+        .data
+        .iter()
+        .map(|dir| load_episodes(dir).with_context(|| format!("cannot read the dataset {}", dir.display())))
+        .collect::<Result<Vec<_>>>()?;
+    let folders: Vec<String> = args.data.iter().map(|d| d.display().to_string()).collect();
+    let data = TrainingData::from_datasets(&config, &datasets)
+        .with_context(|| format!("{} does not fit {}", folders.join(", "), args.config.display()))?;
+    let specs: Vec<&DatasetSpec> = datasets.iter().map(|(spec, _)| spec).collect();
+    let episodes: usize = datasets.iter().map(|(_, e)| e.len()).sum();
     let normalizers = Normalizers { proprio: data.proprio_normalizer.clone(), action: data.action_normalizer.clone() };
     let device = Device::Cpu;
     let has_run = args.out.join(checkpoint::STATE_JSON).exists();
@@ -56,34 +129,68 @@ pub fn run(args: Args) -> Result<()> {
         config.action_space,
         config.views.join(", "),
         data.len(),
-        episodes.len()
+        episodes
     );
     let total = config.train_steps as u64;
     let bar = ProgressBar::new(total).with_position(trainer.step());
     bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} steps {elapsed} eta {eta} {msg}")?);
-    let started = std::time::Instant::now();
+    let mut training = std::time::Duration::ZERO;
     let first = trainer.step();
     let mut loss = f32::NAN;
     let mut average = None::<f32>;
     while trainer.step() < total {
+        let started = std::time::Instant::now();
         loss = trainer.train_step(&data)?;
+        training += started.elapsed();
         average = Some(average.map_or(loss, |a| 0.98 * a + 0.02 * loss));
         bar.set_message(format!("loss {:.4}", average.unwrap_or(loss)));
         bar.inc(1);
-        if trainer.step() % args.save_every == 0 {
+        let step = trainer.step();
+        let eval_now = args.eval_every > 0 && step % args.eval_every == 0 && step < total;
+        if step % args.save_every == 0 || eval_now {
             trainer.save(&args.out, &normalizers, loss)?;
+            if bar.is_hidden() {
+                // no terminal (a log file): a line per checkpoint instead of the bar
+                println!(
+                    "step {step}/{total}: loss {:.4} (smoothed), {:.0} s of training",
+                    average.unwrap_or(loss),
+                    training.as_secs_f64()
+                );
+            }
+        }
+        if eval_now {
+            bar.suspend(|| report_evals(&args, &specs, step))?;
         }
     }
     trainer.save(&args.out, &normalizers, loss)?;
     bar.finish();
     let steps = trainer.step() - first;
-    let seconds = started.elapsed().as_secs_f64();
+    let seconds = training.as_secs_f64();
     println!(
-        "{} steps in {seconds:.1} s ({:.1} samples/s at batch {}); final loss {loss:.4}; checkpoint in {}",
-        steps,
+        "{steps} steps in {seconds:.1} s of training ({:.1} samples/s at batch {}); final loss {loss:.4}; checkpoint in {}",
         steps as f64 * config.batch_size as f64 / seconds.max(1e-9),
         config.batch_size,
         args.out.display()
     );
+    super::dataset::print_replay(&Checkpoint::load(&args.out, &device)?, &data, REPLAY_WINDOWS)?;
+    if args.eval_every > 0 {
+        report_evals(&args, &specs, trainer.step())?;
+    }
+    Ok(())
+}
+
+/// Evaluates the run at `step` in the task of every dataset, prints the rates and appends them
+/// to `evals.jsonl`.
+fn report_evals(args: &Args, specs: &[&DatasetSpec], step: u64) -> Result<()> {
+    use std::io::Write;
+    for spec in specs {
+        let line = evaluate(&args.out, spec, step, args.eval_trials, args.eval_jobs)?;
+        println!(
+            "step {step}: {} success {:.0} %, collisions {:.0} % over {} episodes",
+            line.task, line.success_percent, line.collision_percent, line.trials
+        );
+        let mut file = std::fs::OpenOptions::new().create(true).append(true).open(args.out.join("evals.jsonl"))?;
+        writeln!(file, "{}", serde_json::to_string(&line)?)?;
+    }
     Ok(())
 }

@@ -1,0 +1,71 @@
+"""Trained diffusion policies from Python: the shipped checkpoints act on Gymnasium
+observations, run in sweeps, and refuse envs and inputs that do not fit them."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import m4diffuser
+
+
+def policy_env(agent, **kwargs):
+    return gym.make(
+        "m4diffuser/ReachEasy-v0",
+        render=True,
+        image_size=agent.image_size,
+        action_mode=agent.action_mode,
+        **kwargs,
+    )
+
+
+def test_the_shipped_policy_acts_on_gymnasium_observations_deterministically():
+    agent = m4diffuser.PolicyAgent("m4diffuser")
+    assert (agent.name, agent.action_mode, agent.views) == ("m4diffuser", "ee_goal", ["wrist", "front", "rear"])
+    env = policy_env(agent)
+    m4diffuser.make_agent("m4diffuser", env)  # fits the env: no error
+    runs = []
+    for _ in range(2):
+        obs, _ = env.reset(seed=100_000)
+        agent.reset(100_000)
+        actions = []
+        for _ in range(12):  # more than one chunk of action_steps
+            action = agent.act(obs)
+            assert action.shape == env.action_space.shape and np.isfinite(action).all()
+            actions.append(action)
+            obs, reward, terminated, truncated, info = env.step(action)
+            assert not truncated
+        runs.append(np.stack(actions))
+    np.testing.assert_array_equal(runs[0], runs[1])
+    env.close()
+
+
+def test_policies_refuse_envs_and_inputs_that_do_not_fit():
+    agent = m4diffuser.PolicyAgent("m4diffuser")
+    blind = gym.make("m4diffuser/ReachEasy-v0", render=False)
+    with pytest.raises(m4diffuser.ConfigError, match="render"):
+        m4diffuser.make_agent("m4diffuser", blind)
+    blind.close()
+    wrong_size = gym.make("m4diffuser/ReachEasy-v0", render=True, image_size=agent.image_size + 8)
+    with pytest.raises(m4diffuser.ConfigError, match=f"{agent.image_size}x{agent.image_size}"):
+        m4diffuser.make_agent("m4diffuser", wrong_size)
+    wrong_size.close()
+    with pytest.raises(m4diffuser.ConfigError, match="valid: expert, planner, m4diffuser"):
+        m4diffuser.PolicyAgent("no/such/checkpoint")
+    env = policy_env(agent)
+    obs, _ = env.reset(seed=1)
+    agent.reset(1)
+    bad = dict(obs, rgb={k: v[:-1] for k, v in obs["rgb"].items()})
+    with pytest.raises(ValueError, match="shape"):
+        agent.act(bad)
+    with pytest.raises(ValueError, match="arm_qpos"):
+        agent.act({k: v for k, v in obs.items() if k != "arm_qpos"})
+    assert np.isfinite(agent.act(obs)).all()  # still usable
+    env.close()
+
+
+def test_evaluate_runs_policy_agents():
+    records = m4diffuser.evaluate(tasks=["reach-easy"], agents=["m4diffuser", "expert"], trials=1, jobs=2)
+    assert [r["agent"] for r in records] == ["m4diffuser", "expert"]
+    assert records[0]["steps"] > 0 and records[1]["success"]
+    again = m4diffuser.evaluate(tasks=["reach-easy"], agents=["m4diffuser"], trials=1, jobs=1)
+    assert again[0] == records[0]
