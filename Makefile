@@ -3,6 +3,8 @@
 SHELL := /bin/bash
 M4D := target/release/m4d
 DEMO_OUT := out/demo
+# the first evaluation seed of Table III's sweeps
+DEMO_SEED := 100000
 
 .PHONY: setup demo test test-rust test-python bench fmt clean
 
@@ -10,8 +12,8 @@ setup:
 	bash scripts/setup.sh
 
 demo: setup
-	$(M4D) wbc-bench --controllers rem-qp --seeds 1 --frames-every 100 --out $(DEMO_OUT)
-	@echo "demo: ReM-QP moved the banana from Table A to Table B; see $(DEMO_OUT)/table1.md, $(DEMO_OUT)/trajectories.png, $(DEMO_OUT)/frames/rem-qp/contact_sheet.png"
+	$(M4D) rollout --task pick-place-easy --agent m4diffuser --seed $(DEMO_SEED) --render --frames-every 20 --out $(DEMO_OUT)
+	@echo "demo: the shipped m4diffuser policy drove ReM-QP in pick-place-easy; see $(DEMO_OUT)/episode.json (metrics), $(DEMO_OUT)/trajectory.png, $(DEMO_OUT)/contact_sheet.png and $(DEMO_OUT)/frames/"
 
 test: setup test-rust test-python
 

@@ -77,3 +77,100 @@ pub fn trajectories(panels: &[(String, Vec<TrajectorySample>)], furniture: &Furn
     }
     Ok(RgbImage::from_raw(width, height, pixels).expect("buffer of width * height * 3 bytes"))
 }
+
+/// One step of an episode for [`paths`]: base pose, TCP position and task phase.
+#[derive(Debug, Clone)]
+pub struct PathSample {
+    /// Base x, y, yaw.
+    pub base: [f64; 3],
+    /// TCP position.
+    pub tcp: [f64; 3],
+    /// Task phase, if the env has a task.
+    pub phase: Option<String>,
+}
+
+impl PathSample {
+    /// The sample of an observation.
+    pub fn of(obs: &m4d_env::Observation, phase: Option<String>) -> Self {
+        Self { base: obs.base_pose, tcp: obs.ee_pose.pos, phase }
+    }
+}
+
+/// Colours of task phases in order of appearance.
+const PHASE_COLOURS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];
+
+/// A top-down plot of one episode: the base path in grey with heading ticks and the TCP path
+/// coloured by task phase, framed around the paths.
+pub fn paths(title: &str, samples: &[PathSample]) -> Result<RgbImage> {
+    let (width, height) = (640u32, 600u32);
+    let xs = samples.iter().flat_map(|s| [s.base[0], s.tcp[0]]);
+    let ys = samples.iter().flat_map(|s| [s.base[1], s.tcp[1]]);
+    let bounds = |values: &mut dyn Iterator<Item = f64>| {
+        let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+        if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) }
+    };
+    let ((x0, x1), (y0, y1)) = (bounds(&mut xs.into_iter()), bounds(&mut ys.into_iter()));
+    // a square view with a margin, so that distances read the same both ways
+    let half = 0.5 * (x1 - x0).max(y1 - y0) + 0.4;
+    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    let mut phases: Vec<&str> = Vec::new();
+    for s in samples {
+        if let Some(p) = s.phase.as_deref().filter(|p| !phases.contains(p)) {
+            phases.push(p);
+        }
+    }
+    let mut pixels = vec![0u8; (width * height * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(44)
+            .build_cartesian_2d(cx - half..cx + half, cy - half..cy + half)?;
+        chart.configure_mesh().x_desc("x (m)").y_desc("y (m)").light_line_style(WHITE.mix(0.0)).draw()?;
+        chart
+            .draw_series(LineSeries::new(
+                samples.iter().map(|s| (s.base[0], s.base[1])),
+                RGBColor(120, 120, 120).stroke_width(2),
+            ))?
+            .label("base (heading ticks)")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], RGBColor(120, 120, 120).stroke_width(2)));
+        for s in samples.iter().step_by(15) {
+            let (x, y, yaw) = (s.base[0], s.base[1], s.base[2]);
+            let tip = (x + 0.18 * yaw.cos(), y + 0.18 * yaw.sin());
+            chart.draw_series(std::iter::once(PathElement::new(vec![(x, y), tip], RGBColor(90, 90, 90))))?;
+        }
+        let tcp_points = |phase: Option<&str>| -> Vec<(f64, f64)> {
+            samples.iter().filter(|s| s.phase.as_deref() == phase).map(|s| (s.tcp[0], s.tcp[1])).collect()
+        };
+        let groups: Vec<(String, Vec<(f64, f64)>)> = if phases.is_empty() {
+            vec![("TCP".into(), tcp_points(None))]
+        } else {
+            phases.iter().map(|p| (format!("TCP, {p}"), tcp_points(Some(p)))).collect()
+        };
+        for (k, (label, points)) in groups.into_iter().enumerate() {
+            let colour = PHASE_COLOURS[k % PHASE_COLOURS.len()];
+            chart
+                .draw_series(points.into_iter().map(|p| Circle::new(p, 2, colour.filled())))?
+                .label(label)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(3)));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()?;
+        root.present()?;
+    }
+    Ok(RgbImage::from_raw(width, height, pixels).expect("buffer of width * height * 3 bytes"))
+}

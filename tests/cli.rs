@@ -85,6 +85,45 @@ fn rollout_records_states_digests_frames_and_a_contact_sheet() {
 }
 
 #[test]
+fn rollout_runs_task_agents_and_plots_the_trajectory() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("expert");
+    let output =
+        m4d(&["rollout", "--task", "reach-easy", "--agent", "expert", "--seed", "3", "--out", out.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let episode: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("episode.json")).unwrap()).unwrap();
+    assert_eq!(episode["success"], true, "the expert solves reach-easy seed 3");
+    assert!(episode["final_phase"].is_string());
+    assert_eq!(png_size(&out.join("trajectory.png")), (640, 600));
+
+    // the shipped policy renders its own cameras at its image size
+    let out = dir.path().join("policy");
+    let output = m4d(&[
+        "rollout",
+        "--task",
+        "pick-place-easy",
+        "--agent",
+        "m4diffuser",
+        "--steps",
+        "10",
+        "--render",
+        "--frames-every",
+        "5",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let config: serde_json::Value =
+        serde_json::from_slice(&std::fs::read("checkpoints/m4diffuser/config.json").unwrap()).unwrap();
+    let size = config["image_size"].as_u64().unwrap() as u32;
+    assert_eq!(png_size(&out.join("frames/0010_front.png")), (size, size));
+    assert!(!out.join("frames/0007_front.png").exists());
+    let episode: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("episode.json")).unwrap()).unwrap();
+    assert_eq!(episode["steps"].as_array().unwrap().len(), 10);
+    assert_eq!(episode["steps"][0]["action"].as_array().unwrap().len(), 9, "ee_goal actions");
+}
+
+#[test]
 fn bad_names_and_backends_are_reported_with_the_valid_choices() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().to_str().unwrap();
@@ -93,6 +132,8 @@ fn bad_names_and_backends_are_reported_with_the_valid_choices() {
     assert!(stderr(&output).contains("valid: two_table, kitchen"), "{}", stderr(&output));
     let output = m4d(&["rollout", "--agent", "teleport", "--out", out]);
     assert!(stderr(&output).contains("valid: zero, random"), "{}", stderr(&output));
+    let output = m4d(&["rollout", "--task", "reach-easy", "--agent", "teleport", "--out", out]);
+    assert!(stderr(&output).contains("valid: expert, planner, m4diffuser"), "{}", stderr(&output));
     let output = Command::new(env!("CARGO_BIN_EXE_m4d"))
         .args(["render", "--out", out])
         .env("MUJOCO_GL", "vulkan")

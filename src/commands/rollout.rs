@@ -1,5 +1,8 @@
-//! `m4d rollout`: one episode with a simple agent, recorded as `episode.json` (per-step states
-//! and observation digests) and, with `--render`, PNG frames and a contact sheet.
+//! `m4d rollout`: one episode, recorded as `episode.json` (per-step states and observation
+//! digests, and the outcome), `trajectory.png` (top-down TCP and base paths) and, with
+//! `--render`, PNG frames and a contact sheet. The agent is a simple one (zero, random) or, in a
+//! task, any agent of `m4d eval` (expert, planner, a trained policy), whose action mode and
+//! camera images the env then takes.
 
 use std::path::PathBuf;
 
@@ -8,28 +11,33 @@ use m4d_env::{Agent, Env, EnvConfig, Observation, RandomAgent, ZeroAgent};
 use serde::Serialize;
 
 use super::SceneArgs;
-use crate::output;
+use crate::{agents, output, plots};
 
-/// Agents `m4d rollout` can run.
-const AGENTS: [&str; 2] = ["zero", "random"];
+/// Simple agents `m4d rollout` runs in any scene.
+const SIMPLE_AGENTS: [&str; 2] = ["zero", "random"];
 
 /// Arguments of `m4d rollout`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
     #[command(flatten)]
     pub scene: SceneArgs,
-    /// Agent: zero or random.
+    /// Agent: zero or random; with --task also expert, planner, a trained policy name or a
+    /// checkpoint folder.
     #[arg(long, default_value = "random")]
     pub agent: String,
     /// Episode seed (reset randomisation and the random agent).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Number of env steps (10 Hz).
-    #[arg(long, default_value_t = 50)]
-    pub steps: usize,
+    /// Maximum number of env steps (10 Hz); default 50 in a bare scene, the whole episode in a
+    /// task.
+    #[arg(long)]
+    pub steps: Option<usize>,
     /// Render the cameras and write PNG frames and a contact sheet.
     #[arg(long)]
     pub render: bool,
+    /// With --render, keep the frames of every this many steps.
+    #[arg(long, default_value_t = 1)]
+    pub frames_every: usize,
     /// Output folder.
     #[arg(long)]
     pub out: PathBuf,
@@ -84,20 +92,41 @@ struct EpisodeRecord {
     initial: StateRecord,
     steps: Vec<StepRecord>,
     collided: bool,
+    success: bool,
+    final_phase: Option<String>,
 }
 
-fn make_agent(name: &str, config: &EnvConfig) -> Result<Box<dyn Agent>> {
-    Ok(match name {
-        "zero" => Box::new(ZeroAgent::new(config.action_mode)),
-        "random" => Box::new(RandomAgent::new(config.action_mode, 0.5)?),
-        other => bail!("unknown agent '{other}'; valid: {}", AGENTS.join(", ")),
-    })
+/// The agent and the env config it acts in: a task agent sets the action mode, and a policy
+/// the rendering at its image size.
+fn agent_and_config(name: &str, mut config: EnvConfig) -> Result<(Box<dyn Agent>, EnvConfig)> {
+    let agent: Box<dyn Agent> = match (name, config.task) {
+        ("zero", _) => Box::new(ZeroAgent::new(config.action_mode)),
+        ("random", _) => Box::new(RandomAgent::new(config.action_mode, 0.5)?),
+        (other, Some(task)) => {
+            let agent = agents::make(other, task, config.object)?;
+            config.action_mode = agent.action_mode();
+            if let Some(size) = agent.image_size() {
+                (config.render, config.observe_images) = (true, true);
+                (config.image_width, config.image_height) = (size, size);
+            }
+            agent
+        }
+        (other, None) => bail!(
+            "unknown agent '{other}' without --task; valid: {} (task agents need --task)",
+            SIMPLE_AGENTS.join(", ")
+        ),
+    };
+    Ok((agent, config))
 }
 
 /// Runs `m4d rollout`.
 pub fn run(args: Args) -> Result<()> {
-    let config = EnvConfig { render: args.render, ..args.scene.config()? };
-    let mut agent = make_agent(&args.agent, &config)?;
+    if args.frames_every == 0 {
+        bail!("--frames-every must be at least 1");
+    }
+    let requested = EnvConfig { render: args.render, ..args.scene.config()? };
+    let (mut agent, config) = agent_and_config(&args.agent, requested)?;
+    let max_steps = args.steps.unwrap_or(if config.task.is_some() { config.max_episode_steps } else { 50 });
     let mut env = Env::new(config.clone())?;
     output::ensure_dir(&args.out)?;
     let frames_dir = args.out.join("frames");
@@ -121,13 +150,16 @@ pub fn run(args: Args) -> Result<()> {
         save_frames(&obs, 0)?;
     }
 
-    let mut steps = Vec::with_capacity(args.steps);
-    let mut collided = false;
-    for _ in 0..args.steps {
+    let mut steps = Vec::with_capacity(max_steps);
+    let (mut collided, mut success, mut final_phase) = (false, false, None);
+    let mut trajectory = vec![plots::PathSample::of(&obs, None)];
+    for _ in 0..max_steps {
         let action = agent.act(&obs, env.physics())?;
         let step = env.step(&action)?;
-        collided = step.info.collided;
-        if args.render {
+        (collided, success, final_phase) = (step.info.collided, step.info.success, step.info.phase.clone());
+        trajectory.push(plots::PathSample::of(&step.obs, step.info.phase.clone()));
+        let ended = step.terminated || step.truncated;
+        if args.render && (step.info.step % args.frames_every == 0 || ended) {
             save_frames(&step.obs, step.info.step)?;
         }
         let ended = step.terminated || step.truncated;
@@ -149,6 +181,9 @@ pub fn run(args: Args) -> Result<()> {
             break;
         }
     }
+    let place = config.task.map_or(config.scene.name(), |t| t.name());
+    let plot = plots::paths(&format!("{} in {place}, seed {}", args.agent, args.seed), &trajectory)?;
+    output::write_png(&args.out.join("trajectory.png"), &plot)?;
 
     let record = EpisodeRecord {
         scene: config.scene.name().into(),
@@ -158,10 +193,20 @@ pub fn run(args: Args) -> Result<()> {
         initial,
         steps,
         collided,
+        success,
+        final_phase,
     };
     let episode_path = args.out.join("episode.json");
     output::write_json(&episode_path, &record)?;
-    println!("{} ({} steps, collided: {})", episode_path.display(), record.steps.len(), record.collided);
+    println!(
+        "{} ({} steps, success: {}, collided: {}, final phase: {})",
+        episode_path.display(),
+        record.steps.len(),
+        record.success,
+        record.collided,
+        record.final_phase.as_deref().unwrap_or("-")
+    );
+    println!("{}", args.out.join("trajectory.png").display());
     if let Some(sheet) = output::contact_sheet(&sheet_frames, 8) {
         let path = args.out.join("contact_sheet.png");
         output::write_png(&path, &sheet)?;

@@ -1,4 +1,4 @@
-//! `m4d train`: train a diffusion policy on a recorded dataset, with a progress bar, periodic
+//! `m4d train`: train a diffusion policy on recorded datasets, with a progress bar, periodic
 //! atomic checkpoints, periodic evaluation rollouts through the sweep machinery and `--resume`.
 
 use std::path::PathBuf;
@@ -33,9 +33,9 @@ pub struct Args {
     /// Write a checkpoint every this many steps (and at the end).
     #[arg(long, default_value_t = 250)]
     pub save_every: u64,
-    /// Every this many steps (and at the end), roll the checkpoint out in the dataset's task
-    /// (0: never), in the task of every dataset. Results go to `<out>/evals/step-<N>-<task>/` and one line per evaluation to
-    /// `<out>/evals.jsonl`.
+    /// Every this many steps (and at the end), roll the checkpoint out in the task of every
+    /// dataset (0: never). Results go to `<out>/evals/step-<N>-<task>/` and one line per
+    /// evaluation to `<out>/evals.jsonl`.
     #[arg(long, default_value_t = 0)]
     pub eval_every: u64,
     /// Episodes per evaluation (seeds 100000.., away from the collection seeds).
