@@ -5,6 +5,32 @@ use image::RgbImage;
 use m4d_env::wbc::{Phase, TrajectorySample};
 use plotters::prelude::*;
 
+/// The colours of the plots' series, in order (the first six of matplotlib's tab10).
+pub const PALETTE: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];
+
+/// A white `width x height` image with what `draw` puts on it.
+pub fn render(
+    width: u32,
+    height: u32,
+    draw: impl for<'a> FnOnce(&DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>) -> Result<()>,
+) -> Result<RgbImage> {
+    let mut pixels = vec![0u8; (width * height * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area();
+        root.fill(&WHITE)?;
+        draw(&root)?;
+        root.present()?;
+    }
+    RgbImage::from_raw(width, height, pixels).ok_or_else(|| anyhow::anyhow!("plot buffer of {width}x{height}"))
+}
+
 /// Axis-aligned rectangles to draw as furniture (x0, y0, x1, y1) with a label.
 pub type Furniture = [(f64, f64, f64, f64, &'static str)];
 
@@ -24,10 +50,7 @@ pub fn trajectories(panels: &[(String, Vec<TrajectorySample>)], furniture: &Furn
     let columns = panels.len().clamp(1, 2) as u32;
     let rows = panels.len().div_ceil(columns as usize).max(1) as u32;
     let (width, height) = (560 * columns, 540 * rows);
-    let mut pixels = vec![0u8; (width * height * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area();
-        root.fill(&WHITE)?;
+    render(width, height, |root| {
         let areas = root.split_evenly((rows as usize, columns as usize));
         for ((title, samples), area) in panels.iter().zip(areas) {
             let mut chart = ChartBuilder::on(&area)
@@ -73,9 +96,8 @@ pub fn trajectories(panels: &[(String, Vec<TrajectorySample>)], furniture: &Furn
                 .border_style(BLACK)
                 .draw()?;
         }
-        root.present()?;
-    }
-    Ok(RgbImage::from_raw(width, height, pixels).expect("buffer of width * height * 3 bytes"))
+        Ok(())
+    })
 }
 
 /// One step of an episode for [`paths`]: base pose, TCP position and task phase.
@@ -95,16 +117,6 @@ impl PathSample {
         Self { base: obs.base_pose, tcp: obs.ee_pose.pos, phase }
     }
 }
-
-/// Colours of task phases in order of appearance.
-const PHASE_COLOURS: [RGBColor; 6] = [
-    RGBColor(31, 119, 180),
-    RGBColor(255, 127, 14),
-    RGBColor(44, 160, 44),
-    RGBColor(214, 39, 40),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-];
 
 /// A top-down plot of one episode: the base path in grey with heading ticks and the TCP path
 /// coloured by task phase, framed around the paths.
@@ -126,11 +138,8 @@ pub fn paths(title: &str, samples: &[PathSample]) -> Result<RgbImage> {
             phases.push(p);
         }
     }
-    let mut pixels = vec![0u8; (width * height * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area();
-        root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(&root)
+    render(width, height, |root| {
+        let mut chart = ChartBuilder::on(root)
             .caption(title, ("sans-serif", 20))
             .margin(12)
             .x_label_area_size(36)
@@ -158,7 +167,7 @@ pub fn paths(title: &str, samples: &[PathSample]) -> Result<RgbImage> {
             phases.iter().map(|p| (format!("TCP, {p}"), tcp_points(Some(p)))).collect()
         };
         for (k, (label, points)) in groups.into_iter().enumerate() {
-            let colour = PHASE_COLOURS[k % PHASE_COLOURS.len()];
+            let colour = PALETTE[k % PALETTE.len()];
             chart
                 .draw_series(points.into_iter().map(|p| Circle::new(p, 2, colour.filled())))?
                 .label(label)
@@ -170,7 +179,6 @@ pub fn paths(title: &str, samples: &[PathSample]) -> Result<RgbImage> {
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .draw()?;
-        root.present()?;
-    }
-    Ok(RgbImage::from_raw(width, height, pixels).expect("buffer of width * height * 3 bytes"))
+        Ok(())
+    })
 }

@@ -79,21 +79,10 @@ pub fn table(records: &[EpisodeRecord], tasks: &[TaskId], agents: &[&str]) -> St
 /// Grouped bars of success rate per task, one colour per agent, with the collision rate as a
 /// hatched lower part.
 pub fn bar_plot(records: &[EpisodeRecord], tasks: &[TaskId], agents: &[&str]) -> Result<RgbImage> {
-    const COLOURS: [RGBColor; 6] = [
-        RGBColor(31, 119, 180),
-        RGBColor(255, 127, 14),
-        RGBColor(44, 160, 44),
-        RGBColor(214, 39, 40),
-        RGBColor(148, 103, 189),
-        RGBColor(140, 86, 75),
-    ];
     let (width, height) = (220 * tasks.len().max(1) as u32 + 120, 480u32);
-    let mut pixels = vec![0u8; (width * height * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area();
-        root.fill(&WHITE)?;
+    crate::plots::render(width, height, |root| {
         let groups = tasks.len() as f64;
-        let mut chart = ChartBuilder::on(&root)
+        let mut chart = ChartBuilder::on(root)
             .caption("Success (solid) and collision (light) rate per task", ("sans-serif", 20))
             .margin(14)
             .x_label_area_size(40)
@@ -116,7 +105,7 @@ pub fn bar_plot(records: &[EpisodeRecord], tasks: &[TaskId], agents: &[&str]) ->
             .draw()?;
         let slot = 0.8 / agents.len().max(1) as f64;
         for (a, agent) in agents.iter().enumerate() {
-            let colour = COLOURS[a % COLOURS.len()];
+            let colour = crate::plots::PALETTE[a % crate::plots::PALETTE.len()];
             let bars: Vec<(f64, Rates)> = tasks
                 .iter()
                 .enumerate()
@@ -135,7 +124,6 @@ pub fn bar_plot(records: &[EpisodeRecord], tasks: &[TaskId], agents: &[&str]) ->
             }))?;
         }
         chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
-        root.present()?;
-    }
-    RgbImage::from_raw(width, height, pixels).ok_or_else(|| anyhow::anyhow!("plot buffer size"))
+        Ok(())
+    })
 }
