@@ -164,8 +164,23 @@ fn bench_quick_writes_a_report_with_ratios() {
     let output = m4d(&["bench", "--quick", "--sizes", "64", "--out", out.to_str().unwrap()]);
     assert!(output.status.success(), "{}", stderr(&output));
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
-    assert!(report["env_step"]["overhead_ratio_median"].as_f64().unwrap() > 0.5);
-    assert_eq!(report["render"].as_array().unwrap().len(), 2);
+    // Structure and internal consistency only: speed is what the report measures, not what a
+    // test may assert (a loaded machine moves every figure).
+    let step = &report["env_step"];
+    let ratio = step["overhead_ratio_median"].as_f64().unwrap();
+    assert!(ratio.is_finite() && ratio > 0.0, "ratio {ratio}");
+    let percent = step["overhead_percent"].as_f64().unwrap();
+    assert!((percent - (ratio - 1.0) * 100.0).abs() < 1e-9, "{percent} vs {ratio}");
+    for field in ["env_step_us_median", "bare_mj_steps_us_median"] {
+        let us = step[field].as_f64().unwrap();
+        assert!(us.is_finite() && us > 0.0, "{field} {us}");
+    }
+    let render = report["render"].as_array().unwrap();
+    assert_eq!(render.len(), 2);
+    for row in render {
+        assert_eq!(row["size"], 64);
+        assert!(row["sets_per_second"].as_f64().unwrap() > 0.0);
+    }
 }
 
 #[test]
