@@ -62,11 +62,13 @@ fn collect_train_resume_and_evaluate_a_policy() {
     assert!(dir.path().join("run/evals/step-20-reach-easy/results.jsonl").is_file());
     let again = m4d(&["train", "--config", &path("tiny.json"), "--data", &path("data"), "--out", &path("run")]);
     assert!(!again.status.success() && text(&again).contains("--resume"), "{}", text(&again));
-    let longer = TINY.replace(r#""train_steps": 20"#, r#""train_steps": 30"#);
-    std::fs::write(path("longer.json"), longer).unwrap();
-    let mismatched =
-        m4d(&["train", "--config", &path("longer.json"), "--data", &path("data"), "--out", &path("run"), "--resume"]);
+    // a longer budget is another recipe (the learning-rate schedule stretches with it)
+    let tiny = path("tiny.json");
+    let longer = ["train", "--config", &tiny, "--data", &path("data"), "--out", &path("run"), "--train-steps", "30"];
+    let mismatched = m4d(&[&longer[..], &["--resume"]].concat());
     assert!(!mismatched.status.success() && text(&mismatched).contains("another config"), "{}", text(&mismatched));
+    let zero = m4d(&["train", "--config", &tiny, "--data", &path("data"), "--out", &path("zero"), "--train-steps", "0"]);
+    assert!(!zero.status.success() && text(&zero).contains("train_steps"), "{}", text(&zero));
     let resumed =
         m4d(&["train", "--config", &path("tiny.json"), "--data", &path("data"), "--out", &path("run"), "--resume"]);
     assert!(resumed.status.success() && text(&resumed).contains("0 steps"), "{}", text(&resumed));

@@ -30,6 +30,11 @@ pub struct Args {
     /// Carry on the run in --out from its last checkpoint.
     #[arg(long)]
     pub resume: bool,
+    /// Train for this many steps instead of the config's `train_steps` (the same recipe run
+    /// longer; the learning-rate schedule stretches with it and the run's config.json records
+    /// the count).
+    #[arg(long)]
+    pub train_steps: Option<usize>,
     /// Write a checkpoint every this many steps (and at the end).
     #[arg(long, default_value_t = 250)]
     pub save_every: u64,
@@ -98,7 +103,11 @@ fn evaluate(run: &std::path::Path, spec: &DatasetSpec, step: u64, trials: u64, j
 
 /// Runs `m4d train`.
 pub fn run(args: Args) -> Result<()> {
-    let config = DiffusionConfig::load(&args.config)?;
+    let mut config = DiffusionConfig::load(&args.config)?;
+    if let Some(steps) = args.train_steps {
+        config.train_steps = steps;
+        config.validate().with_context(|| format!("--train-steps {steps} does not fit {}", args.config.display()))?;
+    }
     let datasets = args
         .data
         .iter()
