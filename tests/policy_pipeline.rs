@@ -67,11 +67,28 @@ fn collect_train_resume_and_evaluate_a_policy() {
     let longer = ["train", "--config", &tiny, "--data", &path("data"), "--out", &path("run"), "--train-steps", "30"];
     let mismatched = m4d(&[&longer[..], &["--resume"]].concat());
     assert!(!mismatched.status.success() && text(&mismatched).contains("another config"), "{}", text(&mismatched));
-    let zero = m4d(&["train", "--config", &tiny, "--data", &path("data"), "--out", &path("zero"), "--train-steps", "0"]);
+    let zero =
+        m4d(&["train", "--config", &tiny, "--data", &path("data"), "--out", &path("zero"), "--train-steps", "0"]);
     assert!(!zero.status.success() && text(&zero).contains("train_steps"), "{}", text(&zero));
     let resumed =
         m4d(&["train", "--config", &path("tiny.json"), "--data", &path("data"), "--out", &path("run"), "--resume"]);
     assert!(resumed.status.success() && text(&resumed).contains("0 steps"), "{}", text(&resumed));
+
+    // a run stopped part-way through its schedule, then carried on to its end
+    let step_of = |run: &str| -> u64 {
+        let state: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.path().join(run).join("train_state.json")).unwrap()).unwrap();
+        state["step"].as_u64().unwrap()
+    };
+    let part = ["train", "--config", &tiny, "--data", &path("data"), "--out", &path("part")];
+    let past = m4d(&[&part[..], &["--stop-at", "21"]].concat());
+    assert!(!past.status.success() && text(&past).contains("--stop-at 21"), "{}", text(&past));
+    let stopped = m4d(&[&part[..], &["--stop-at", "12"]].concat());
+    assert!(stopped.status.success() && text(&stopped).contains("12 steps"), "{}", text(&stopped));
+    assert_eq!(step_of("part"), 12);
+    let finished = m4d(&[&part[..], &["--resume"]].concat());
+    assert!(finished.status.success() && text(&finished).contains("8 steps"), "{}", text(&finished));
+    assert_eq!(step_of("part"), 20);
 
     // the checkpoint runs as an agent of a sweep (rendering its camera at its image size)
     let evaluated =

@@ -35,6 +35,11 @@ pub struct Args {
     /// the count).
     #[arg(long)]
     pub train_steps: Option<usize>,
+    /// End this invocation once the run reaches this step (checkpoint written, replay error and
+    /// evaluations reported as at the end); `--resume` carries the run on along the same
+    /// schedule. Trains a checkpoint part-way through a longer schedule, or in sessions.
+    #[arg(long)]
+    pub stop_at: Option<u64>,
     /// Write a checkpoint every this many steps (and at the end).
     #[arg(long, default_value_t = 250)]
     pub save_every: u64,
@@ -108,6 +113,14 @@ pub fn run(args: Args) -> Result<()> {
         config.train_steps = steps;
         config.validate().with_context(|| format!("--train-steps {steps} does not fit {}", args.config.display()))?;
     }
+    let total = config.train_steps as u64;
+    let end = match args.stop_at {
+        Some(stop) if stop == 0 || stop > total => {
+            bail!("--stop-at {stop} is outside the run's schedule: expected 1 to train_steps ({total})")
+        }
+        Some(stop) => stop,
+        None => total,
+    };
     let datasets = args
         .data
         .iter()
@@ -140,14 +153,13 @@ pub fn run(args: Args) -> Result<()> {
         data.len(),
         episodes
     );
-    let total = config.train_steps as u64;
     let bar = ProgressBar::new(total).with_position(trainer.step());
     bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} steps {elapsed} eta {eta} {msg}")?);
     let mut training = std::time::Duration::ZERO;
     let first = trainer.step();
     let mut loss = f32::NAN;
     let mut average = None::<f32>;
-    while trainer.step() < total {
+    while trainer.step() < end {
         let started = std::time::Instant::now();
         loss = trainer.train_step(&data)?;
         training += started.elapsed();
@@ -155,7 +167,7 @@ pub fn run(args: Args) -> Result<()> {
         bar.set_message(format!("loss {:.4}", average.unwrap_or(loss)));
         bar.inc(1);
         let step = trainer.step();
-        let eval_now = args.eval_every > 0 && step % args.eval_every == 0 && step < total;
+        let eval_now = args.eval_every > 0 && step % args.eval_every == 0 && step < end;
         if step % args.save_every == 0 || eval_now {
             trainer.save(&args.out, &normalizers, loss)?;
             if bar.is_hidden() {
