@@ -25,6 +25,11 @@ fn collect_train_resume_and_evaluate_a_policy() {
         m4d(&["collect", "--task", "reach-easy", "--episodes", "2", "--size", "32", "--out", &path("data")]);
     assert!(collected.status.success(), "{}", text(&collected));
     std::fs::write(path("tiny.json"), TINY).unwrap();
+    // `m4d train` of the tiny config on the collected data into `run`, with `extra` flags
+    let train = |run: &str, extra: &[&str]| {
+        let (config, data, out) = (path("tiny.json"), path("data"), path(run));
+        m4d(&[&["train", "--config", &config, "--data", &data, "--out", &out][..], extra].concat())
+    };
 
     // a config whose view or image size the dataset lacks is refused before training
     let other = TINY.replace(r#""views": ["wrist"]"#, r#""views": ["ceiling"]"#);
@@ -33,19 +38,7 @@ fn collect_train_resume_and_evaluate_a_policy() {
     assert!(!refused.status.success() && text(&refused).contains("ceiling"), "{}", text(&refused));
     assert!(!dir.path().join("bad").join("model.safetensors").exists());
 
-    let trained = m4d(&[
-        "train",
-        "--config",
-        &path("tiny.json"),
-        "--data",
-        &path("data"),
-        "--out",
-        &path("run"),
-        "--eval-every",
-        "10",
-        "--eval-trials",
-        "1",
-    ]);
+    let trained = train("run", &["--eval-every", "10", "--eval-trials", "1"]);
     assert!(trained.status.success(), "{}", text(&trained));
     assert!(text(&trained).contains("samples/s") && text(&trained).contains("replay error"), "{}", text(&trained));
     for file in ["model.safetensors", "config.json", "normalizer.json", "train_state.json", "evals.jsonl"] {
@@ -60,18 +53,14 @@ fn collect_train_resume_and_evaluate_a_policy() {
     assert_eq!(evals.iter().map(|e| e["step"].as_u64().unwrap()).collect::<Vec<_>>(), [10, 20]);
     assert!(evals.iter().all(|e| e["task"] == "reach-easy" && e["trials"] == 1));
     assert!(dir.path().join("run/evals/step-20-reach-easy/results.jsonl").is_file());
-    let again = m4d(&["train", "--config", &path("tiny.json"), "--data", &path("data"), "--out", &path("run")]);
+    let again = train("run", &[]);
     assert!(!again.status.success() && text(&again).contains("--resume"), "{}", text(&again));
     // a longer budget is another recipe (the learning-rate schedule stretches with it)
-    let tiny = path("tiny.json");
-    let longer = ["train", "--config", &tiny, "--data", &path("data"), "--out", &path("run"), "--train-steps", "30"];
-    let mismatched = m4d(&[&longer[..], &["--resume"]].concat());
+    let mismatched = train("run", &["--train-steps", "30", "--resume"]);
     assert!(!mismatched.status.success() && text(&mismatched).contains("another config"), "{}", text(&mismatched));
-    let zero =
-        m4d(&["train", "--config", &tiny, "--data", &path("data"), "--out", &path("zero"), "--train-steps", "0"]);
+    let zero = train("zero", &["--train-steps", "0"]);
     assert!(!zero.status.success() && text(&zero).contains("train_steps"), "{}", text(&zero));
-    let resumed =
-        m4d(&["train", "--config", &path("tiny.json"), "--data", &path("data"), "--out", &path("run"), "--resume"]);
+    let resumed = train("run", &["--resume"]);
     assert!(resumed.status.success() && text(&resumed).contains("0 steps"), "{}", text(&resumed));
 
     // a run stopped part-way through its schedule, then carried on to its end
@@ -80,13 +69,12 @@ fn collect_train_resume_and_evaluate_a_policy() {
             serde_json::from_slice(&std::fs::read(dir.path().join(run).join("train_state.json")).unwrap()).unwrap();
         state["step"].as_u64().unwrap()
     };
-    let part = ["train", "--config", &tiny, "--data", &path("data"), "--out", &path("part")];
-    let past = m4d(&[&part[..], &["--stop-at", "21"]].concat());
+    let past = train("part", &["--stop-at", "21"]);
     assert!(!past.status.success() && text(&past).contains("--stop-at 21"), "{}", text(&past));
-    let stopped = m4d(&[&part[..], &["--stop-at", "12"]].concat());
+    let stopped = train("part", &["--stop-at", "12"]);
     assert!(stopped.status.success() && text(&stopped).contains("12 steps"), "{}", text(&stopped));
     assert_eq!(step_of("part"), 12);
-    let finished = m4d(&[&part[..], &["--resume"]].concat());
+    let finished = train("part", &["--resume"]);
     assert!(finished.status.success() && text(&finished).contains("8 steps"), "{}", text(&finished));
     assert_eq!(step_of("part"), 20);
 
