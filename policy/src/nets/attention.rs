@@ -1,7 +1,9 @@
 //! Multi-head attention and the pre-norm transformer blocks built from it.
 
 use candle_core::{D, Module, Result, Tensor};
-use candle_nn::{Linear, VarBuilder, linear, ops::softmax};
+use candle_nn::{VarBuilder, ops::softmax};
+
+use super::linear::{Linear, linear};
 
 use super::norm::{LayerNorm, layer_norm};
 

@@ -1,12 +1,33 @@
-//! Convolutions as patch extraction and one matrix product: 3x3 over images and odd-width
-//! kernels over action sequences. The patches are narrows and a stack, whose gradients are
-//! plain copies, and the products run on the GEMM kernels in both directions, so the backward
-//! pass is built from candle's best-tested ops rather than its convolution kernels (whose
-//! 1-D backward left the U-Net unable to fit). Weights keep `conv1d`/`conv2d`'s names, shapes
-//! and init.
+//! Convolutions as patch extraction and one matrix product: 3x3 over images, odd-width
+//! kernels over action sequences and 1x1 projections. The patches are narrows and a stack,
+//! whose gradients are plain copies, and the products run on the GEMM kernels in both
+//! directions, so the backward pass is built from candle's best-tested ops rather than its
+//! convolution kernels (whose 1-D backward left the U-Net unable to fit). Weights keep
+//! `conv1d`/`conv2d`'s names, shapes and init.
+//!
+//! The patches are laid out channel-major, `(C * k, B * L)`, so that the whole batch is one
+//! `(O, C * k) x (C * k, B * L)` product and the bias broadcasts over the trailing axis. A
+//! batched product against a broadcast kernel (and a bias broadcast over the batch) would
+//! have the backward pass sum gradients over a leading axis, which candle's CPU backend does
+//! element by element with index arithmetic: that took about 40 % of a training step.
 
 use candle_core::{Module, Result, Tensor};
 use candle_nn::{Init, VarBuilder};
+
+/// `(O, K) x (K, N) + bias` for channel-major `columns`: `(O, N)`.
+fn project(weight: &Tensor, bias: &Tensor, columns: &Tensor) -> Result<Tensor> {
+    let o = bias.dim(0)?;
+    weight.reshape((o, ()))?.matmul(columns)?.broadcast_add(&bias.reshape((o, 1))?)
+}
+
+/// Kaiming-normal weights of `shape` and a uniform bias of `fan_in`, as candle-nn's
+/// convolutions initialise them.
+fn conv_parameters(shape: &[usize], fan_in: usize, vb: VarBuilder) -> Result<(Tensor, Tensor)> {
+    let weight = vb.get_with_hints(shape, "weight", candle_nn::init::DEFAULT_KAIMING_NORMAL)?;
+    let bound = 1.0 / (fan_in as f64).sqrt();
+    let bias = vb.get_with_hints(shape[0], "bias", Init::Uniform { lo: -bound, up: bound })?;
+    Ok((weight, bias))
+}
 
 /// A 3x3 convolution with padding 1 and stride 1 or 2.
 #[derive(Debug, Clone)]
@@ -18,16 +39,14 @@ pub struct Conv3x3 {
 
 /// A 3x3 convolution from `input` to `output` channels, its weights in `vb`.
 pub fn conv3x3(input: usize, output: usize, stride: usize, vb: VarBuilder) -> Result<Conv3x3> {
-    let weight = vb.get_with_hints((output, input, 3, 3), "weight", candle_nn::init::DEFAULT_KAIMING_NORMAL)?;
-    let bound = 1.0 / (input as f64).sqrt();
-    let bias = vb.get_with_hints(output, "bias", Init::Uniform { lo: -bound, up: bound })?;
+    let (weight, bias) = conv_parameters(&[output, input, 3, 3], input, vb)?;
     Ok(Conv3x3 { weight, bias, stride })
 }
 
-impl Module for Conv3x3 {
-    /// `(B, C, H, W)` to `(B, O, ceil(H / s), ceil(W / s))`.
-    fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let (b, c, h, w) = x.dims4()?;
+impl Conv3x3 {
+    /// Channel-major images `(C, B, H, W)` to `(O, B, ceil(H / s), ceil(W / s))`.
+    pub fn forward_channel_major(&self, x: &Tensor) -> Result<Tensor> {
+        let (c, b, h, w) = x.dims4()?;
         let s = self.stride;
         let (ho, wo) = ((h - 1) / s + 1, (w - 1) / s + 1);
         // one zero row and column before, `s` after, so every strided window stays inside
@@ -39,16 +58,43 @@ impl Module for Conv3x3 {
                 let picked = if s == 1 {
                     window
                 } else {
-                    window.reshape((b, c, ho, s, wo, s))?.narrow(3, 0, 1)?.narrow(5, 0, 1)?
+                    window.reshape((c, b, ho, s, wo, s))?.narrow(3, 0, 1)?.narrow(5, 0, 1)?
                 };
-                patches.push(picked.reshape((b, c, ho * wo))?);
+                patches.push(picked.reshape((c, b * ho * wo))?);
             }
         }
-        // (B, C, 9, L) -> (B, 9C) rows in the weight's (C, ky, kx) order
-        let columns = Tensor::stack(&patches, 2)?.reshape((b, c * 9, ho * wo))?;
-        let (o, ..) = self.weight.dims4()?;
-        let kernel = self.weight.reshape((1, o, c * 9))?.broadcast_as((b, o, c * 9))?;
-        kernel.matmul(&columns)?.broadcast_add(&self.bias.reshape((1, o, 1))?)?.reshape((b, o, ho, wo))
+        // (C, 9, B L) -> (9C, B L) rows in the weight's (C, ky, kx) order
+        let columns = Tensor::stack(&patches, 1)?.reshape((c * 9, b * ho * wo))?;
+        project(&self.weight, &self.bias, &columns)?.reshape(((), b, ho, wo))
+    }
+}
+
+impl Module for Conv3x3 {
+    /// `(B, C, H, W)` to `(B, O, ceil(H / s), ceil(W / s))`.
+    fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        self.forward_channel_major(&x.transpose(0, 1)?)?.transpose(0, 1)
+    }
+}
+
+/// A 1x1 convolution over channel-major images: a per-pixel linear map of the channels.
+#[derive(Debug, Clone)]
+pub struct Conv1x1 {
+    weight: Tensor,
+    bias: Tensor,
+}
+
+/// A 1x1 convolution from `input` to `output` channels, its weights in `vb` (shaped as
+/// `conv2d`'s).
+pub fn conv1x1(input: usize, output: usize, vb: VarBuilder) -> Result<Conv1x1> {
+    let (weight, bias) = conv_parameters(&[output, input, 1, 1], input, vb)?;
+    Ok(Conv1x1 { weight, bias })
+}
+
+impl Conv1x1 {
+    /// `(C, B, H, W)` to `(O, B, H, W)`.
+    pub fn forward_channel_major(&self, x: &Tensor) -> Result<Tensor> {
+        let (c, b, h, w) = x.dims4()?;
+        project(&self.weight, &self.bias, &x.reshape((c, b * h * w))?)?.reshape(((), b, h, w))
     }
 }
 
@@ -63,9 +109,7 @@ pub struct ConvSeq {
 
 /// A 1-D convolution from `input` to `output` channels, its weights in `vb`.
 pub fn conv_seq(input: usize, output: usize, kernel: usize, stride: usize, vb: VarBuilder) -> Result<ConvSeq> {
-    let weight = vb.get_with_hints((output, input, kernel), "weight", candle_nn::init::DEFAULT_KAIMING_NORMAL)?;
-    let bound = 1.0 / ((input * kernel) as f64).sqrt();
-    let bias = vb.get_with_hints(output, "bias", Init::Uniform { lo: -bound, up: bound })?;
+    let (weight, bias) = conv_parameters(&[output, input, kernel], input * kernel, vb)?;
     Ok(ConvSeq { weight, bias, stride })
 }
 
@@ -73,60 +117,118 @@ impl Module for ConvSeq {
     /// `(B, C, L)` to `(B, O, ceil(L / s))`.
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
         let (b, c, l) = x.dims3()?;
-        let (o, _, k) = self.weight.dims3()?;
+        let k = self.weight.dim(2)?;
         let s = self.stride;
         let lo = (l - 1) / s + 1;
-        let padded = x.pad_with_zeros(2, k / 2, k / 2 + s)?;
+        let padded = x.transpose(0, 1)?.pad_with_zeros(2, k / 2, k / 2 + s)?;
         let mut patches = Vec::with_capacity(k);
         for d in 0..k {
             let window = padded.narrow(2, d, s * lo)?;
-            let picked = if s == 1 { window } else { window.reshape((b, c, lo, s))?.narrow(3, 0, 1)? };
-            patches.push(picked.reshape((b, c, lo))?);
+            let picked = if s == 1 { window } else { window.reshape((c, b, lo, s))?.narrow(3, 0, 1)? };
+            patches.push(picked.reshape((c, b * lo))?);
         }
-        let columns = Tensor::stack(&patches, 2)?.reshape((b, c * k, lo))?;
-        let kernel = self.weight.reshape((1, o, c * k))?.broadcast_as((b, o, c * k))?;
-        kernel.matmul(&columns)?.broadcast_add(&self.bias.reshape((1, o, 1))?)
+        let columns = Tensor::stack(&patches, 1)?.reshape((c * k, b * lo))?;
+        project(&self.weight, &self.bias, &columns)?.reshape(((), b, lo))?.transpose(0, 1)
     }
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
-    use candle_core::{DType, Device};
+    use candle_core::{DType, Device, Var};
     use candle_nn::{Conv1dConfig, Conv2dConfig, VarMap};
 
-    #[test]
-    fn the_sequence_convolution_matches_candles_conv1d() {
+    fn gap(a: &Tensor, b: &Tensor) -> f32 {
+        (a - b).unwrap().abs().unwrap().flatten_all().unwrap().max(0).unwrap().to_scalar::<f32>().unwrap()
+    }
+
+    /// Asserts that `ours` and `reference` agree on `x`: their outputs, and the gradients of a
+    /// fixed random projection of the output with respect to the input and every variable of
+    /// `varmap` (which the two share).
+    pub(crate) fn assert_same_values_and_gradients(
+        varmap: &VarMap,
+        shape: &[usize],
+        ours: &dyn Module,
+        reference: &dyn Module,
+        what: &str,
+    ) {
         let device = Device::Cpu;
-        for (kernel, stride, length) in [(5, 1, 16), (3, 2, 16), (1, 1, 8), (3, 1, 7), (3, 2, 7)] {
-            let varmap = VarMap::new();
-            let vb = VarBuilder::from_varmap(&varmap, DType::F32, &device);
-            let ours = conv_seq(4, 6, kernel, stride, vb.clone()).unwrap();
-            let config = Conv1dConfig { stride, padding: kernel / 2, ..Default::default() };
-            let reference = candle_nn::conv1d(4, 6, kernel, config, vb).unwrap();
-            let x = Tensor::randn(0f32, 1.0, (2, 4, length), &device).unwrap();
-            let (a, b) = (ours.forward(&x).unwrap(), reference.forward(&x).unwrap());
-            assert_eq!(a.dims(), b.dims());
-            let gap = (a - b).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
-            assert!(gap < 1e-4, "kernel {kernel} stride {stride} length {length}: {gap}");
+        let x = Var::randn(0f32, 1.0, shape, &device).unwrap();
+        let (a, b) = (ours.forward(x.as_tensor()).unwrap(), reference.forward(x.as_tensor()).unwrap());
+        assert_eq!(a.dims(), b.dims(), "{what}");
+        assert!(gap(&a, &b) < 1e-4, "{what}: outputs differ by {}", gap(&a, &b));
+        let projection = Tensor::randn(0f32, 1.0, a.dims(), &device).unwrap();
+        let grads_a = (a * &projection).unwrap().sum_all().unwrap().backward().unwrap();
+        let grads_b = (b * &projection).unwrap().sum_all().unwrap().backward().unwrap();
+        let mut watched = varmap.all_vars();
+        watched.push(x);
+        for var in &watched {
+            let (ga, gb) = (grads_a.get(var).expect("our gradient"), grads_b.get(var).expect("reference gradient"));
+            assert!(gap(ga, gb) < 1e-3, "{what}: gradients of a {:?} variable differ by {}", var.dims(), gap(ga, gb));
+        }
+    }
+
+    /// A 1-D convolution written one output position at a time: slow and plainly right.
+    /// (candle's `conv1d` computes the same values, but its weight gradient is wrong.)
+    struct PositionByPosition<'a>(&'a ConvSeq);
+
+    impl Module for PositionByPosition<'_> {
+        fn forward(&self, x: &Tensor) -> Result<Tensor> {
+            let (b, c, l) = x.dims3()?;
+            let (o, _, k) = self.0.weight.dims3()?;
+            let s = self.0.stride;
+            let padded = x.pad_with_zeros(2, k / 2, k / 2)?;
+            let kernel = self.0.weight.reshape((o, c * k))?.t()?;
+            let outputs = (0..(l - 1) / s + 1)
+                .map(|t| padded.narrow(2, t * s, k)?.reshape((b, c * k))?.matmul(&kernel)?.broadcast_add(&self.0.bias))
+                .collect::<Result<Vec<_>>>()?;
+            Tensor::stack(&outputs, 2)
         }
     }
 
     #[test]
-    fn matches_candles_conv2d_for_both_strides_and_odd_sizes() {
-        let device = Device::Cpu;
+    fn the_sequence_convolution_matches_candles_conv1d_and_a_plain_one() {
+        for (kernel, stride, length) in [(5, 1, 16), (3, 2, 16), (1, 1, 8), (3, 1, 7), (3, 2, 7)] {
+            let varmap = VarMap::new();
+            let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
+            let ours = conv_seq(4, 6, kernel, stride, vb.clone()).unwrap();
+            let config = Conv1dConfig { stride, padding: kernel / 2, ..Default::default() };
+            let reference = candle_nn::conv1d(4, 6, kernel, config, vb).unwrap();
+            let x = Tensor::randn(0f32, 1.0, (2, 4, length), &Device::Cpu).unwrap();
+            let what = format!("kernel {kernel} stride {stride} length {length}");
+            assert!(gap(&ours.forward(&x).unwrap(), &reference.forward(&x).unwrap()) < 1e-4, "{what}");
+            assert_same_values_and_gradients(&varmap, &[2, 4, length], &ours, &PositionByPosition(&ours), &what);
+        }
+    }
+
+    #[test]
+    fn the_3x3_convolution_matches_candles_conv2d_for_both_strides_and_odd_sizes() {
         for (stride, size) in [(1, 7), (2, 7), (2, 8), (1, 6)] {
             let varmap = VarMap::new();
-            let vb = VarBuilder::from_varmap(&varmap, DType::F32, &device);
+            let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
             let ours = conv3x3(3, 5, stride, vb.clone()).unwrap();
             let reference =
                 candle_nn::conv2d(3, 5, 3, Conv2dConfig { stride, padding: 1, ..Default::default() }, vb).unwrap();
-            let x = Tensor::randn(0f32, 1.0, (2, 3, size, size), &device).unwrap();
-            let a = ours.forward(&x).unwrap();
-            let b = reference.forward(&x).unwrap();
-            assert_eq!(a.dims(), b.dims());
-            let gap = (a - b).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
-            assert!(gap < 1e-4, "stride {stride} size {size}: {gap}");
+            let what = format!("stride {stride} size {size}");
+            assert_same_values_and_gradients(&varmap, &[2, 3, size, size], &ours, &reference, &what);
         }
+    }
+
+    /// The 1x1 convolution through candle's image layout.
+    struct BatchMajor(Conv1x1);
+
+    impl Module for BatchMajor {
+        fn forward(&self, x: &Tensor) -> Result<Tensor> {
+            self.0.forward_channel_major(&x.transpose(0, 1)?)?.transpose(0, 1)
+        }
+    }
+
+    #[test]
+    fn the_1x1_convolution_matches_candles_conv2d() {
+        let varmap = VarMap::new();
+        let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
+        let ours = BatchMajor(conv1x1(6, 4, vb.clone()).unwrap());
+        let reference = candle_nn::conv2d(6, 4, 1, Default::default(), vb).unwrap();
+        assert_same_values_and_gradients(&varmap, &[3, 6, 5, 4], &ours, &reference, "1x1");
     }
 }

@@ -1,7 +1,9 @@
 //! The diffusion-step embedding: sinusoidal features of the step followed by an MLP.
 
 use candle_core::{Device, Module, Result, Tensor};
-use candle_nn::{Linear, VarBuilder, linear};
+use candle_nn::VarBuilder;
+
+use super::linear::{Linear, linear};
 
 /// Sinusoidal features `(B, width)` of diffusion steps `(B,)` (Vaswani et al.'s positional code).
 pub fn sinusoidal(steps: &Tensor, width: usize, device: &Device) -> Result<Tensor> {

@@ -4,7 +4,9 @@
 //! to h.
 
 use candle_core::{Module, Result, Tensor};
-use candle_nn::{Init, Linear, VarBuilder, linear};
+use candle_nn::{Init, VarBuilder};
+
+use super::linear::{Linear, linear};
 
 use super::attention::Block;
 use super::embedding::StepEmbedding;

@@ -3,9 +3,12 @@
 //! step, downsampled and upsampled with skip connections.
 
 use candle_core::{Module, Result, Tensor};
-use candle_nn::{GroupNorm, Linear, VarBuilder, group_norm, linear};
+use candle_nn::VarBuilder;
+
+use super::linear::{Linear, linear};
 
 use super::conv::{ConvSeq, conv_seq};
+use super::norm::{GroupNorm, group_norm};
 
 use super::embedding::StepEmbedding;
 use crate::config::DiffusionConfig;

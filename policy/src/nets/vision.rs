@@ -6,9 +6,11 @@
 //! image, which is what a policy needs most.
 
 use candle_core::{D, Device, Module, Result, Tensor};
-use candle_nn::{Conv2d, GroupNorm, Linear, VarBuilder, conv2d, group_norm, linear, ops::softmax};
+use candle_nn::{VarBuilder, ops::softmax};
 
-use super::conv::{Conv3x3, conv3x3};
+use super::conv::{Conv1x1, Conv3x3, conv1x1, conv3x3};
+use super::linear::{Linear, linear};
+use super::norm::{GroupNorm, group_norm};
 
 /// One stage: a stride-2 convolution and a stride-1 convolution, each with GroupNorm and SiLU.
 #[derive(Debug, Clone)]
@@ -29,9 +31,11 @@ impl Stage {
         })
     }
 
+    /// Channel-major `(C, B, H, W)` in and out.
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let x = self.down_norm.forward(&self.down.forward(x)?)?.silu()?;
-        self.norm.forward(&self.conv.forward(&x)?)?.silu()
+        let normed = |norm: &GroupNorm, y: &Tensor| norm.forward_to_channel_major(&y.transpose(0, 1)?)?.silu();
+        let x = normed(&self.down_norm, &self.down.forward_channel_major(x)?)?;
+        normed(&self.norm, &self.conv.forward_channel_major(&x)?)
     }
 }
 
@@ -39,7 +43,7 @@ impl Stage {
 #[derive(Debug, Clone)]
 pub struct ViewEncoder {
     stages: Vec<Stage>,
-    keypoints: Conv2d,
+    keypoints: Conv1x1,
     out: Linear,
 }
 
@@ -61,18 +65,19 @@ impl ViewEncoder {
         }
         Ok(Self {
             stages,
-            keypoints: conv2d(input, keypoints, 1, Default::default(), vb.pp("keypoints"))?,
+            keypoints: conv1x1(input, keypoints, vb.pp("keypoints"))?,
             out: linear(2 * keypoints, width, vb.pp("out"))?,
         })
     }
 
     /// The features of a batch of images.
     pub fn forward(&self, images: &Tensor) -> Result<Tensor> {
-        let mut x = ((images * 2.0)? - 1.0)?;
+        // channel-major inside (see `conv`): one matrix product per convolution
+        let mut x = ((images * 2.0)? - 1.0)?.transpose(0, 1)?;
         for stage in &self.stages {
             x = stage.forward(&x)?;
         }
-        let maps = self.keypoints.forward(&x)?;
+        let maps = self.keypoints.forward_channel_major(&x)?.transpose(0, 1)?;
         let (b, k, h, w) = maps.dims4()?;
         let attention = softmax(&maps.reshape((b, k, h * w))?, D::Minus1)?.reshape((b, k, h, w))?;
         let device = images.device();
