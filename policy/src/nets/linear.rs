@@ -5,14 +5,14 @@
 //! rest of a training step). Spreading the parameter over the rows with a `(N, 1) x (1, n)`
 //! product instead makes that gradient one small matrix product.
 
-use candle_core::{DType, Module, Result, Tensor};
+use candle_core::{Module, Result, Tensor};
 use candle_nn::{Init, VarBuilder};
 
 /// `parameter` (shape `(n)`) repeated over the rows of `like` (shape `(..., n)`).
 pub fn spread_over_rows(parameter: &Tensor, like: &Tensor) -> Result<Tensor> {
     let n = parameter.dim(0)?;
     let rows = like.elem_count() / n.max(1);
-    let ones = Tensor::ones((rows, 1), DType::F32, like.device())?.to_dtype(parameter.dtype())?;
+    let ones = Tensor::ones((rows, 1), parameter.dtype(), like.device())?;
     ones.matmul(&parameter.reshape((1, n))?)?.reshape(like.dims())
 }
 
@@ -53,7 +53,7 @@ impl Module for Linear {
 mod tests {
     use super::*;
     use crate::nets::conv::tests::assert_same_values_and_gradients;
-    use candle_core::Device;
+    use candle_core::{DType, Device};
     use candle_nn::VarMap;
 
     #[test]
