@@ -98,6 +98,29 @@ mod tests {
     use candle_core::{DType, Device, Tensor};
     use candle_nn::VarMap;
 
+    /// LayerNorm with its parameters broadcast: plainly right (and slow to differentiate).
+    struct Broadcast<'a>(&'a LayerNorm);
+
+    impl Module for Broadcast<'_> {
+        fn forward(&self, x: &Tensor) -> Result<Tensor> {
+            let centred = x.broadcast_sub(&x.mean_keepdim(D::Minus1)?)?;
+            let normed = centred.broadcast_div(&(centred.sqr()?.mean_keepdim(D::Minus1)? + self.0.eps)?.sqrt()?)?;
+            normed.broadcast_mul(&self.0.weight)?.broadcast_add(&self.0.bias)
+        }
+    }
+
+    #[test]
+    fn layer_norm_matches_the_broadcast_formula_with_trained_parameters() {
+        for shape in [vec![5, 6], vec![3, 4, 6]] {
+            let varmap = VarMap::new();
+            let norm = layer_norm(6, 1e-5, VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu)).unwrap();
+            for var in varmap.all_vars() {
+                var.set(&Tensor::randn(0f32, 1.0, var.dims(), &Device::Cpu).unwrap()).unwrap();
+            }
+            assert_same_values_and_gradients(&varmap, &shape, &norm, &Broadcast(&norm), &format!("{shape:?}"));
+        }
+    }
+
     #[test]
     fn group_norm_matches_candles_with_trained_affine_parameters() {
         for shape in [vec![3, 8, 5, 4], vec![2, 8, 16]] {
