@@ -8,8 +8,10 @@ use nalgebra::{SMatrix, Vector3};
 
 use crate::physics::Physics;
 
-/// Robot geoms whose distance to obstacles is constrained: the base chassis.
-const ROBOT_GEOMS: [&str; 1] = ["chassis"];
+/// Robot geoms whose distance to obstacles is constrained: the base chassis and the arm's
+/// shoulder, which sits at table height and would otherwise hit a table's edge when the base
+/// closes in on it.
+const ROBOT_GEOMS: [&str; 2] = ["chassis", "link1_c"];
 /// Scene geoms that count as obstacles for the base, by name prefix.
 const OBSTACLE_PREFIXES: [&str; 8] =
     ["table", "obstacle_", "counter", "microwave_", "stove", "back_wall", "container_", "pot_"];
