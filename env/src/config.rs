@@ -54,8 +54,8 @@ pub struct EnvConfig {
     /// The whole-body controller that executes `ee_goal` and `ee_twist` actions. Default: the
     /// `rem-qp` preset.
     pub controller: ControllerConfig,
-    /// Give the controller collision dampers between the base chassis and the furniture and
-    /// obstacles near it. Default true.
+    /// Give the controller collision dampers between the furniture and obstacles and the robot's
+    /// base chassis and shoulder. Default true.
     pub collision_dampers: bool,
     /// Physics time step (s). Default 0.002.
     pub physics_dt: f64,

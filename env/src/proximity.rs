@@ -1,5 +1,5 @@
-//! Distances from the robot's base to the scene's furniture and obstacles, turned into the
-//! collision dampers of the whole-body controller.
+//! Distances from the robot's base and shoulder to the scene's furniture and obstacles, turned
+//! into the collision dampers of the whole-body controller.
 
 use m4d_controllers::constraints::CollisionPoint;
 use m4d_controllers::kinematics::DOF;
@@ -24,7 +24,7 @@ pub struct ProximityWatch {
 }
 
 impl ProximityWatch {
-    /// Finds the chassis and every obstacle geom of the scene.
+    /// Finds the watched robot geoms and every obstacle geom of the scene.
     pub fn new(physics: &Physics) -> Self {
         let model = physics.model();
         let robot = ROBOT_GEOMS.iter().filter_map(|n| model.name_to_id(MjtObjBase::mjOBJ_GEOM, n)).collect();
