@@ -8,10 +8,17 @@
 use candle_core::{Module, Result, Tensor};
 use candle_nn::{Init, VarBuilder};
 
+/// Below this many rows a plain broadcast is cheaper: its gradient sum is short, and the
+/// product's extra ops cost more than they save (a policy acting on one observation).
+const SPREAD_MIN_ROWS: usize = 128;
+
 /// `parameter` (shape `(n)`) repeated over the rows of `like` (shape `(..., n)`).
 pub fn spread_over_rows(parameter: &Tensor, like: &Tensor) -> Result<Tensor> {
     let n = parameter.dim(0)?;
     let rows = like.elem_count() / n.max(1);
+    if rows < SPREAD_MIN_ROWS {
+        return parameter.broadcast_as(like.dims());
+    }
     let ones = Tensor::ones((rows, 1), parameter.dtype(), like.device())?;
     ones.matmul(&parameter.reshape((1, n))?)?.reshape(like.dims())
 }
