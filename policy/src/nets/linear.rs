@@ -59,7 +59,7 @@ impl Module for Linear {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::nets::conv::tests::assert_same_values_and_gradients;
+    use crate::nets::test_support::assert_same_values_and_gradients;
     use candle_core::{DType, Device};
     use candle_nn::VarMap;
 

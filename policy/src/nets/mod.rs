@@ -10,3 +10,6 @@ pub mod norm;
 pub mod transformer;
 pub mod unet;
 pub mod vision;
+
+#[cfg(test)]
+mod test_support;

@@ -7,6 +7,13 @@ use candle_nn::{Init, VarBuilder};
 
 use super::linear::spread_over_rows;
 
+/// `x` with its last axis shifted to zero mean and scaled to unit (biased) variance.
+fn standardise_last_axis(x: &Tensor, eps: f64) -> Result<Tensor> {
+    let centred = x.broadcast_sub(&x.mean_keepdim(D::Minus1)?)?;
+    let variance = centred.sqr()?.mean_keepdim(D::Minus1)?;
+    centred.broadcast_div(&(variance + eps)?.sqrt()?)
+}
+
 /// Normalises the last dimension to zero mean and unit variance, then scales and shifts.
 #[derive(Debug, Clone)]
 pub struct LayerNorm {
@@ -26,9 +33,7 @@ pub fn layer_norm(width: usize, eps: f64, vb: VarBuilder) -> Result<LayerNorm> {
 
 impl Module for LayerNorm {
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let centred = x.broadcast_sub(&x.mean_keepdim(D::Minus1)?)?;
-        let variance = centred.sqr()?.mean_keepdim(D::Minus1)?;
-        let normed = centred.broadcast_div(&(variance + self.eps)?.sqrt()?)?;
+        let normed = standardise_last_axis(x, self.eps)?;
         // the parameters spread over the rows: see `linear`
         (&normed * spread_over_rows(&self.weight, &normed)?)? + spread_over_rows(&self.bias, &normed)?
     }
@@ -69,11 +74,8 @@ impl GroupNorm {
             candle_core::bail!("GroupNorm of {} channels got shape {dims:?}", self.weight.dim(0)?);
         }
         let (b, c) = (dims[0], dims[1]);
-        let grouped = x.reshape((b, self.groups, ()))?;
-        let centred = grouped.broadcast_sub(&grouped.mean_keepdim(D::Minus1)?)?;
-        let variance = centred.sqr()?.mean_keepdim(D::Minus1)?;
-        let normed = centred.broadcast_div(&(variance + self.eps)?.sqrt()?)?;
-        let mut channel_major = dims.clone();
+        let normed = standardise_last_axis(&x.reshape((b, self.groups, ()))?, self.eps)?;
+        let mut channel_major = dims;
         channel_major.swap(0, 1);
         normed
             .reshape((b, c, ()))?
@@ -94,7 +96,7 @@ impl Module for GroupNorm {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::nets::conv::tests::assert_same_values_and_gradients;
+    use crate::nets::test_support::assert_same_values_and_gradients;
     use candle_core::{DType, Device, Tensor};
     use candle_nn::VarMap;
 
