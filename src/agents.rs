@@ -1,10 +1,11 @@
 //! The agents that `m4d collect` and `m4d eval` can run, by name: the built-in expert and
 //! planner, the trained policies of the paper's Table III (checkpoints under `checkpoints/`),
-//! or any checkpoint folder given by its path.
+//! or any checkpoint folder given by its path. A policy's folder holds one checkpoint for every
+//! task, or one per task in subfolders named by the task (the paper trains a policy per task).
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Result, anyhow};
+use anyhow::{Context, Result, anyhow, bail};
 use m4d_env::{Agent, BUILTIN_AGENTS, ObjectKind, TaskId};
 
 use crate::policy_agent::PolicyAgent;
@@ -12,19 +13,56 @@ use crate::policy_agent::PolicyAgent;
 /// The trained policies, each loaded from `checkpoints/<name>`.
 pub const POLICY_AGENTS: [&str; 4] = ["m4diffuser", "dp-multi-remqp", "dp-multi", "dp-single"];
 
+/// The file that marks a checkpoint folder.
+const CONFIG_FILE: &str = "config.json";
+
 /// Where the shipped checkpoints live, relative to the working folder (override with
 /// `M4D_CHECKPOINTS`).
 fn checkpoint_root() -> PathBuf {
     std::env::var_os("M4D_CHECKPOINTS").map_or_else(|| PathBuf::from("checkpoints"), PathBuf::from)
 }
 
-/// The checkpoint folder of a policy agent name or path, if it is one.
+/// The tasks that have a checkpoint of their own in `dir` (a `<task>/config.json` each).
+fn tasks_with_checkpoints(dir: &Path) -> Vec<TaskId> {
+    TaskId::ALL.into_iter().filter(|task| dir.join(task.name()).join(CONFIG_FILE).is_file()).collect()
+}
+
+/// The folder of a policy agent name or path, if it is one: a checkpoint folder, or a folder
+/// of one checkpoint per task (`<task>/config.json`, as `m4d train --out DIR/<task>` writes).
 pub fn checkpoint_dir(name: &str) -> Option<PathBuf> {
     if POLICY_AGENTS.contains(&name) {
         return Some(checkpoint_root().join(name));
     }
     let path = Path::new(name);
-    path.join("config.json").is_file().then(|| path.to_owned())
+    (path.join(CONFIG_FILE).is_file() || !tasks_with_checkpoints(path).is_empty()).then(|| path.to_owned())
+}
+
+/// The checkpoint that acts in `task` from the agent folder `dir`: the task's own
+/// `<dir>/<task>/` when there is one, else `dir` itself. Without a task, `dir` must be a
+/// checkpoint. The error names the folder and the tasks it has checkpoints for.
+pub fn checkpoint_for(dir: &Path, task: Option<TaskId>) -> Result<PathBuf> {
+    if let Some(task) = task {
+        let own = dir.join(task.name());
+        if own.join(CONFIG_FILE).is_file() {
+            return Ok(own);
+        }
+    }
+    if dir.join(CONFIG_FILE).is_file() {
+        return Ok(dir.to_owned());
+    }
+    let tasks: Vec<&str> = tasks_with_checkpoints(dir).into_iter().map(TaskId::name).collect();
+    match (task, tasks.is_empty()) {
+        (_, true) => bail!("{} holds no checkpoint (no {CONFIG_FILE}, nor a <task>/{CONFIG_FILE})", dir.display()),
+        (None, false) => {
+            bail!("{} holds one checkpoint per task ({}): name the task", dir.display(), tasks.join(", "))
+        }
+        (Some(task), false) => bail!(
+            "{} has no checkpoint for the task '{}': it has {CONFIG_FILE}s for {} only",
+            dir.display(),
+            task.name(),
+            tasks.join(", ")
+        ),
+    }
 }
 
 /// The error of an unknown agent name, listing the valid ones.
@@ -36,9 +74,17 @@ pub fn unknown(name: &str) -> anyhow::Error {
     )
 }
 
-/// Checks an agent name, listing the valid ones.
-pub fn check_name(name: &str) -> Result<()> {
-    if BUILTIN_AGENTS.contains(&name) || checkpoint_dir(name).is_some() { Ok(()) } else { Err(unknown(name)) }
+/// Checks an agent name before any episode runs, listing the valid ones: a built-in agent,
+/// or a policy with a checkpoint for each of `tasks`.
+pub fn check(name: &str, tasks: &[TaskId]) -> Result<()> {
+    if BUILTIN_AGENTS.contains(&name) {
+        return Ok(());
+    }
+    let dir = checkpoint_dir(name).ok_or_else(|| unknown(name))?;
+    for task in tasks {
+        checkpoint_for(&dir, Some(*task)).with_context(|| format!("agent '{name}'"))?;
+    }
+    Ok(())
 }
 
 /// The agent `name` for episodes of `task` with `object`.
@@ -47,5 +93,42 @@ pub fn make(name: &str, task: TaskId, object: ObjectKind) -> Result<Box<dyn Agen
         return Ok(m4d_env::agent::builtin(name, task, object)?);
     }
     let dir = checkpoint_dir(name).ok_or_else(|| unknown(name))?;
-    Ok(Box::new(PolicyAgent::load(name, &dir)?))
+    Ok(Box::new(PolicyAgent::load(name, &checkpoint_for(&dir, Some(task))?)?))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A folder that counts as a checkpoint for the resolution rules (only its config.json).
+    fn fake_checkpoint(dir: &Path) {
+        std::fs::create_dir_all(dir).unwrap();
+        std::fs::write(dir.join(CONFIG_FILE), "{}").unwrap();
+    }
+
+    #[test]
+    fn a_task_takes_its_own_checkpoint_and_falls_back_to_the_shared_one() {
+        let root = tempfile::tempdir().unwrap();
+        let per_task = root.path().join("per-task");
+        fake_checkpoint(&per_task.join("pick-place-easy"));
+        fake_checkpoint(&per_task.join("reach-easy"));
+        assert_eq!(checkpoint_dir(per_task.to_str().unwrap()), Some(per_task.clone()));
+        assert_eq!(checkpoint_for(&per_task, Some(TaskId::PickPlaceEasy)).unwrap(), per_task.join("pick-place-easy"));
+        let missing = checkpoint_for(&per_task, Some(TaskId::OpenDoorKitchen)).unwrap_err().to_string();
+        assert!(
+            missing.contains("'open-door-kitchen'") && missing.contains("reach-easy, pick-place-easy"),
+            "{missing}"
+        );
+        let untasked = checkpoint_for(&per_task, None).unwrap_err().to_string();
+        assert!(untasked.contains("name the task"), "{untasked}");
+
+        fake_checkpoint(&per_task);
+        assert_eq!(checkpoint_for(&per_task, Some(TaskId::OpenDoorKitchen)).unwrap(), per_task);
+        assert_eq!(checkpoint_for(&per_task, Some(TaskId::ReachEasy)).unwrap(), per_task.join("reach-easy"));
+
+        let empty = root.path().join("empty");
+        std::fs::create_dir_all(&empty).unwrap();
+        assert_eq!(checkpoint_dir(empty.to_str().unwrap()), None);
+        assert!(checkpoint_for(&empty, None).unwrap_err().to_string().contains("holds no checkpoint"));
+    }
 }

@@ -142,3 +142,62 @@ fn unknown_names_and_another_runs_folder_are_refused() {
     let output = m4d(&["collect", "--task", "reach-easy", "--episodes", "1", "--resume", "--out", out]);
     assert!(!output.status.success() && text(&output).contains("not a dataset"), "{}", text(&output));
 }
+
+#[test]
+fn noise_injected_demonstrations_execute_the_noise_and_record_the_experts_goals() {
+    let dir = tempfile::tempdir().unwrap();
+    let collect = |name: &str, noise: &str| {
+        let out = dir.path().join(name);
+        let args = ["collect", "--task", "reach-easy", "--episodes", "1", "--size", "16", "--goal-noise", noise];
+        let output = m4d(&[&args[..], &["--keep-failures", "--out", out.to_str().unwrap()]].concat());
+        assert!(output.status.success(), "{}", text(&output));
+        m4d_policy::dataset::load_episodes(&out).unwrap()
+    };
+    let (clean_spec, clean) = collect("clean", "0");
+    let (noisy_spec, noisy) = collect("noisy", "0.05");
+    assert_eq!((clean_spec.goal_noise, noisy_spec.goal_noise), (0.0, 0.05));
+    let (clean, noisy) = (&clean[0], &noisy[0]);
+    // the same start state gives the expert's same first goal: the label is not the noisy one
+    assert_eq!(clean.ee_goal[..9], noisy.ee_goal[..9]);
+    assert_eq!(clean.proprio[..19], noisy.proprio[..19]);
+    // the perturbed goals were executed: the robot went elsewhere
+    let tcp_gap = (clean.proprio[10 * 19] - noisy.proprio[10 * 19]).abs()
+        + (clean.proprio[10 * 19 + 1] - noisy.proprio[10 * 19 + 1]).abs();
+    assert!(tcp_gap > 1e-3, "TCP 10 steps in differs by {tcp_gap} m only");
+    let refused = m4d(&[
+        "collect",
+        "--task",
+        "reach-easy",
+        "--episodes",
+        "1",
+        "--goal-noise",
+        "0.5",
+        "--out",
+        dir.path().join("bad").to_str().unwrap(),
+    ]);
+    assert!(!refused.status.success() && text(&refused).contains("goal_noise"), "{}", text(&refused));
+    assert!(!dir.path().join("bad").exists(), "a refused collection writes nothing");
+}
+
+#[test]
+fn a_sweep_refuses_a_per_task_policy_without_a_checkpoint_for_one_of_its_tasks() {
+    let dir = tempfile::tempdir().unwrap();
+    let agent = dir.path().join("agent");
+    std::fs::create_dir_all(agent.join("reach-easy")).unwrap();
+    std::fs::copy("checkpoints/dp-single/config.json", agent.join("reach-easy/config.json")).unwrap();
+    let out = dir.path().join("sweep");
+    let output = m4d(&[
+        "eval",
+        "--agents",
+        agent.to_str().unwrap(),
+        "--tasks",
+        "reach-easy,open-door-kitchen",
+        "--trials",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!output.status.success());
+    assert!(text(&output).contains("no checkpoint for the task 'open-door-kitchen'"), "{}", text(&output));
+    assert!(!out.exists(), "nothing runs before the agents are checked");
+}

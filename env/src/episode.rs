@@ -18,6 +18,9 @@ pub struct Transition<'a> {
     pub phase: &'a str,
     /// The agent's action.
     pub action: &'a Action,
+    /// The action the env executed: the agent's, or its perturbation in
+    /// [`run_perturbed_episode`].
+    pub executed: &'a Action,
     /// What the step returned.
     pub step: &'a Step,
 }
@@ -53,6 +56,18 @@ pub fn run_episode(
     env: &mut Env,
     agent: &mut dyn Agent,
     seed: u64,
+    hook: impl FnMut(&Transition) -> Result<()>,
+) -> Result<EpisodeOutcome> {
+    run_perturbed_episode(env, agent, seed, |action| action.clone(), hook)
+}
+
+/// [`run_episode`], with the env executing `perturb` of each of the agent's actions rather
+/// than the action itself (the hook sees both): noise injection for demonstrations.
+pub fn run_perturbed_episode(
+    env: &mut Env,
+    agent: &mut dyn Agent,
+    seed: u64,
+    mut perturb: impl FnMut(&Action) -> Action,
     mut hook: impl FnMut(&Transition) -> Result<()>,
 ) -> Result<EpisodeOutcome> {
     if agent.action_mode() != env.config().action_mode {
@@ -81,8 +96,9 @@ pub fn run_episode(
     let mut base = env.physics().base_pose();
     loop {
         let action = agent.act(&obs, env.physics())?;
-        let step = env.step(&action)?;
-        hook(&Transition { env, obs: &obs, phase: &phase, action: &action, step: &step })?;
+        let executed = perturb(&action);
+        let step = env.step(&executed)?;
+        hook(&Transition { env, obs: &obs, phase: &phase, action: &action, executed: &executed, step: &step })?;
         let now = env.physics().base_pose();
         outcome.base_path += (now[0] - base[0]).hypot(now[1] - base[1]);
         base = now;

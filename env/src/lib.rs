@@ -11,6 +11,7 @@ pub mod env;
 pub mod episode;
 pub mod error;
 pub mod expert;
+pub mod goal_noise;
 pub mod layout;
 pub mod lidar;
 pub mod objects;

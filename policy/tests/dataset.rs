@@ -15,6 +15,7 @@ fn spec() -> DatasetSpec {
         cameras: vec!["wrist".into(), "front".into(), "rear".into()],
         image_size: [64, 64],
         env_dt: 0.1,
+        goal_noise: 0.0,
     }
 }
 

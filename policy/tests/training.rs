@@ -19,6 +19,7 @@ fn spec() -> DatasetSpec {
         cameras: vec!["wrist".into(), "front".into()],
         image_size: [SIZE, SIZE],
         env_dt: 0.1,
+        goal_noise: 0.0,
     }
 }
 
@@ -86,6 +87,12 @@ fn a_dataset_that_does_not_fit_the_config_is_refused_before_training() {
     let bigger = DiffusionConfig { image_size: 32, crop_size: 28, ..config(Network::Unet) };
     let error = TrainingData::new(&bigger, &spec(), &episodes).unwrap_err().to_string();
     assert!(error.contains("image_size") && error.contains("24x24"), "{error}");
+    // noise-injected demonstrations teach ee_goal policies only
+    let noisy = DatasetSpec { goal_noise: 0.03, ..spec() };
+    let error = TrainingData::new(&config(Network::Unet), &noisy, &episodes).unwrap_err().to_string();
+    assert!(error.contains("action_space") && error.contains("goal noise 0.03"), "{error}");
+    let ee_goal = DiffusionConfig { action_space: ActionSpace::EeGoal, ..config(Network::Unet) };
+    assert!(TrainingData::new(&ee_goal, &noisy, &episodes).is_ok());
 }
 
 #[test]

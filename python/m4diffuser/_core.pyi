@@ -57,12 +57,14 @@ class VecEnv:
     def step(self, actions: npt.NDArray[np.float64], reset_seeds: list[int]) -> tuple[Obs, npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.bool_], Info]: ...
     def close(self) -> None: ...
 
-def agent_requirements(name: str) -> tuple[str, int | None]:
-    """What agent ``name`` (built-in, policy name or checkpoint path) needs of an env: its action
-    mode and the side of the camera images it reads (None for the built-in agents)."""
+def agent_requirements(name: str, task: str) -> tuple[str, int | None]:
+    """What agent ``name`` (built-in, policy name or checkpoint path) needs of an env of
+    ``task``: its action mode and the side of the camera images it reads (None for the built-in
+    agents)."""
 
-def checkpoint_dir(name: str) -> str:
-    """The checkpoint folder of a policy name (under ``M4D_CHECKPOINTS`` or ``checkpoints/``) or path."""
+def checkpoint_dir(name: str, task: str | None = None) -> str:
+    """The checkpoint of a policy name (under ``M4D_CHECKPOINTS`` or ``checkpoints/``) or path
+    that acts in ``task`` (a folder of one checkpoint per task needs the task)."""
 
 def run_agent_episode(config_json: str, agent: str, seed: int, controller: str | None = None) -> str:
     """One episode of any agent in a task env, run with the GIL released: its outcome as JSON."""

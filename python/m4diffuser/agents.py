@@ -26,15 +26,16 @@ POLICY_AGENTS = ("m4diffuser", "dp-multi-remqp", "dp-multi", "dp-single")
 _SHIPPED_CHECKPOINTS = Path(__file__).resolve().parents[2] / "checkpoints"
 
 
-def resolve_agent(name: str) -> str:
-    """The name ``m4d eval`` would use for agent ``name``: built-in names as they are, a
-    policy name as the path of its checkpoint folder (under ``M4D_CHECKPOINTS``, else the
-    checkpoints shipped with the source tree), any other string as a checkpoint path."""
+def resolve_agent(name: str, task: str | None = None) -> str:
+    """The name ``m4d eval`` would use for agent ``name`` in ``task``: built-in names as they
+    are, a policy name as the path of its checkpoint folder (under ``M4D_CHECKPOINTS``, else the
+    checkpoints shipped with the source tree), any other string as a checkpoint path. Given a
+    task, the path is that of the checkpoint acting in it (a policy may have one per task)."""
     if name in BUILTIN_AGENTS:
         return name
     if name in POLICY_AGENTS and "M4D_CHECKPOINTS" not in os.environ:
-        return str(_SHIPPED_CHECKPOINTS / name)
-    return str(_core.checkpoint_dir(name))
+        name = str(_SHIPPED_CHECKPOINTS / name)
+    return str(_core.checkpoint_dir(name, task))
 
 #: The five tasks of the paper's Table III, in its row order.
 TABLE_III_TASKS = ("reach-easy", "reach-kitchen", "pick-place-easy", "pick-place-kitchen", "open-door-kitchen")
@@ -81,12 +82,16 @@ class PolicyAgent:
     It acts on observation dicts alone (camera images of its ``views`` at ``image_size`` and
     the proprioception), so it works with any env or vector-env copy that renders them. It keeps
     an observation history and a queue of actions from its last sampled chunk: call
-    :meth:`reset` after every ``env.reset``. Given an ``env``, its cameras, image size and
-    action mode are checked up front (:class:`m4diffuser.ConfigError` if they do not fit).
+    :meth:`reset` after every ``env.reset``. A policy trained per task (a folder with one
+    checkpoint per task) needs the ``task``, taken from ``env`` when one is given. Given an
+    ``env``, its cameras, image size and action mode are checked up front
+    (:class:`m4diffuser.ConfigError` if they do not fit).
     """
 
-    def __init__(self, name: str, env: gymnasium.Env | None = None):
-        self._policy = _core.Policy(name, resolve_agent(name))
+    def __init__(self, name: str, env: gymnasium.Env | None = None, task: str | None = None):
+        if task is None and env is not None:
+            task = env.unwrapped.config["task"]
+        self._policy = _core.Policy(name, resolve_agent(name, task))
         if env is not None:
             self._check(env.unwrapped.config)
 
@@ -174,16 +179,16 @@ def evaluate(
     agents = list(agents)
     if trials < 1 or jobs < 1:
         raise ValueError(f"trials and jobs must be at least 1, got trials={trials}, jobs={jobs}")
-    resolved = {agent: resolve_agent(agent) for agent in agents}
-    needs = {agent: _core.agent_requirements(resolved[agent]) for agent in agents}
+    resolved = {(agent, task): resolve_agent(agent, task) for agent in agents for task in tasks}
+    needs = {job: _core.agent_requirements(path, job[1]) for job, path in resolved.items()}
 
     def run(job: tuple[str, str, int]) -> dict[str, Any]:
         task, agent, trial = job
-        mode, size = needs[agent]
+        mode, size = needs[agent, task]
         config = {"task": task, "object": object, "placement": placement, "action_mode": mode, "render": size is not None}
         if size is not None:
             config.update(observe_images=True, image_width=size, image_height=size)
-        outcome = json.loads(_core.run_agent_episode(json.dumps(config), resolved[agent], seed + trial, controller))
+        outcome = json.loads(_core.run_agent_episode(json.dumps(config), resolved[agent, task], seed + trial, controller))
         return {"task": task, "agent": agent, "trial": trial, **outcome}
 
     jobs_list = [(task, agent, trial) for task in tasks for agent in agents for trial in range(trials)]

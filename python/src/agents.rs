@@ -71,11 +71,12 @@ fn make(name: &str, task: TaskId, object: m4d_env::ObjectKind) -> PyResult<Box<d
     m4diffuser::agents::make(name, task, object).map_err(|e| ConfigError::new_err(format!("{e:#}")))
 }
 
-/// What agent `name` needs of an env: its action mode and the side of the camera images it
-/// reads (None for the privileged built-in agents).
+/// What agent `name` needs of an env of `task`: its action mode and the side of the camera
+/// images it reads (None for the privileged built-in agents).
 #[pyfunction]
-pub fn agent_requirements(name: &str) -> PyResult<(&'static str, Option<usize>)> {
-    let agent = make(name, TaskId::ReachEasy, m4d_env::ObjectKind::Banana)?;
+pub fn agent_requirements(name: &str, task: &str) -> PyResult<(&'static str, Option<usize>)> {
+    let task = TaskId::parse(task).map_err(|e| ConfigError::new_err(e.to_string()))?;
+    let agent = make(name, task, m4d_env::ObjectKind::Banana)?;
     Ok((agent.action_mode().name(), agent.image_size()))
 }
 

@@ -107,10 +107,14 @@ impl PyPolicy {
     }
 }
 
-/// The checkpoint folder of a policy agent name (under `M4D_CHECKPOINTS` or `checkpoints/`) or
-/// a checkpoint path, or a `ConfigError` listing the valid names.
+/// The checkpoint of a policy agent name (under `M4D_CHECKPOINTS` or `checkpoints/`) or a
+/// checkpoint path that acts in `task` (a folder of one checkpoint per task needs the task), or
+/// a `ConfigError` listing the valid names or the tasks it has checkpoints for.
 #[pyfunction]
-pub fn checkpoint_dir(name: &str) -> PyResult<PathBuf> {
-    m4diffuser::agents::checkpoint_dir(name)
-        .ok_or_else(|| ConfigError::new_err(m4diffuser::agents::unknown(name).to_string()))
+#[pyo3(signature = (name, task = None))]
+pub fn checkpoint_dir(name: &str, task: Option<&str>) -> PyResult<PathBuf> {
+    let dir = m4diffuser::agents::checkpoint_dir(name)
+        .ok_or_else(|| ConfigError::new_err(m4diffuser::agents::unknown(name).to_string()))?;
+    let task = task.map(m4d_env::TaskId::parse).transpose().map_err(|e| ConfigError::new_err(e.to_string()))?;
+    m4diffuser::agents::checkpoint_for(&dir, task).map_err(|e| ConfigError::new_err(format!("{e:#}")))
 }

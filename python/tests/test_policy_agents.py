@@ -1,6 +1,8 @@
 """Trained diffusion policies from Python: the shipped checkpoints act on Gymnasium
 observations, run in sweeps, and refuse envs and inputs that do not fit them."""
 
+import shutil
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -19,7 +21,7 @@ def policy_env(agent, **kwargs):
 
 
 def test_the_shipped_policy_acts_on_gymnasium_observations_deterministically():
-    agent = m4diffuser.PolicyAgent("m4diffuser")
+    agent = m4diffuser.PolicyAgent("m4diffuser", task="reach-easy")
     assert (agent.name, agent.action_mode, agent.views) == ("m4diffuser", "ee_goal", ["wrist", "front", "rear"])
     env = policy_env(agent)
     m4diffuser.make_agent("m4diffuser", env)  # fits the env: no error
@@ -40,7 +42,7 @@ def test_the_shipped_policy_acts_on_gymnasium_observations_deterministically():
 
 
 def test_policies_refuse_envs_and_inputs_that_do_not_fit():
-    agent = m4diffuser.PolicyAgent("m4diffuser")
+    agent = m4diffuser.PolicyAgent("m4diffuser", task="reach-easy")
     blind = gym.make("m4diffuser/ReachEasy-v0", render=False)
     with pytest.raises(m4diffuser.ConfigError, match="render"):
         m4diffuser.make_agent("m4diffuser", blind)
@@ -69,3 +71,22 @@ def test_evaluate_runs_policy_agents():
     assert records[0]["steps"] > 0 and records[1]["success"]
     again = m4diffuser.evaluate(tasks=["reach-easy"], agents=["m4diffuser"], trials=1, jobs=1)
     assert again[0] == records[0]
+
+
+def test_a_policy_trained_per_task_acts_with_the_checkpoint_of_its_task(tmp_path):
+    shipped = m4diffuser.agents.resolve_agent("dp-single", "reach-easy")
+    shutil.copytree(shipped, tmp_path / "reach-easy")
+    folder = str(tmp_path)
+    with pytest.raises(m4diffuser.ConfigError, match="one checkpoint per task .reach-easy.: name the task"):
+        m4diffuser.PolicyAgent(folder)
+    with pytest.raises(m4diffuser.ConfigError, match="no checkpoint for the task 'open-door-kitchen'"):
+        m4diffuser.PolicyAgent(folder, task="open-door-kitchen")
+    agent = m4diffuser.PolicyAgent(folder, task="reach-easy")
+    assert agent.config == m4diffuser.PolicyAgent("dp-single").config
+    env = policy_env(agent)
+    assert m4diffuser.make_agent(folder, env).config == agent.config  # the task comes from the env
+    env.close()
+    records = m4diffuser.evaluate(tasks=["reach-easy"], agents=[folder], trials=1, jobs=1)
+    assert records[0]["steps"] > 0
+    with pytest.raises(m4diffuser.ConfigError, match="open-door-kitchen"):
+        m4diffuser.evaluate(tasks=["open-door-kitchen"], agents=[folder], trials=1)

@@ -6,7 +6,8 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use m4d_controllers::ControllerConfig;
-use m4d_env::episode::run_episode;
+use m4d_env::episode::run_perturbed_episode;
+use m4d_env::goal_noise::GoalNoise;
 use m4d_env::{ActionMode, Env, EnvConfig, TaskId};
 use m4d_policy::dataset::{DatasetSpec, DatasetWriter, EpisodeData};
 
@@ -35,6 +36,12 @@ pub struct Args {
     /// Cameras to record, comma separated.
     #[arg(long, value_delimiter = ',', default_value = "wrist,front,rear")]
     pub cameras: Vec<String>,
+    /// Standard deviation (m) of a slowly varying offset added to the demonstrator's TCP goal
+    /// before it is executed, while the recorded `ee_goal` label stays the demonstrator's own
+    /// (noise injection, as in DART): the demonstrations then show it recovering from
+    /// deviations. 0 records clean demonstrations.
+    #[arg(long, default_value_t = 0.0)]
+    pub goal_noise: f64,
     /// Keep failed episodes too (by default only successful ones are written).
     #[arg(long)]
     pub keep_failures: bool,
@@ -50,10 +57,11 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let task = TaskId::parse(&args.task)?;
     let (preset, object, placement) = args.variant.parse()?;
-    agents::check_name(&args.agent)?;
+    agents::check(&args.agent, &[task])?;
     if args.episodes == 0 {
         anyhow::bail!("--episodes must be at least 1");
     }
+    GoalNoise::new(args.goal_noise, 0).context("--goal-noise")?;
     let config = EnvConfig {
         task: Some(task),
         object,
@@ -74,6 +82,7 @@ pub fn run(args: Args) -> Result<()> {
         cameras: args.cameras.clone(),
         image_size: [args.size, args.size],
         env_dt: config.env_dt,
+        goal_noise: args.goal_noise,
     };
     let mut env = Env::new(config).context("cannot build the collection env")?;
     let mut writer = DatasetWriter::open(&args.out, spec, args.resume)?;
@@ -86,18 +95,25 @@ pub fn run(args: Args) -> Result<()> {
         let mut agent = agents::make(&args.agent, task, object)?;
         let mut data = EpisodeData::new(writer.index().spec.episode_meta(seed));
         let cameras = &args.cameras;
-        let outcome = run_episode(&mut env, agent.as_mut(), seed, |t| {
-            let joint = m4d_env::Action::JointVelocity(t.env.last_joint_command()).to_flat();
-            let rgb = cameras
-                .iter()
-                .map(|c| t.obs.image(c).map(|i| i.rgb.as_slice()))
-                .collect::<Option<Vec<&[u8]>>>()
-                .ok_or_else(|| {
-                    m4d_env::EnvError::InvalidState("a camera image is missing from the observation".into())
-                })?;
-            data.push(&rgb, &t.obs.proprio(), &t.action.to_flat(), &joint, t.phase)
-                .map_err(|e| m4d_env::EnvError::InvalidState(e.to_string()))
-        })
+        let mut noise = GoalNoise::new(args.goal_noise, seed)?;
+        let outcome = run_perturbed_episode(
+            &mut env,
+            agent.as_mut(),
+            seed,
+            |a| noise.perturb(a),
+            |t| {
+                let joint = m4d_env::Action::JointVelocity(t.env.last_joint_command()).to_flat();
+                let rgb = cameras
+                    .iter()
+                    .map(|c| t.obs.image(c).map(|i| i.rgb.as_slice()))
+                    .collect::<Option<Vec<&[u8]>>>()
+                    .ok_or_else(|| {
+                        m4d_env::EnvError::InvalidState("a camera image is missing from the observation".into())
+                    })?;
+                data.push(&rgb, &t.obs.proprio(), &t.action.to_flat(), &joint, t.phase)
+                    .map_err(|e| m4d_env::EnvError::InvalidState(e.to_string()))
+            },
+        )
         .with_context(|| format!("episode seed {seed}"))?;
         data.meta.success = outcome.success;
         data.meta.collided = outcome.collided;

@@ -55,7 +55,7 @@ pub fn run(args: Args) -> Result<()> {
         args.tasks.iter().map(|t| TaskId::parse(t)).collect::<m4d_env::Result<Vec<_>>>()?
     };
     for agent in &args.agents {
-        agents::check_name(agent)?;
+        agents::check(agent, &tasks)?;
     }
     let agent_names: Vec<&str> = args.agents.iter().map(String::as_str).collect();
     args.variant.parse()?;

@@ -37,6 +37,16 @@ pub struct DatasetSpec {
     pub image_size: [usize; 2],
     /// Env step period (s).
     pub env_dt: f64,
+    /// Standard deviation (m) of the noise added to the demonstrator's TCP goal before it was
+    /// executed (0: clean demonstrations). The `ee_goal` labels are the demonstrator's own
+    /// goals; the `joint_velocity` labels are what the controller did with the noisy ones.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub goal_noise: f64,
+}
+
+/// Whether a noise level is zero (clean demonstrations leave it out of `index.json`).
+fn is_zero(value: &f64) -> bool {
+    *value == 0.0
 }
 
 impl DatasetSpec {

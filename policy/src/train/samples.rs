@@ -112,6 +112,16 @@ impl TrainingData {
                 ),
             ));
         }
+        if config.action_space == ActionSpace::JointVelocity && spec.goal_noise > 0.0 {
+            return Err(mismatch(
+                "action_space",
+                format!(
+                    "the {} dataset was collected with goal noise {} m: its joint_velocity labels follow the \
+                     perturbed goals, not the demonstrator; train joint_velocity policies on clean demonstrations",
+                    spec.task, spec.goal_noise
+                ),
+            ));
+        }
         config
             .views
             .iter()
