@@ -54,7 +54,7 @@ def test_evaluate_returns_deterministic_records():
     assert all(r["success"] and r["seed"] == 100_000 + r["trial"] for r in records)
     again = m4diffuser.evaluate(tasks=["reach-easy"], agents=["expert"], trials=1, jobs=1)
     assert again[0] == records[0]
-    with pytest.raises(m4diffuser.ConfigError, match="juggle.*expected one of .*reach-easy"):
+    with pytest.raises(m4diffuser.ConfigError, match="unknown task 'juggle'; valid: .*reach-easy"):
         m4diffuser.evaluate(tasks=["juggle"], trials=1)
     with pytest.raises(m4diffuser.ConfigError, match="valid: expert, planner"):
         m4diffuser.evaluate(agents=["oracle"], trials=1)
