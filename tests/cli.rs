@@ -114,7 +114,7 @@ fn rollout_runs_task_agents_and_plots_the_trajectory() {
     ]);
     assert!(output.status.success(), "{}", stderr(&output));
     let config: serde_json::Value =
-        serde_json::from_slice(&std::fs::read("checkpoints/m4diffuser/config.json").unwrap()).unwrap();
+        serde_json::from_slice(&std::fs::read("checkpoints/m4diffuser/pick-place-easy/config.json").unwrap()).unwrap();
     let size = config["image_size"].as_u64().unwrap() as u32;
     assert_eq!(png_size(&out.join("frames/0010_front.png")), (size, size));
     assert!(!out.join("frames/0007_front.png").exists());
