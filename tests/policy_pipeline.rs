@@ -78,6 +78,28 @@ fn collect_train_resume_and_evaluate_a_policy() {
     assert!(finished.status.success() && text(&finished).contains("8 steps"), "{}", text(&finished));
     assert_eq!(step_of("part"), 20);
 
+    // fine-tuning from the run: another schedule, the run's normalisers; another model is refused
+    let gentle = TINY.replace(r#""train_steps": 20"#, r#""train_steps": 6, "learning_rate": 0.0001"#);
+    std::fs::write(path("gentle.json"), gentle).unwrap();
+    let init = ["--init", &path("run")];
+    let tuned = m4d(&[
+        &["train", "--config", &path("gentle.json"), "--data", &path("data"), "--out", &path("tuned")][..],
+        &init,
+    ]
+    .concat());
+    assert!(tuned.status.success() && text(&tuned).contains("6 steps"), "{}", text(&tuned));
+    assert_eq!(
+        std::fs::read(path("tuned/normalizer.json")).unwrap(),
+        std::fs::read(path("run/normalizer.json")).unwrap()
+    );
+    let wider = TINY.replace(r#""width": 32"#, r#""width": 16"#);
+    std::fs::write(path("wider.json"), wider).unwrap();
+    let refused =
+        m4d(&[&["train", "--config", &path("wider.json"), "--data", &path("data"), "--out", &path("wide")][..], &init]
+            .concat());
+    assert!(!refused.status.success() && text(&refused).contains("only the training schedule"), "{}", text(&refused));
+    assert!(!dir.path().join("wide").exists(), "a refused fine-tuning writes nothing");
+
     // the checkpoint runs as an agent of a sweep (rendering its camera at its image size)
     let evaluated =
         m4d(&["eval", "--agents", &path("run"), "--tasks", "reach-easy", "--trials", "1", "--out", &path("eval")]);

@@ -180,6 +180,43 @@ fn noise_injected_demonstrations_execute_the_noise_and_record_the_experts_goals(
 }
 
 #[test]
+fn driven_demonstrations_follow_the_driver_and_record_the_experts_goals() {
+    let dir = tempfile::tempdir().unwrap();
+    let collect = |name: &str, extra: &[&str]| {
+        let out = dir.path().join(name);
+        let args = ["collect", "--task", "reach-easy", "--episodes", "1", "--seed", "3", "--size", "32"];
+        let output = m4d(&[&args[..], extra, &["--keep-failures", "--out", out.to_str().unwrap()]].concat());
+        assert!(output.status.success(), "{}", text(&output));
+        m4d_policy::dataset::load_episodes(&out).unwrap()
+    };
+    let (_, expert) = collect("expert", &[]);
+    let (_, policy) = collect("policy", &["--agent", "m4diffuser"]);
+    let (spec, driven) = collect("driven", &["--driver", "m4diffuser"]);
+    assert_eq!((spec.agent.as_str(), spec.driver.as_deref()), ("expert", Some("m4diffuser")));
+    let (expert, policy, driven) = (&expert[0], &policy[0], &driven[0]);
+    // the policy drove: the states are its own, step for step
+    assert_eq!(driven.proprio, policy.proprio);
+    // the labels are the expert's: its first goal from the shared start, then its goals from
+    // the policy's states, which are not the policy's own actions
+    assert_eq!(driven.ee_goal[..9], expert.ee_goal[..9]);
+    assert_ne!(driven.ee_goal, policy.ee_goal);
+    // a driver that sends joint velocities is refused before anything is written
+    let refused = m4d(&[
+        "collect",
+        "--task",
+        "reach-easy",
+        "--episodes",
+        "1",
+        "--driver",
+        "planner",
+        "--out",
+        dir.path().join("bad").to_str().unwrap(),
+    ]);
+    assert!(!refused.status.success() && text(&refused).contains("must send ee_goal"), "{}", text(&refused));
+    assert!(!dir.path().join("bad").exists(), "a refused collection writes nothing");
+}
+
+#[test]
 fn a_sweep_refuses_a_per_task_policy_without_a_checkpoint_for_one_of_its_tasks() {
     let dir = tempfile::tempdir().unwrap();
     let agent = dir.path().join("agent");

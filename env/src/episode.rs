@@ -6,7 +6,7 @@ use crate::agent::Agent;
 use crate::env::Env;
 use crate::error::{EnvError, Result};
 use crate::observation::{Observation, Step};
-use crate::physics::ContactPair;
+use crate::physics::{ContactPair, Physics};
 
 /// One transition: the observation the agent saw, its action, and the step that followed.
 pub struct Transition<'a> {
@@ -16,11 +16,9 @@ pub struct Transition<'a> {
     pub obs: &'a Observation,
     /// The phase of the task when the action was chosen.
     pub phase: &'a str,
-    /// The agent's action.
+    /// The agent's action (in [`run_relabelled_episode`], the label of the state: the env
+    /// may have executed another).
     pub action: &'a Action,
-    /// The action the env executed: the agent's, or its perturbation in
-    /// [`run_perturbed_episode`].
-    pub executed: &'a Action,
     /// What the step returned.
     pub step: &'a Step,
 }
@@ -58,16 +56,18 @@ pub fn run_episode(
     seed: u64,
     hook: impl FnMut(&Transition) -> Result<()>,
 ) -> Result<EpisodeOutcome> {
-    run_perturbed_episode(env, agent, seed, |action| action.clone(), hook)
+    run_relabelled_episode(env, agent, seed, |action, _, _| Ok(*action), hook)
 }
 
-/// [`run_episode`], with the env executing `perturb` of each of the agent's actions rather
-/// than the action itself (the hook sees both): noise injection for demonstrations.
-pub fn run_perturbed_episode(
+/// [`run_episode`], with the env executing `execute(action, observation, physics)` in place of
+/// each of the agent's actions, while the hook sees the agent's own: demonstrations whose
+/// states stray from the agent's (noise injection) or are another agent's (DAgger), labelled
+/// by the agent.
+pub fn run_relabelled_episode(
     env: &mut Env,
     agent: &mut dyn Agent,
     seed: u64,
-    mut perturb: impl FnMut(&Action) -> Action,
+    mut execute: impl FnMut(&Action, &Observation, &Physics) -> Result<Action>,
     mut hook: impl FnMut(&Transition) -> Result<()>,
 ) -> Result<EpisodeOutcome> {
     if agent.action_mode() != env.config().action_mode {
@@ -96,9 +96,9 @@ pub fn run_perturbed_episode(
     let mut base = env.physics().base_pose();
     loop {
         let action = agent.act(&obs, env.physics())?;
-        let executed = perturb(&action);
+        let executed = execute(&action, &obs, env.physics())?;
         let step = env.step(&executed)?;
-        hook(&Transition { env, obs: &obs, phase: &phase, action: &action, executed: &executed, step: &step })?;
+        hook(&Transition { env, obs: &obs, phase: &phase, action: &action, step: &step })?;
         let now = env.physics().base_pose();
         outcome.base_path += (now[0] - base[0]).hypot(now[1] - base[1]);
         base = now;

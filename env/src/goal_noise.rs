@@ -44,9 +44,9 @@ impl GoalNoise {
     /// The action to execute for `action`: an `ee_goal` with its position moved by the next
     /// offset; other actions, and every action at zero noise, exactly as they are.
     pub fn perturb(&mut self, action: &Action) -> Action {
-        let Action::EeGoal(goal) = action else { return action.clone() };
+        let Action::EeGoal(goal) = action else { return *action };
         if self.sigma == 0.0 {
-            return action.clone();
+            return *action;
         }
         let innovation = self.sigma * (1.0 - STEP_CORRELATION * STEP_CORRELATION).sqrt();
         let mut moved = *goal;

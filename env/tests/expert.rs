@@ -77,3 +77,49 @@ fn an_agent_of_another_action_mode_is_refused() {
     let error = run_episode(&mut env, &mut expert, 0, |_| Ok(())).unwrap_err().to_string();
     assert!(error.contains("ee_goal") && error.contains("joint_velocity"), "{error}");
 }
+
+/// The TCP goal of an `ee_goal` action.
+fn goal_of(action: m4d_env::Action) -> m4d_env::physics::Pose {
+    match action {
+        m4d_env::Action::EeGoal(goal) => goal.pose,
+        other => panic!("the expert sent {other:?}"),
+    }
+}
+
+#[test]
+fn the_labeller_plans_anew_for_a_base_that_strayed_and_waits_out_a_stalled_step() {
+    let task = TaskId::PickPlaceEasy;
+    let mut env = expert_env(task);
+    let (obs, _) = env.reset(3).unwrap();
+    let mut expert = ScriptedExpert::new(task, ObjectKind::Banana);
+    let mut labeller = ScriptedExpert::labeller(task, ObjectKind::Banana);
+    // both plan the same route from the start
+    assert_eq!(goal_of(expert.act(&obs, env.physics()).unwrap()), goal_of(labeller.act(&obs, env.physics()).unwrap()));
+
+    // another agent has driven the base well off that route (to the left of the start)
+    env.physics_mut().set_base_pose([0.0, 1.2, 0.0]);
+    env.physics_mut().forward();
+    let strayed = goal_of(labeller.act(&obs, env.physics()).unwrap());
+    // the labeller's goal is that of a plan made from there; the expert keeps its old route
+    let mut fresh = ScriptedExpert::new(task, ObjectKind::Banana);
+    assert_eq!(strayed, goal_of(fresh.act(&obs, env.physics()).unwrap()));
+    assert_ne!(strayed, goal_of(expert.act(&obs, env.physics()).unwrap()));
+
+    // the robot then stands still past the navigation step's timeout: the expert gives the step
+    // up for the next, the labeller keeps labelling it
+    let mut obs = obs;
+    while env.physics().time() < 60.0 {
+        let hold = m4d_env::Action::EeGoal(m4d_env::EeGoalAction {
+            pose: env.physics().ee_pose(),
+            gripper: 1.0,
+            cam_pan: 0.0,
+        });
+        obs = env.step(&hold).unwrap().obs;
+        env.physics_mut().set_base_pose([0.0, 1.2, 0.0]);
+        env.physics_mut().forward();
+    }
+    expert.act(&obs, env.physics()).unwrap();
+    labeller.act(&obs, env.physics()).unwrap();
+    assert_ne!(expert.stage(), "navigate");
+    assert_eq!(labeller.stage(), "navigate");
+}

@@ -16,6 +16,7 @@ fn spec() -> DatasetSpec {
         image_size: [64, 64],
         env_dt: 0.1,
         goal_noise: 0.0,
+        driver: None,
     }
 }
 

@@ -20,6 +20,7 @@ fn spec() -> DatasetSpec {
         image_size: [SIZE, SIZE],
         env_dt: 0.1,
         goal_noise: 0.0,
+        driver: None,
     }
 }
 
@@ -93,6 +94,11 @@ fn a_dataset_that_does_not_fit_the_config_is_refused_before_training() {
     assert!(error.contains("action_space") && error.contains("goal noise 0.03"), "{error}");
     let ee_goal = DiffusionConfig { action_space: ActionSpace::EeGoal, ..config(Network::Unet) };
     assert!(TrainingData::new(&ee_goal, &noisy, &episodes).is_ok());
+    // so are states another agent drove to (DAgger)
+    let driven = DatasetSpec { driver: Some("runs/policy".into()), ..spec() };
+    let error = TrainingData::new(&config(Network::Unet), &driven, &episodes).unwrap_err().to_string();
+    assert!(error.contains("action_space") && error.contains("driven by 'runs/policy'"), "{error}");
+    assert!(TrainingData::new(&ee_goal, &driven, &episodes).is_ok());
 }
 
 #[test]
@@ -130,6 +136,17 @@ fn training_repeats_from_its_seed_and_checkpoints_round_trip() {
     let sampled: Vec<f32> =
         checkpoint.model.sample_ddim(&obs, &noise).unwrap().flatten_all().unwrap().to_vec1().unwrap();
     assert!(sampled.iter().all(|v| v.is_finite() && v.abs() <= 1.0 + 1e-5));
+
+    // fine-tuning starts at step 0 from the checkpoint's EMA weights: it samples the same chunks
+    let slower = DiffusionConfig { learning_rate: 1e-5, ..config.clone() };
+    let tuned = Trainer::from_checkpoint(&slower, dir.path(), &device).unwrap();
+    assert_eq!(tuned.step(), 0);
+    let from_tuned: Vec<f32> =
+        tuned.model().sample_ddim(&obs, &noise).unwrap().flatten_all().unwrap().to_vec1().unwrap();
+    assert_eq!(from_tuned, sampled);
+    let wider = DiffusionConfig { width: 64, ..config.clone() };
+    let error = Trainer::from_checkpoint(&wider, dir.path(), &device).err().unwrap().to_string();
+    assert!(error.contains("model.safetensors") && error.contains("shape"), "{error}");
 
     // a checkpoint that does not fit its config names the file and the field
     let wrong = DiffusionConfig { width: 64, ..config.clone() };

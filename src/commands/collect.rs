@@ -6,9 +6,9 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use m4d_controllers::ControllerConfig;
-use m4d_env::episode::run_perturbed_episode;
+use m4d_env::episode::run_relabelled_episode;
 use m4d_env::goal_noise::GoalNoise;
-use m4d_env::{ActionMode, Env, EnvConfig, TaskId};
+use m4d_env::{ActionMode, Env, EnvConfig, ScriptedExpert, TaskId};
 use m4d_policy::dataset::{DatasetSpec, DatasetWriter, EpisodeData};
 
 use crate::agents;
@@ -42,6 +42,13 @@ pub struct Args {
     /// deviations. 0 records clean demonstrations.
     #[arg(long, default_value_t = 0.0)]
     pub goal_noise: f64,
+    /// The agent that drives the robot, while `--agent` labels every state it visits (DAgger:
+    /// the states a trained policy strays into, with the expert's goals there). Every episode
+    /// is written, whether the driver succeeds or not. It must send `ee_goal` actions. The
+    /// expert as labeller waits for the driver to finish each step (no step timeouts) and plans
+    /// the base's path anew when the driver strays from it.
+    #[arg(long)]
+    pub driver: Option<String>,
     /// Keep failed episodes too (by default only successful ones are written).
     #[arg(long)]
     pub keep_failures: bool,
@@ -58,6 +65,12 @@ pub fn run(args: Args) -> Result<()> {
     let task = TaskId::parse(&args.task)?;
     let (preset, object, placement) = args.variant.parse()?;
     agents::check(&args.agent, &[task])?;
+    if let Some(driver) = &args.driver {
+        agents::check(driver, &[task])?;
+        if args.goal_noise > 0.0 {
+            anyhow::bail!("--goal-noise and --driver are exclusive: the driver's actions are executed as they are");
+        }
+    }
     if args.episodes == 0 {
         anyhow::bail!("--episodes must be at least 1");
     }
@@ -83,7 +96,16 @@ pub fn run(args: Args) -> Result<()> {
         image_size: [args.size, args.size],
         env_dt: config.env_dt,
         goal_noise: args.goal_noise,
+        driver: args.driver.clone(),
     };
+    let mut driver = args.driver.as_deref().map(|name| agents::make(name, task, object)).transpose()?;
+    if let Some(driver) = driver.as_ref().filter(|d| d.action_mode() != ActionMode::EeGoal) {
+        anyhow::bail!(
+            "--driver '{}' sends '{}' actions; a driver must send ee_goal actions",
+            driver.name(),
+            driver.action_mode().name()
+        );
+    }
     let mut env = Env::new(config).context("cannot build the collection env")?;
     let mut writer = DatasetWriter::open(&args.out, spec, args.resume)?;
     let seeds: Vec<u64> = (args.seed..args.seed + args.episodes).filter(|s| !writer.has(*s)).collect();
@@ -92,15 +114,24 @@ pub fn run(args: Args) -> Result<()> {
     bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} episodes {elapsed} eta {eta} {msg}")?);
     let (mut written, mut failed) = (0, 0);
     for seed in seeds {
-        let mut agent = agents::make(&args.agent, task, object)?;
+        let mut agent = match (&args.driver, args.agent.as_str()) {
+            (Some(_), "expert") => Box::new(ScriptedExpert::labeller(task, object)),
+            _ => agents::make(&args.agent, task, object)?,
+        };
         let mut data = EpisodeData::new(writer.index().spec.episode_meta(seed));
         let cameras = &args.cameras;
         let mut noise = GoalNoise::new(args.goal_noise, seed)?;
-        let outcome = run_perturbed_episode(
+        if let Some(driver) = &mut driver {
+            driver.reset(seed);
+        }
+        let outcome = run_relabelled_episode(
             &mut env,
             agent.as_mut(),
             seed,
-            |a| noise.perturb(a),
+            |label, obs, physics| match &mut driver {
+                Some(driver) => driver.act(obs, physics),
+                None => Ok(noise.perturb(label)),
+            },
             |t| {
                 let joint = m4d_env::Action::JointVelocity(t.env.last_joint_command()).to_flat();
                 let rgb = cameras
@@ -117,7 +148,7 @@ pub fn run(args: Args) -> Result<()> {
         .with_context(|| format!("episode seed {seed}"))?;
         data.meta.success = outcome.success;
         data.meta.collided = outcome.collided;
-        if outcome.success || args.keep_failures {
+        if outcome.success || args.keep_failures || args.driver.is_some() {
             writer.add(&data)?;
             written += 1;
         } else {

@@ -1,7 +1,7 @@
 //! `m4d train`: train a diffusion policy on recorded datasets, with a progress bar, periodic
 //! atomic checkpoints, periodic evaluation rollouts through the sweep machinery and `--resume`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use candle_core::Device;
@@ -30,6 +30,12 @@ pub struct Args {
     /// Carry on the run in --out from its last checkpoint.
     #[arg(long)]
     pub resume: bool,
+    /// Start from the weights and normalisers of this checkpoint (fine-tuning, on new data say)
+    /// rather than from the seed's: a new schedule from step 0. Its config must match --config
+    /// in everything but the training schedule (learning rate, weight decay, warm-up, steps,
+    /// batch size, EMA, seed).
+    #[arg(long)]
+    pub init: Option<PathBuf>,
     /// Train for this many steps instead of the config's `train_steps` (the same recipe run
     /// longer; the learning-rate schedule stretches with it and the run's config.json records
     /// the count).
@@ -127,23 +133,34 @@ pub fn run(args: Args) -> Result<()> {
         .map(|dir| load_episodes(dir).with_context(|| format!("cannot read the dataset {}", dir.display())))
         .collect::<Result<Vec<_>>>()?;
     let folders: Vec<String> = args.data.iter().map(|d| d.display().to_string()).collect();
-    let data = TrainingData::from_datasets(&config, &datasets)
+    let device = Device::Cpu;
+    let has_run = args.out.join(checkpoint::STATE_JSON).exists();
+    if has_run && !args.resume {
+        bail!("{} holds a training run; pass --resume to carry it on", args.out.display());
+    }
+    let resuming = args.resume && has_run;
+    // a run keeps the normalisers its weights were trained with: its own when resumed, the
+    // initial checkpoint's when fine-tuned, else fitted on the data
+    let start = match (&args.init, resuming) {
+        (_, true) => Some(Checkpoint::load(&args.out, &device)?),
+        (Some(init), false) => Some(initial_checkpoint(init, &config, &args.config, &device)?),
+        (None, false) => None,
+    };
+    let data = TrainingData::from_datasets(&config, &datasets, start.as_ref().map(|c| &c.normalizers))
         .with_context(|| format!("{} does not fit {}", folders.join(", "), args.config.display()))?;
     let specs: Vec<&DatasetSpec> = datasets.iter().map(|(spec, _)| spec).collect();
     let episodes: usize = datasets.iter().map(|(_, e)| e.len()).sum();
     let normalizers = Normalizers { proprio: data.proprio_normalizer.clone(), action: data.action_normalizer.clone() };
-    let device = Device::Cpu;
-    let has_run = args.out.join(checkpoint::STATE_JSON).exists();
-    let mut trainer = match (args.resume, has_run) {
-        (true, true) => {
+    let mut trainer = match (&args.init, resuming) {
+        (_, true) => {
             let saved = DiffusionConfig::load(&args.out.join(checkpoint::CONFIG_FILE))?;
             if saved != config {
                 bail!("{} was trained with another config than {}", args.out.display(), args.config.display());
             }
             Trainer::resume(&config, &args.out, &device)?
         }
-        (false, true) => bail!("{} holds a training run; pass --resume to carry it on", args.out.display()),
-        (_, false) => Trainer::new(&config, &device)?,
+        (Some(init), false) => Trainer::from_checkpoint(&config, init, &device)?,
+        (None, false) => Trainer::new(&config, &device)?,
     };
     println!(
         "training {:?} ({:?} actions, views {}) on {} windows of {} episodes",
@@ -198,6 +215,30 @@ pub fn run(args: Args) -> Result<()> {
         report_evals(&args, &specs, trainer.step())?;
     }
     Ok(())
+}
+
+/// The checkpoint in `dir` that a run of `config` (read from `config_file`) starts from,
+/// refused unless the two differ in their training schedule only.
+fn initial_checkpoint(dir: &Path, config: &DiffusionConfig, config_file: &Path, device: &Device) -> Result<Checkpoint> {
+    let init = Checkpoint::load(dir, device).with_context(|| format!("--init {}", dir.display()))?;
+    let with_schedule = DiffusionConfig {
+        learning_rate: config.learning_rate,
+        weight_decay: config.weight_decay,
+        warmup_steps: config.warmup_steps,
+        train_steps: config.train_steps,
+        batch_size: config.batch_size,
+        ema: config.ema,
+        seed: config.seed,
+        ..init.config.clone()
+    };
+    if with_schedule != *config {
+        bail!(
+            "--init {} has another model or data layout than {}: only the training schedule may differ",
+            dir.display(),
+            config_file.display()
+        );
+    }
+    Ok(init)
 }
 
 /// Evaluates the run at `step` in the task of every dataset, prints the rates and appends them

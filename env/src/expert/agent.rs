@@ -11,7 +11,8 @@ use crate::observation::Observation;
 use crate::physics::{Physics, Pose};
 use crate::task::{TaskId, door_angle};
 
-use super::navigation::{point_at, progress_of};
+use super::map::ClearanceMap;
+use super::navigation::{BaseFootprint, plan_path, point_at, progress_of};
 use super::plan::{PlanStep, StepKind, door_goal, door_target, plan};
 
 /// How far ahead of the TCP, along the base's path, its goal is put (m): far enough that the
@@ -22,6 +23,8 @@ const LOOKAHEAD: f64 = 0.4;
 const ARRIVAL: f64 = 0.25;
 /// How far ahead of the current door angle the TCP pulls (rad).
 const DOOR_LEAD: f64 = 0.25;
+/// How far the base may stray from its path before the labeller plans a new one (m).
+const REPLAN_DISTANCE: f64 = 0.3;
 
 /// The privileged scripted expert of a task.
 #[derive(Debug, Clone)]
@@ -35,6 +38,8 @@ pub struct ScriptedExpert {
     step_start_pose: Isometry3<f64>,
     /// Why the expert could not plan the episode, if it could not.
     failure: Option<String>,
+    /// Whether it labels states another agent drives to (see [`ScriptedExpert::labeller`]).
+    labelling: bool,
 }
 
 impl ScriptedExpert {
@@ -48,7 +53,17 @@ impl ScriptedExpert {
             step_started: 0.0,
             step_start_pose: Isometry3::identity(),
             failure: None,
+            labelling: false,
         }
+    }
+
+    /// The expert as the labeller of states another agent drives to (DAgger). A step ends only
+    /// once it is done, however long the driver takes, so the labels keep pointing where the
+    /// step is going rather than on to a later step's goal from wherever the driver is stuck;
+    /// and a base that strays from its path gets a path from where it is (the driver may have
+    /// taken another way around the obstacles), so the labels never point across one.
+    pub fn labeller(task: TaskId, object: ObjectKind) -> Self {
+        Self { labelling: true, ..Self::new(task, object) }
     }
 
     /// The name of the step in progress ("done" after the last, "plan" before the first act).
@@ -111,6 +126,26 @@ impl ScriptedExpert {
     }
 }
 
+/// Plans a navigation step's path anew from the base's position when the base is farther than
+/// [`REPLAN_DISTANCE`] from it, keeping the path's last two legs (to the stand point and the
+/// target); the path stays as it was if no way from there is found.
+fn replan_if_strayed(step: &mut PlanStep, physics: &Physics) {
+    let StepKind::Navigate { path, .. } = &mut step.kind else {
+        return;
+    };
+    let [x, y, _] = physics.base_pose();
+    let nearest = point_at(path, progress_of(path, [x, y]));
+    if path.len() < 3 || (nearest[0] - x).hypot(nearest[1] - y) <= REPLAN_DISTANCE {
+        return;
+    }
+    let (turn, last_legs) = (path[path.len() - 3], path[path.len() - 2..].to_vec());
+    let map = ClearanceMap::new(physics, &[[x, y]]);
+    if let Some(mut fresh) = plan_path(&map, [x, y], turn, &BaseFootprint::default()) {
+        fresh.extend(last_legs);
+        *path = fresh;
+    }
+}
+
 impl Agent for ScriptedExpert {
     fn name(&self) -> &str {
         "expert"
@@ -139,17 +174,20 @@ impl Agent for ScriptedExpert {
             self.step_started = time;
             self.step_start_pose = physics.ee_pose().to_isometry();
         }
-        let steps = self.steps.take().expect("planned above");
+        let mut steps = self.steps.take().expect("planned above");
         // advance past every finished (or timed out) step
         while let Some(step) = steps.get(self.current) {
             let elapsed = time - self.step_started;
-            if Self::finished(step, physics, elapsed)? || elapsed > step.timeout {
+            if Self::finished(step, physics, elapsed)? || (!self.labelling && elapsed > step.timeout) {
                 self.current += 1;
                 self.step_started = time;
                 self.step_start_pose = physics.ee_pose().to_isometry();
             } else {
                 break;
             }
+        }
+        if let Some(step) = steps.get_mut(self.current).filter(|_| self.labelling) {
+            replan_if_strayed(step, physics);
         }
         let goal = match steps.get(self.current).or(steps.last()) {
             Some(step) => self.goal(step, physics),

@@ -42,6 +42,11 @@ pub struct DatasetSpec {
     /// goals; the `joint_velocity` labels are what the controller did with the noisy ones.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub goal_noise: f64,
+    /// The agent that drove the robot when it was not `agent` (DAgger): `agent` labelled the
+    /// states the driver visited. The `ee_goal` labels are `agent`'s; the `joint_velocity`
+    /// labels are what the controller did with the driver's actions.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub driver: Option<String>,
 }
 
 /// Whether a noise level is zero (clean demonstrations leave it out of `index.json`).

@@ -83,10 +83,15 @@ impl TrainingData {
     }
 
     /// As [`TrainingData::new`] over several datasets (of several tasks, say) at once: one
-    /// policy learns them all, with normalisers fitted on their union.
-    pub fn from_datasets(config: &DiffusionConfig, datasets: &[(DatasetSpec, Vec<EpisodeData>)]) -> Result<Self> {
+    /// policy learns them all, with normalisers fitted on their union, or `normalizers` (those
+    /// of the weights training starts from).
+    pub fn from_datasets(
+        config: &DiffusionConfig,
+        datasets: &[(DatasetSpec, Vec<EpisodeData>)],
+        normalizers: Option<&Normalizers>,
+    ) -> Result<Self> {
         let borrowed: Vec<(&DatasetSpec, &[EpisodeData])> = datasets.iter().map(|(s, e)| (s, e.as_slice())).collect();
-        Self::build(config, &borrowed, None)
+        Self::build(config, &borrowed, normalizers)
     }
 
     /// As [`TrainingData::new`], but normalised with a checkpoint's normalisers (to replay a
@@ -112,15 +117,22 @@ impl TrainingData {
                 ),
             ));
         }
-        if config.action_space == ActionSpace::JointVelocity && spec.goal_noise > 0.0 {
-            return Err(mismatch(
-                "action_space",
-                format!(
-                    "the {} dataset was collected with goal noise {} m: its joint_velocity labels follow the \
-                     perturbed goals, not the demonstrator; train joint_velocity policies on clean demonstrations",
-                    spec.task, spec.goal_noise
-                ),
-            ));
+        if config.action_space == ActionSpace::JointVelocity {
+            let executed_other = match (&spec.driver, spec.goal_noise > 0.0) {
+                (Some(driver), _) => Some(format!("driven by '{driver}'")),
+                (None, true) => Some(format!("collected with goal noise {} m", spec.goal_noise)),
+                (None, false) => None,
+            };
+            if let Some(how) = executed_other {
+                return Err(mismatch(
+                    "action_space",
+                    format!(
+                        "the {} dataset was {how}: its joint_velocity labels follow the executed actions, not \
+                         the demonstrator's; train joint_velocity policies on clean demonstrations",
+                        spec.task
+                    ),
+                ));
+            }
         }
         config
             .views

@@ -89,6 +89,16 @@ impl Trainer {
         Ok(trainer)
     }
 
+    /// A fresh run of `config` whose weights start from the checkpoint in `dir` (fine-tuning:
+    /// step 0 of a new schedule, a new optimiser, the EMA starting at those weights). The
+    /// checkpoint must hold every variable of `config`'s model with its shape.
+    pub fn from_checkpoint(config: &DiffusionConfig, dir: &Path, device: &Device) -> Result<Self> {
+        let mut trainer = Self::new(config, device)?;
+        checkpoint::load_into(&trainer.varmap, &dir.join(MODEL_FILE), device)?;
+        trainer.ema = snapshot(&trainer.varmap)?;
+        Ok(trainer)
+    }
+
     /// Optimiser steps done.
     pub fn step(&self) -> u64 {
         self.step
