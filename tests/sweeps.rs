@@ -143,6 +143,16 @@ fn unknown_names_and_another_runs_folder_are_refused() {
     assert!(!output.status.success() && text(&output).contains("not a dataset"), "{}", text(&output));
 }
 
+/// Asserts that `m4d collect` of one `reach-easy` episode with `flags` fails naming `expected`
+/// and writes nothing.
+fn assert_collection_refused(dir: &Path, flags: &[&str], expected: &str) {
+    let out = dir.join("refused");
+    let args = ["collect", "--task", "reach-easy", "--episodes", "1", "--out", out.to_str().unwrap()];
+    let refused = m4d(&[&args[..], flags].concat());
+    assert!(!refused.status.success() && text(&refused).contains(expected), "{flags:?}: {}", text(&refused));
+    assert!(!out.exists(), "a refused collection writes nothing");
+}
+
 #[test]
 fn noise_injected_demonstrations_execute_the_noise_and_record_the_experts_goals() {
     let dir = tempfile::tempdir().unwrap();
@@ -164,19 +174,7 @@ fn noise_injected_demonstrations_execute_the_noise_and_record_the_experts_goals(
     let tcp_gap = (clean.proprio[10 * 19] - noisy.proprio[10 * 19]).abs()
         + (clean.proprio[10 * 19 + 1] - noisy.proprio[10 * 19 + 1]).abs();
     assert!(tcp_gap > 1e-3, "TCP 10 steps in differs by {tcp_gap} m only");
-    let refused = m4d(&[
-        "collect",
-        "--task",
-        "reach-easy",
-        "--episodes",
-        "1",
-        "--goal-noise",
-        "0.5",
-        "--out",
-        dir.path().join("bad").to_str().unwrap(),
-    ]);
-    assert!(!refused.status.success() && text(&refused).contains("goal_noise"), "{}", text(&refused));
-    assert!(!dir.path().join("bad").exists(), "a refused collection writes nothing");
+    assert_collection_refused(dir.path(), &["--goal-noise", "0.5"], "goal_noise");
 }
 
 #[test]
@@ -200,20 +198,8 @@ fn driven_demonstrations_follow_the_driver_and_record_the_experts_goals() {
     // the policy's states, which are not the policy's own actions
     assert_eq!(driven.ee_goal[..9], expert.ee_goal[..9]);
     assert_ne!(driven.ee_goal, policy.ee_goal);
-    // a driver that sends joint velocities is refused before anything is written
-    let refused = m4d(&[
-        "collect",
-        "--task",
-        "reach-easy",
-        "--episodes",
-        "1",
-        "--driver",
-        "planner",
-        "--out",
-        dir.path().join("bad").to_str().unwrap(),
-    ]);
-    assert!(!refused.status.success() && text(&refused).contains("must send ee_goal"), "{}", text(&refused));
-    assert!(!dir.path().join("bad").exists(), "a refused collection writes nothing");
+    // a driver that sends joint velocities is refused
+    assert_collection_refused(dir.path(), &["--driver", "planner"], "must send ee_goal");
 }
 
 #[test]

@@ -101,7 +101,7 @@ fn the_labeller_plans_anew_for_a_base_that_strayed_and_waits_out_a_stalled_step(
     env.physics_mut().forward();
     let strayed = goal_of(labeller.act(&obs, env.physics()).unwrap());
     // the labeller's goal is that of a plan made from there; the expert keeps its old route
-    let mut fresh = ScriptedExpert::new(task, ObjectKind::Banana);
+    let mut fresh = ScriptedExpert::labeller(task, ObjectKind::Banana);
     assert_eq!(strayed, goal_of(fresh.act(&obs, env.physics()).unwrap()));
     assert_ne!(strayed, goal_of(expert.act(&obs, env.physics()).unwrap()));
 
@@ -119,7 +119,11 @@ fn the_labeller_plans_anew_for_a_base_that_strayed_and_waits_out_a_stalled_step(
         env.physics_mut().forward();
     }
     expert.act(&obs, env.physics()).unwrap();
-    labeller.act(&obs, env.physics()).unwrap();
+    let label = goal_of(labeller.act(&obs, env.physics()).unwrap());
     assert_ne!(expert.stage(), "navigate");
     assert_eq!(labeller.stage(), "navigate");
+    // and its goals stay within 0.75 m of the TCP, as the demonstrations' do
+    let tcp = env.physics().ee_pose().pos;
+    let reach = (0..3).map(|i| (label.pos[i] - tcp[i]).powi(2)).sum::<f64>().sqrt();
+    assert!(reach <= 0.75 + 1e-9, "the label is {reach} m from the TCP");
 }

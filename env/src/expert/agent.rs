@@ -25,6 +25,11 @@ const ARRIVAL: f64 = 0.25;
 const DOOR_LEAD: f64 = 0.25;
 /// How far the base may stray from its path before the labeller plans a new one (m).
 const REPLAN_DISTANCE: f64 = 0.3;
+/// The farthest a labeller's goal is put from the TCP (m): a little beyond the farthest the
+/// expert's own goals lead its TCP (0.71 m, its navigation carrot at the start), so a driver far
+/// from where the plan wants it is labelled with the way there, at the pace of the
+/// demonstrations, rather than with a distant goal.
+const LABEL_REACH: f64 = 0.75;
 
 /// The privileged scripted expert of a task.
 #[derive(Debug, Clone)]
@@ -61,7 +66,8 @@ impl ScriptedExpert {
     /// once it is done, however long the driver takes, so the labels keep pointing where the
     /// step is going rather than on to a later step's goal from wherever the driver is stuck;
     /// and a base that strays from its path gets a path from where it is (the driver may have
-    /// taken another way around the obstacles), so the labels never point across one.
+    /// taken another way around the obstacles), so the labels never point across one. A goal
+    /// farther from the TCP than [`LABEL_REACH`] is brought within it, on the way to the goal.
     pub fn labeller(task: TaskId, object: ObjectKind) -> Self {
         Self { labelling: true, ..Self::new(task, object) }
     }
@@ -146,6 +152,18 @@ fn replan_if_strayed(step: &mut PlanStep, physics: &Physics) {
     }
 }
 
+/// `goal` with its position moved towards `tcp`'s, along the straight line, until it is within
+/// [`LABEL_REACH`] of it.
+fn within_label_reach(goal: &Isometry3<f64>, tcp: &Isometry3<f64>) -> Isometry3<f64> {
+    let offset = goal.translation.vector - tcp.translation.vector;
+    let distance = offset.norm();
+    if distance <= LABEL_REACH {
+        return *goal;
+    }
+    let position = tcp.translation.vector + offset * (LABEL_REACH / distance);
+    Isometry3::from_parts(position.into(), goal.rotation)
+}
+
 impl Agent for ScriptedExpert {
     fn name(&self) -> &str {
         "expert"
@@ -194,7 +212,10 @@ impl Agent for ScriptedExpert {
             None => Ok((physics.ee_pose().to_isometry(), 1.0)),
         };
         self.steps = Some(steps);
-        let (goal, gripper) = goal?;
+        let (mut goal, gripper) = goal?;
+        if self.labelling {
+            goal = within_label_reach(&goal, &physics.ee_pose().to_isometry());
+        }
         Ok(Action::EeGoal(EeGoalAction { pose: Pose::from_isometry(&goal), gripper, cam_pan: 0.0 }))
     }
 }
