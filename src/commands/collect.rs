@@ -45,8 +45,9 @@ pub struct Args {
     /// The agent that drives the robot, while `--agent` labels every state it visits (DAgger:
     /// the states a trained policy strays into, with the expert's goals there). Every episode
     /// is written, whether the driver succeeds or not. It must send `ee_goal` actions. The
-    /// expert as labeller waits for the driver to finish each step (no step timeouts) and plans
-    /// the base's path anew when the driver strays from it.
+    /// expert as labeller waits for the driver to finish each step (no step timeouts), plans
+    /// the base's path anew when the driver strays from it, and keeps its goals within 0.75 m
+    /// of the TCP.
     #[arg(long)]
     pub driver: Option<String>,
     /// Keep failed episodes too (by default only successful ones are written).

@@ -142,24 +142,26 @@ pub fn run(args: Args) -> Result<()> {
     // a run keeps the normalisers its weights were trained with: its own when resumed, the
     // initial checkpoint's when fine-tuned, else fitted on the data
     let start = match (&args.init, resuming) {
-        (_, true) => Some(Checkpoint::load(&args.out, &device)?),
-        (Some(init), false) => Some(initial_checkpoint(init, &config, &args.config, &device)?),
+        (_, true) => {
+            let (saved, normalizers) = checkpoint::load_meta(&args.out)?;
+            if saved != config {
+                bail!("{} was trained with another config than {}", args.out.display(), args.config.display());
+            }
+            Some(normalizers)
+        }
+        (Some(init), false) => Some(initial_normalizers(init, &config, &args.config)?),
         (None, false) => None,
     };
-    let data = TrainingData::from_datasets(&config, &datasets, start.as_ref().map(|c| &c.normalizers))
+    let data = TrainingData::from_datasets(&config, &datasets, start.as_ref())
         .with_context(|| format!("{} does not fit {}", folders.join(", "), args.config.display()))?;
     let specs: Vec<&DatasetSpec> = datasets.iter().map(|(spec, _)| spec).collect();
     let episodes: usize = datasets.iter().map(|(_, e)| e.len()).sum();
     let normalizers = Normalizers { proprio: data.proprio_normalizer.clone(), action: data.action_normalizer.clone() };
     let mut trainer = match (&args.init, resuming) {
-        (_, true) => {
-            let saved = DiffusionConfig::load(&args.out.join(checkpoint::CONFIG_FILE))?;
-            if saved != config {
-                bail!("{} was trained with another config than {}", args.out.display(), args.config.display());
-            }
-            Trainer::resume(&config, &args.out, &device)?
+        (_, true) => Trainer::resume(&config, &args.out, &device)?,
+        (Some(init), false) => {
+            Trainer::from_checkpoint(&config, init, &device).with_context(|| format!("--init {}", init.display()))?
         }
-        (Some(init), false) => Trainer::from_checkpoint(&config, init, &device)?,
         (None, false) => Trainer::new(&config, &device)?,
     };
     println!(
@@ -217,10 +219,11 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-/// The checkpoint in `dir` that a run of `config` (read from `config_file`) starts from,
-/// refused unless the two differ in their training schedule only.
-fn initial_checkpoint(dir: &Path, config: &DiffusionConfig, config_file: &Path, device: &Device) -> Result<Checkpoint> {
-    let init = Checkpoint::load(dir, device).with_context(|| format!("--init {}", dir.display()))?;
+/// The normalisers of the checkpoint in `dir` that a run of `config` (read from `config_file`)
+/// starts from, refused unless the two configs differ in their training schedule only (the
+/// weights are checked as they are loaded).
+fn initial_normalizers(dir: &Path, config: &DiffusionConfig, config_file: &Path) -> Result<Normalizers> {
+    let (init, normalizers) = checkpoint::load_meta(dir).with_context(|| format!("--init {}", dir.display()))?;
     let with_schedule = DiffusionConfig {
         learning_rate: config.learning_rate,
         weight_decay: config.weight_decay,
@@ -229,7 +232,7 @@ fn initial_checkpoint(dir: &Path, config: &DiffusionConfig, config_file: &Path, 
         batch_size: config.batch_size,
         ema: config.ema,
         seed: config.seed,
-        ..init.config.clone()
+        ..init
     };
     if with_schedule != *config {
         bail!(
@@ -238,7 +241,7 @@ fn initial_checkpoint(dir: &Path, config: &DiffusionConfig, config_file: &Path, 
             config_file.display()
         );
     }
-    Ok(init)
+    Ok(normalizers)
 }
 
 /// Evaluates the run at `step` in the task of every dataset, prints the rates and appends them

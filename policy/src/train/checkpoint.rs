@@ -103,26 +103,33 @@ pub fn save_meta(dir: &Path, config: &DiffusionConfig, normalizers: &Normalizers
     write_json(&dir.join(NORMALIZER_FILE), normalizers)
 }
 
+/// Reads the config and normalisers of the checkpoint in `dir` (not its weights), each checked
+/// against the other.
+pub fn load_meta(dir: &Path) -> Result<(DiffusionConfig, Normalizers)> {
+    let config_path = dir.join(CONFIG_FILE);
+    let config: DiffusionConfig = read_json(&config_path)?;
+    config.validate().map_err(|e| file_error(&config_path, e.to_string()))?;
+    let normalizer_path = dir.join(NORMALIZER_FILE);
+    let normalizers: Normalizers = read_json(&normalizer_path)?;
+    for (field, got, expected) in [
+        ("proprio", normalizers.proprio.dim(), config.proprio_dim),
+        ("action", normalizers.action.dim(), config.action_dim()),
+    ] {
+        if got != expected {
+            return Err(PolicyError::InvalidField {
+                path: normalizer_path,
+                field,
+                reason: format!("has {got} dimensions, the config's has {expected}"),
+            });
+        }
+    }
+    Ok((config, normalizers))
+}
+
 impl Checkpoint {
     /// Loads the checkpoint in `dir` with its EMA weights.
     pub fn load(dir: &Path, device: &Device) -> Result<Self> {
-        let config_path = dir.join(CONFIG_FILE);
-        let config: DiffusionConfig = read_json(&config_path)?;
-        config.validate().map_err(|e| file_error(&config_path, e.to_string()))?;
-        let normalizer_path = dir.join(NORMALIZER_FILE);
-        let normalizers: Normalizers = read_json(&normalizer_path)?;
-        for (field, got, expected) in [
-            ("proprio", normalizers.proprio.dim(), config.proprio_dim),
-            ("action", normalizers.action.dim(), config.action_dim()),
-        ] {
-            if got != expected {
-                return Err(PolicyError::InvalidField {
-                    path: normalizer_path,
-                    field,
-                    reason: format!("has {got} dimensions, the config's has {expected}"),
-                });
-            }
-        }
+        let (config, normalizers) = load_meta(dir)?;
         let varmap = VarMap::new();
         let store = SeededVarMap::new(varmap.clone(), config.seed);
         let model = DiffusionModel::new(&config, store.builder(device))?;
