@@ -182,3 +182,48 @@ pub fn paths(title: &str, samples: &[PathSample]) -> Result<RgbImage> {
         Ok(())
     })
 }
+
+/// One controller's points of a trade-off plot: (x, y, the label of the point).
+pub type ParetoCurve = (String, Vec<(f64, f64, String)>);
+
+/// A trade-off plot: one curve per controller through its points in the given order (e.g. by
+/// rising stiffness), each point labelled, `x_desc` against `y_desc`.
+pub fn pareto(title: &str, x_desc: &str, y_desc: &str, curves: &[ParetoCurve]) -> Result<RgbImage> {
+    let points = curves.iter().flat_map(|(_, p)| p.iter().map(|&(x, y, _)| (x, y)));
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for (x, y) in points.filter(|(x, y)| x.is_finite() && y.is_finite()) {
+        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+    }
+    if !x0.is_finite() {
+        (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+    }
+    let (mx, my) = (0.08 * (x1 - x0).max(1e-3), 0.08 * (y1 - y0).max(1e-3));
+    render(900, 640, |root| {
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, ("sans-serif", 22))
+            .margin(16)
+            .x_label_area_size(40)
+            .y_label_area_size(56)
+            .build_cartesian_2d(x0 - mx..x1 + mx, y0 - my..y1 + my)?;
+        chart.configure_mesh().x_desc(x_desc).y_desc(y_desc).draw()?;
+        for (k, (name, points)) in curves.iter().enumerate() {
+            let colour = PALETTE[k % PALETTE.len()];
+            let finite: Vec<_> = points.iter().filter(|(x, y, _)| x.is_finite() && y.is_finite()).collect();
+            chart
+                .draw_series(LineSeries::new(finite.iter().map(|&&(x, y, _)| (x, y)), colour.stroke_width(2)))?
+                .label(name.as_str())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(3)));
+            chart.draw_series(finite.iter().map(|&&(x, y, _)| Circle::new((x, y), 4, colour.filled())))?;
+            chart.draw_series(
+                finite.iter().map(|(x, y, label)| Text::new(label.clone(), (*x, *y), ("sans-serif", 13).into_font())),
+            )?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()?;
+        Ok(())
+    })
+}

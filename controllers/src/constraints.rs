@@ -1,8 +1,11 @@
 //! Safety constraints `A qdot <= b` and bounds: joint velocity limits, base velocity limits in
-//! the base frame, joint-limit velocity dampers and optional collision dampers.
+//! the base frame, joint-limit velocity dampers and optional collision dampers. Acceleration
+//! limits (bounds around the previous command) are configured here and applied by the
+//! controller, which holds the previous command (see `acceleration`).
 
 use nalgebra::{DMatrix, DVector, SMatrix, Vector3};
 
+use crate::acceleration::AccelerationLimits;
 use crate::kinematics::{ARM_START, DOF, JointVector};
 use crate::{darko, panda};
 
@@ -49,6 +52,9 @@ pub struct ConstraintConfig {
     /// Collision dampers against nearby obstacles (m), applied to the points the caller passes.
     /// Default influence 0.3, stop 0.05, gain 1.0.
     pub collision_damper: Damper,
+    /// Acceleration limits around the previous command (None: unbounded). Default the Franka
+    /// datasheet's joint limits and the base limits of [`AccelerationLimits`].
+    pub acceleration: Option<AccelerationLimits>,
 }
 
 impl Default for ConstraintConfig {
@@ -58,6 +64,7 @@ impl Default for ConstraintConfig {
             base_velocity: darko::BASE_VEL_MAX,
             joint_damper: Damper { influence: 0.9, stop: 0.1, gain: 1.0 },
             collision_damper: Damper { influence: 0.3, stop: 0.05, gain: 1.0 },
+            acceleration: Some(AccelerationLimits::default()),
         }
     }
 }
@@ -72,7 +79,8 @@ impl ConstraintConfig {
             return Err(format!("base_velocity contains {v}: expected positive limits"));
         }
         self.joint_damper.validate("joint_damper")?;
-        self.collision_damper.validate("collision_damper")
+        self.collision_damper.validate("collision_damper")?;
+        self.acceleration.as_ref().map_or(Ok(()), AccelerationLimits::validate)
     }
 }
 

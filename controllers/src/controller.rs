@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use nalgebra::{Isometry3, Vector3};
 
+use crate::acceleration::{AccelerationLimits, Relaxation};
 use crate::constraints::{self, CollisionPoint, ConstraintConfig};
 use crate::formulation::{CostTerms, Formulation};
 use crate::kinematics::{ARM_START, DOF, DarkoKinematics, JointVector, KinematicState, Kinematics, Twist};
@@ -117,6 +118,21 @@ impl Preset {
         }
     }
 
+    /// Whether the preset eliminates the slack (the reduced QP).
+    pub fn is_reduced(self) -> bool {
+        matches!(self, Preset::ElimSlacks | Preset::RemQp)
+    }
+
+    /// Whether the preset adds the ICN preference.
+    pub fn has_icn(self) -> bool {
+        matches!(self, Preset::BaselineIcn | Preset::RemQp)
+    }
+
+    /// The task-weight stiffness the preset uses by default (see [`ControllerConfig::preset`]).
+    pub fn default_stiffness(self) -> f64 {
+        if self.is_reduced() { REDUCED_STIFFNESS } else { 1.0 }
+    }
+
     /// Parses a preset name; the error lists the valid ones.
     pub fn parse(name: &str) -> Result<Self, String> {
         Self::ALL
@@ -183,9 +199,15 @@ impl ControllerConfig {
     /// ICN presets add `-k grad ICN` with `k` = 0.5 (holistic) or 5 (reduced), the gradient by
     /// centred differences with a 1e-4 rad step.
     pub fn preset(preset: Preset) -> Self {
-        let reduced = matches!(preset, Preset::ElimSlacks | Preset::RemQp);
-        let with_icn = matches!(preset, Preset::BaselineIcn | Preset::RemQp);
-        let stiffness = if reduced { REDUCED_STIFFNESS } else { 1.0 };
+        Self::preset_with_stiffness(preset, preset.default_stiffness())
+    }
+
+    /// A variant's configuration with the task weight and the preferences scaled by
+    /// `stiffness` against the velocity regularisation (1 for the holistic presets and
+    /// `REDUCED_STIFFNESS` for the reduced ones by default): the knob that trades task time for
+    /// smoothness, which `m4d wbc-bench --stiffness` sweeps.
+    pub fn preset_with_stiffness(preset: Preset, stiffness: f64) -> Self {
+        let (reduced, with_icn) = (preset.is_reduced(), preset.has_icn());
         Self {
             formulation: if reduced { Formulation::Reduced } else { Formulation::Holistic { slack_bound: Some(10.0) } },
             servo: ServoConfig::default(),
@@ -250,11 +272,14 @@ impl ControllerConfig {
 /// The result of one control tick.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControlOutput {
-    /// Commanded velocities `[xdot, ydot, yawdot (world), q1dot..q7dot]`; zero when the solve
-    /// failed (the safe command).
+    /// Commanded velocities `[xdot, ydot, yawdot (world), q1dot..q7dot]`. When no QP could be
+    /// solved this is the safe command: the previous command braked at the acceleration limits
+    /// (zero without acceleration limits).
     pub qdot: JointVector,
-    /// How the QP solve ended.
+    /// How the QP solve ended (the last attempt's status).
     pub status: SolveStatus,
+    /// Whether the acceleration bounds had to be relaxed this tick.
+    pub relaxation: Relaxation,
     /// The servo's error and twist (for twist ticks: the twist, zero errors).
     pub servo: ServoOutput,
     /// The ICN of the whole-body Jacobian at this configuration.
@@ -272,6 +297,10 @@ pub struct ControllerStats {
     pub ticks: usize,
     /// Ticks whose solve failed (safe command sent).
     pub failures: usize,
+    /// Ticks solved only with the acceleration bounds widened.
+    pub acceleration_widened: usize,
+    /// Ticks solved only without acceleration bounds.
+    pub acceleration_dropped: usize,
     /// Sum of solve times, seconds.
     pub solve_seconds: f64,
     /// Longest solve, seconds.
@@ -284,7 +313,14 @@ pub struct WholeBodyController {
     kinematics: DarkoKinematics,
     solver: Box<dyn QpSolver + Send>,
     stats: ControllerStats,
+    /// The last command, around which the acceleration limits bound the next one.
+    previous: JointVector,
+    /// Seconds between ticks.
+    period: f64,
 }
+
+/// The control period a new controller assumes (s): 100 Hz, the env's default.
+pub const DEFAULT_PERIOD: f64 = 0.01;
 
 impl std::fmt::Debug for WholeBodyController {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -300,7 +336,33 @@ impl WholeBodyController {
     pub fn new(config: ControllerConfig) -> Result<Self, String> {
         config.validate()?;
         let solver = config.solver.build();
-        Ok(Self { config, kinematics: DarkoKinematics::default(), solver, stats: ControllerStats::default() })
+        Ok(Self {
+            config,
+            kinematics: DarkoKinematics::default(),
+            solver,
+            stats: ControllerStats::default(),
+            previous: JointVector::zeros(),
+            period: DEFAULT_PERIOD,
+        })
+    }
+
+    /// Sets the seconds between ticks, over which the acceleration limits allow a change.
+    pub fn set_period(&mut self, period: f64) -> Result<(), String> {
+        if !(period > 0.0 && period.is_finite()) {
+            return Err(format!("control period = {period}: expected a positive number of seconds"));
+        }
+        self.period = period;
+        Ok(())
+    }
+
+    /// Starts a new motion from `qdot` (at rest: zeros): the next command is bounded around it.
+    pub fn reset_motion(&mut self, qdot: JointVector) {
+        self.previous = qdot;
+    }
+
+    /// The last command sent.
+    pub fn previous_command(&self) -> &JointVector {
+        &self.previous
     }
 
     /// A controller of a named variant.
@@ -401,29 +463,63 @@ impl WholeBodyController {
     ) -> ControlOutput {
         let cost = self.cost_terms(q, state, servo.spatial_error);
         let limits = constraints::build(&self.config.constraints, q, collisions);
-        let problem = self.config.formulation.build(&state.jacobian, &servo.twist, &cost, &limits);
-        let built = Instant::now();
-        let solution = self.solver.solve(&problem);
-        let solve_seconds = built.elapsed().as_secs_f64();
-        let mut status = solution.status;
-        let mut qdot = JointVector::zeros();
-        if status.is_solved() {
-            qdot.copy_from_slice(&solution.x.as_slice()[..DOF]);
-            if qdot.iter().any(|v| !v.is_finite()) {
+        let acceleration = self.config.constraints.acceleration.clone();
+        // the bounded QP, then (if infeasible) the documented relaxations in order
+        let attempts: &[(Option<f64>, Relaxation)] = match &acceleration {
+            Some(a) => &[
+                (Some(1.0), Relaxation::None),
+                (Some(a.relax_factor), Relaxation::Widened),
+                (None, Relaxation::Dropped),
+            ],
+            None => &[(None, Relaxation::None)],
+        };
+        let mut build_seconds = None;
+        let mut solve_seconds = 0.0;
+        let mut outcome = None;
+        let mut status = SolveStatus::Infeasible;
+        for &(scale, relaxation) in attempts {
+            let mut bounded = limits.clone();
+            if let (Some(scale), Some(a)) = (scale, &acceleration) {
+                AccelerationLimits::bound(
+                    &self.previous,
+                    &a.step(self.period, scale),
+                    &mut bounded.lower,
+                    &mut bounded.upper,
+                );
+            }
+            let problem = self.config.formulation.build(&state.jacobian, &servo.twist, &cost, &bounded);
+            let built = Instant::now();
+            build_seconds.get_or_insert((built - start).as_secs_f64());
+            let solution = self.solver.solve(&problem);
+            solve_seconds += built.elapsed().as_secs_f64();
+            status = solution.status;
+            if status.is_solved() {
+                let qdot = JointVector::from_column_slice(&solution.x.as_slice()[..DOF]);
+                if qdot.iter().all(|v| v.is_finite()) {
+                    outcome = Some((qdot, relaxation));
+                    break;
+                }
                 status = SolveStatus::NumericalError("solver returned a non-finite velocity".into());
-                qdot = JointVector::zeros();
             }
         }
+        let (qdot, relaxation) = outcome.unwrap_or_else(|| match &acceleration {
+            Some(a) => (AccelerationLimits::brake(&self.previous, &a.step(self.period, 1.0)), Relaxation::Braking),
+            None => (JointVector::zeros(), Relaxation::None),
+        });
+        self.previous = qdot;
         self.stats.ticks += 1;
         self.stats.failures += usize::from(!status.is_solved());
+        self.stats.acceleration_widened += usize::from(relaxation == Relaxation::Widened);
+        self.stats.acceleration_dropped += usize::from(relaxation == Relaxation::Dropped);
         self.stats.solve_seconds += solve_seconds;
         self.stats.max_solve_seconds = self.stats.max_solve_seconds.max(solve_seconds);
         ControlOutput {
             qdot,
             status,
+            relaxation,
             servo,
             icn: icn(&state.jacobian),
-            build_seconds: (built - start).as_secs_f64(),
+            build_seconds: build_seconds.unwrap_or(0.0),
             solve_seconds,
         }
     }

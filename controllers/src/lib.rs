@@ -2,9 +2,10 @@
 //!
 //! This crate knows nothing of MuJoCo: it takes a configuration and a goal and returns base and
 //! joint velocities. It holds the robot's published parameters, an analytic kinematic model, the
-//! position-based servoing law, the safety constraints, the holistic (slack) and reduced QP
+//! position-based servoing law, the safety constraints and acceleration limits, the holistic (slack) and reduced QP
 //! formulations with their manipulability preferences, and the QP solvers behind one trait.
 
+pub mod acceleration;
 pub mod benchmark;
 pub mod constraints;
 pub mod controller;

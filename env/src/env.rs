@@ -3,6 +3,7 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+use m4d_controllers::acceleration::Relaxation;
 use m4d_controllers::{ControlOutput, JointVector, WholeBodyController, darko, panda};
 
 use crate::action::{Action, JointVelocityAction};
@@ -84,12 +85,13 @@ impl Env {
         } else {
             None
         };
-        let controller =
-            WholeBodyController::new(config.controller.clone()).map_err(|message| EnvError::InvalidConfig {
-                field: "controller",
-                value: message,
-                expected: "a valid controller configuration".into(),
-            })?;
+        let invalid_controller = |message| EnvError::InvalidConfig {
+            field: "controller",
+            value: message,
+            expected: "a valid controller configuration".into(),
+        };
+        let mut controller = WholeBodyController::new(config.controller.clone()).map_err(invalid_controller)?;
+        controller.set_period(config.control_dt).map_err(invalid_controller)?;
         let proximity = config.collision_dampers.then(|| ProximityWatch::new(&physics));
         let collision_rules = match config.task {
             Some(task) => CollisionRules {
@@ -146,6 +148,8 @@ impl Env {
             None => reset::randomize(&mut self.physics, &self.config, &self.layout, &mut rng)?,
         }
         self.episode = Some(Episode::default());
+        // the robot starts at rest: the controller's first command ramps up from zero
+        self.controller.reset_motion(JointVector::zeros());
         let obs = self.observe()?;
         let phase = match self.config.task {
             Some(task) => Some(task.status(&self.physics, self.config.object)?.phase.to_owned()),
@@ -350,6 +354,8 @@ fn record_tick(info: &mut ControllerInfo, out: &ControlOutput) {
         info.failures += 1;
         info.last_failure = Some(format!("{:?}", out.status));
     }
+    info.acceleration_widened += usize::from(out.relaxation == Relaxation::Widened);
+    info.acceleration_dropped += usize::from(out.relaxation == Relaxation::Dropped);
     info.position_error = out.servo.position_error;
     info.angle_error = out.servo.angle_error;
     info.arrived = out.servo.arrived;

@@ -109,8 +109,14 @@ pub struct Info {
 pub struct ControllerInfo {
     /// Control ticks run.
     pub ticks: usize,
-    /// Ticks whose QP solve failed; the safe command (zero velocity) was sent on those.
+    /// Ticks whose QP solve failed; the safe command (the previous command braked at the
+    /// acceleration limits) was sent on those.
     pub failures: usize,
+    /// Ticks whose QP was solved only with the acceleration bounds widened (infeasible as
+    /// configured, e.g. a joint-limit damper demanding a faster stop than the limits allow).
+    pub acceleration_widened: usize,
+    /// Ticks whose QP was solved only without acceleration bounds.
+    pub acceleration_dropped: usize,
     /// Status of the last failed solve, if any.
     pub last_failure: Option<String>,
     /// Distance of the TCP to the goal at the last tick (m; 0 for twists).

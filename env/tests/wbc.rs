@@ -20,7 +20,9 @@ fn each_preset_completes_wbc_two_table() {
         }
         assert!((m.total_time - m.phase_times.iter().sum::<f64>()).abs() < 1e-9);
         assert_eq!(m.qp_failures, 0, "{}", preset.name());
-        assert!(m.motion.acc_rms > 0.0 && m.motion.jerk_rms > m.motion.acc_rms, "{:?}", m.motion);
+        let motion = &m.motion.overall;
+        assert!(motion.acc_rms > 0.0 && motion.jerk_rms > motion.acc_rms, "{motion:?}");
+        assert!(motion.jerk_rms < motion.jerk_rms_raw, "filtering removes jerk: {motion:?}");
         assert!(m.icn_min > 0.0 && m.icn_min <= m.icn_mean);
         assert!(!episode.trajectory.is_empty());
     }

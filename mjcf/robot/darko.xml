@@ -10,13 +10,17 @@
   Included by the scenes in ../scenes.
 -->
 <mujoco model="darko">
+  <!-- the same as the scenes' compiler settings, so that this file also loads on its own -->
+  <compiler angle="radian" autolimits="true"/>
   <default>
     <default class="darko">
       <geom contype="1" conaffinity="1" condim="3" friction="1 0.005 0.0001" solref="0.01 1"/>
       <joint damping="0" armature="0"/>
       <default class="arm">
-        <!-- damping near critical for the servo gains below: 100 on the shoulder and elbow, 20 on the wrist -->
-        <joint damping="100" armature="0.1"/>
+        <!-- no passive damping: it would cap each joint at force limit / damping, far below the
+             Panda's velocity limits. The servos below carry the damping (kv), relative to the
+             commanded velocity's integral, so a saturated command reaches the velocity limit. -->
+        <joint damping="0" armature="0.1"/>
         <geom type="capsule" material="panda_white"/>
         <default class="arm_dark">
           <geom material="panda_dark"/>
@@ -101,14 +105,14 @@
                 <geom name="link4_hub" type="cylinder" size="0.06 0.06" mass="3.588"/>
                 <geom name="link4_c" fromto="0 0 0 -0.0825 0.1 0" size="0.055" mass="0"/>
                 <body name="link5" pos="-0.0825 0.384 0" quat="1 -1 0 0" gravcomp="1">
-                  <joint name="joint5" axis="0 0 1" damping="20" range="-2.8973 2.8973"/>
+                  <joint name="joint5" axis="0 0 1" range="-2.8973 2.8973"/>
                   <geom name="link5_c" fromto="0 0 -0.26 0 0 -0.08" size="0.05" mass="1.226"/>
                   <geom name="link5_wrist" fromto="0 0.08 -0.06 0 0.08 0" size="0.04" mass="0"/>
                   <body name="link6" quat="1 1 0 0" gravcomp="1">
-                    <joint name="joint6" axis="0 0 1" damping="20" range="-0.0175 3.7525"/>
+                    <joint name="joint6" axis="0 0 1" range="-0.0175 3.7525"/>
                     <geom name="link6_c" fromto="0 0 -0.03 0.088 0 -0.03" size="0.045" mass="1.667"/>
                     <body name="link7" pos="0.088 0 0" quat="1 1 0 0" gravcomp="1">
-                      <joint name="joint7" axis="0 0 1" damping="20" range="-2.8973 2.8973"/>
+                      <joint name="joint7" axis="0 0 1" range="-2.8973 2.8973"/>
                       <geom name="link7_c" type="cylinder" size="0.045 0.04" pos="0 0 0.03" mass="0.736" class="arm_dark"/>
                       <!-- hand: 0.107 m beyond link 7 (the flange), rotated -pi/4 about the flange z axis -->
                       <body name="hand" pos="0 0 0.107" quat="0.9238795325112867 0 0 -0.3826834323650898" gravcomp="1">
@@ -163,14 +167,17 @@
     <velocity name="base_x" joint="base_x" kv="4000" ctrlrange="-1 1" forcerange="-2000 2000"/>
     <velocity name="base_y" joint="base_y" kv="4000" ctrlrange="-1 1" forcerange="-2000 2000"/>
     <velocity name="base_yaw" joint="base_yaw" kv="800" ctrlrange="-1.5 1.5" forcerange="-1000 1000"/>
-    <!-- arm: integrated-velocity servos (ctrl = joint velocity, activation = position target) -->
-    <intvelocity name="joint1" joint="joint1" kp="4500" ctrlrange="-2.175 2.175" actrange="-2.8973 2.8973" forcerange="-87 87"/>
-    <intvelocity name="joint2" joint="joint2" kp="4500" ctrlrange="-2.175 2.175" actrange="-1.7628 1.7628" forcerange="-87 87"/>
-    <intvelocity name="joint3" joint="joint3" kp="3500" ctrlrange="-2.175 2.175" actrange="-2.8973 2.8973" forcerange="-87 87"/>
-    <intvelocity name="joint4" joint="joint4" kp="3500" ctrlrange="-2.175 2.175" actrange="-3.0718 -0.0698" forcerange="-87 87"/>
-    <intvelocity name="joint5" joint="joint5" kp="2000" ctrlrange="-2.61 2.61" actrange="-2.8973 2.8973" forcerange="-12 12"/>
-    <intvelocity name="joint6" joint="joint6" kp="2000" ctrlrange="-2.61 2.61" actrange="-0.0175 3.7525" forcerange="-12 12"/>
-    <intvelocity name="joint7" joint="joint7" kp="2000" ctrlrange="-2.61 2.61" actrange="-2.8973 2.8973" forcerange="-12 12"/>
+    <!-- arm: integrated-velocity servos (ctrl = joint velocity, activation = position target,
+         force = kp (target - q) - kv qdot within the Panda's torque limits). kv / kp = 0.03 s is
+         the time constant with which a velocity step is tracked (about 35 ms to 63 %, under 2 %
+         overshoot); at a steady velocity v the target leads the joint by v kv / kp. -->
+    <intvelocity name="joint1" joint="joint1" kp="4500" kv="135" ctrlrange="-2.175 2.175" actrange="-2.8973 2.8973" forcerange="-87 87"/>
+    <intvelocity name="joint2" joint="joint2" kp="4500" kv="135" ctrlrange="-2.175 2.175" actrange="-1.7628 1.7628" forcerange="-87 87"/>
+    <intvelocity name="joint3" joint="joint3" kp="3500" kv="105" ctrlrange="-2.175 2.175" actrange="-2.8973 2.8973" forcerange="-87 87"/>
+    <intvelocity name="joint4" joint="joint4" kp="3500" kv="105" ctrlrange="-2.175 2.175" actrange="-3.0718 -0.0698" forcerange="-87 87"/>
+    <intvelocity name="joint5" joint="joint5" kp="2000" kv="60" ctrlrange="-2.61 2.61" actrange="-2.8973 2.8973" forcerange="-12 12"/>
+    <intvelocity name="joint6" joint="joint6" kp="2000" kv="60" ctrlrange="-2.61 2.61" actrange="-0.0175 3.7525" forcerange="-12 12"/>
+    <intvelocity name="joint7" joint="joint7" kp="2000" kv="60" ctrlrange="-2.61 2.61" actrange="-2.8973 2.8973" forcerange="-12 12"/>
     <!-- gripper: one position servo on the mean finger opening (0 closed, 0.04 open per finger) -->
     <position name="gripper" tendon="gripper_split" kp="2000" kv="40" ctrlrange="0 0.04" forcerange="-100 100"/>
     <!-- rear camera pan (phi_cam) -->

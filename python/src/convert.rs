@@ -69,6 +69,8 @@ pub fn info<'py>(py: Python<'py>, info: &Info) -> PyResult<Bound<'py, PyDict>> {
         controller.set_item("ticks", c.ticks)?;
         controller.set_item("failures", c.failures)?;
         controller.set_item("last_failure", c.last_failure.as_deref())?;
+        controller.set_item("acceleration_widened", c.acceleration_widened)?;
+        controller.set_item("acceleration_dropped", c.acceleration_dropped)?;
         controller.set_item("position_error", c.position_error)?;
         controller.set_item("angle_error", c.angle_error)?;
         controller.set_item("arrived", c.arrived)?;

@@ -9,7 +9,8 @@ use pyo3::types::PyDict;
 use crate::errors::{self, ConfigError};
 
 /// Runs one episode of the four-phase benchmark (Tables I and II) with a controller preset and
-/// returns its metrics as a dict (success, failure, phase_times, total_time, acc_rms, jerk_rms,
+/// returns its metrics as a dict (success, failure, phase_times, total_time, acc_rms, jerk_rms
+/// (10 Hz zero-phase Butterworth-filtered), jerk_squared_integral, acc_rms_raw, jerk_rms_raw,
 /// path_length, icn_mean, icn_min, qp_failures, ticks, collided) plus the top-down trajectory.
 #[pyfunction]
 #[pyo3(signature = (controller, seed, object = "banana"))]
@@ -35,9 +36,13 @@ pub fn run_wbc_episode<'py>(
     }
     dict.set_item("phase_times", phases)?;
     dict.set_item("total_time", m.total_time)?;
-    dict.set_item("acc_rms", m.motion.acc_rms)?;
-    dict.set_item("jerk_rms", m.motion.jerk_rms)?;
-    dict.set_item("path_length", m.motion.path_length)?;
+    let motion = &m.motion.overall;
+    dict.set_item("acc_rms", motion.acc_rms)?;
+    dict.set_item("jerk_rms", motion.jerk_rms)?;
+    dict.set_item("jerk_squared_integral", motion.jerk_squared_integral)?;
+    dict.set_item("acc_rms_raw", motion.acc_rms_raw)?;
+    dict.set_item("jerk_rms_raw", motion.jerk_rms_raw)?;
+    dict.set_item("path_length", motion.path_length)?;
     dict.set_item("icn_mean", m.icn_mean)?;
     dict.set_item("icn_min", m.icn_min)?;
     dict.set_item("qp_failures", m.qp_failures)?;

@@ -130,9 +130,15 @@ fn bench_controller(quick: bool) -> Vec<TimingReport> {
         .iter()
         .map(|p| (format!("control tick, {}", p.name()), WholeBodyController::from_preset(*p)))
         .collect();
+    let mut unbounded = analytic.clone();
+    unbounded.constraints.acceleration = None;
     ticks.push((
         "control tick, rem-qp with the analytic ICN gradient".into(),
         WholeBodyController::new(analytic).expect("valid"),
+    ));
+    ticks.push((
+        "control tick, rem-qp with the analytic ICN gradient, no acceleration bounds".into(),
+        WholeBodyController::new(unbounded).expect("valid"),
     ));
     for (name, mut controller) in ticks {
         rows.push((

@@ -1,7 +1,7 @@
 //! The scripted expert: follows the plan of [`super::plan`] step by step with `ee_goal`
 //! actions, reading privileged state, so any controller preset executes it.
 
-use nalgebra::{Isometry3, Translation3};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use crate::action::{Action, ActionMode, EeGoalAction};
 use crate::agent::Agent;
@@ -118,10 +118,12 @@ impl ScriptedExpert {
                 let rotation = start.rotation.slerp(&goal.rotation, t);
                 (Isometry3::from_parts(position.into(), rotation), *gripper)
             }
-            StepKind::Navigate { path, height, orientation, gripper } => {
+            StepKind::Navigate { path, height, orientation, facing_yaw, gripper } => {
                 let ee = physics.ee_pose().pos;
                 let carrot = point_at(path, progress_of(path, [ee[0], ee[1]]) + LOOKAHEAD);
-                (Isometry3::from_parts(Translation3::new(carrot[0], carrot[1], *height), *orientation), *gripper)
+                let remaining_turn = super::plan::wrap_angle(physics.base_pose()[2] - facing_yaw);
+                let rotation = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), remaining_turn) * orientation;
+                (Isometry3::from_parts(Translation3::new(carrot[0], carrot[1], *height), rotation), *gripper)
             }
             StepKind::Reach { goal, gripper, .. } | StepKind::Hold { goal, gripper, .. } => (*goal, *gripper),
             StepKind::PullDoor { door, grasp } => {

@@ -38,8 +38,11 @@ const DOOR_TARGET: f64 = DOOR_OPEN_ANGLE + 0.2;
 #[derive(Debug, Clone)]
 pub enum StepKind {
     /// Drive the base along `path` with the TCP ahead of it at `height`; done when the base
-    /// is near the path's end.
-    Navigate { path: Vec<[f64; 2]>, height: f64, orientation: UnitQuaternion<f64>, gripper: f64 },
+    /// is near the path's end. The tool turns with the base: `orientation` is its orientation
+    /// on arrival, when the base faces `facing_yaw`, and on the way it is that turned about the
+    /// vertical by the base's remaining turn, so the arm does not wind itself up holding a
+    /// world-fixed orientation while the base turns under it.
+    Navigate { path: Vec<[f64; 2]>, height: f64, orientation: UnitQuaternion<f64>, facing_yaw: f64, gripper: f64 },
     /// Move the TCP to `goal`; done when within `tolerance` (m, rad). With a `speed`, the
     /// goal slides there from the pose the step started at, at that speed (m/s).
     Reach { goal: Isometry3<f64>, gripper: f64, tolerance: (f64, f64), speed: Option<f64> },
@@ -117,6 +120,8 @@ struct Planner<'a> {
     footprint: BaseFootprint,
     /// Where the base will be when the next navigation starts.
     base: [f64; 2],
+    /// The base's heading then (rad).
+    heading: f64,
     steps: Vec<PlanStep>,
     /// Why the plan cannot be carried out, if it cannot.
     failure: Option<String>,
@@ -124,12 +129,13 @@ struct Planner<'a> {
 
 impl<'a> Planner<'a> {
     fn new(physics: &'a Physics) -> Self {
-        let [x, y, _] = physics.base_pose();
+        let [x, y, yaw] = physics.base_pose();
         Self {
             physics,
             map: ClearanceMap::new(physics, &[[x, y]]),
             footprint: BaseFootprint::default(),
             base: [x, y],
+            heading: yaw,
             steps: Vec::new(),
             failure: None,
         }
@@ -139,7 +145,15 @@ impl<'a> Planner<'a> {
         self.steps.push(PlanStep { kind, name, timeout });
     }
 
-    /// A base path to the stand point of `approach`, then on to the target.
+    /// `orientation`, held relative to the base, once the base has turned from its heading at
+    /// the next navigation's start to `facing`.
+    fn turned(&self, orientation: UnitQuaternion<f64>, facing: [f64; 2]) -> UnitQuaternion<f64> {
+        let turn = wrap_angle(facing[1].atan2(facing[0]) - self.heading);
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), turn) * orientation
+    }
+
+    /// A base path to the stand point of `approach`, then on to the target, arriving with the
+    /// tool at `orientation` (see [`StepKind::Navigate`]).
     fn navigate(
         &mut self,
         approach: Approach,
@@ -157,8 +171,14 @@ impl<'a> Planner<'a> {
         let stand = approach.behind(STAND_OFF);
         path.extend([stand, approach.target]);
         let length = super::navigation::path_length(&path);
-        self.push("navigate", 20.0 + 4.0 * length, StepKind::Navigate { path, height, orientation, gripper });
+        let facing_yaw = approach.facing[1].atan2(approach.facing[0]);
+        self.push(
+            "navigate",
+            20.0 + 4.0 * length,
+            StepKind::Navigate { path, height, orientation, facing_yaw, gripper },
+        );
         self.base = stand;
+        self.heading = facing_yaw;
         Ok(())
     }
 
@@ -229,28 +249,33 @@ pub fn plan(task: TaskId, physics: &Physics, object: ObjectKind) -> Result<std::
             let carry = support + CARRY_HEIGHT;
             let orientation = planner.pick(object, PLUS_X, carry)?;
             let container = planner.body("container")?;
-            if task == TaskId::WbcTwoTable {
+            let orientation = if task == TaskId::WbcTwoTable {
+                let carried = planner.turned(orientation, PLUS_Y);
                 planner.navigate(
                     Approach { target: [container[0], container[1]], facing: PLUS_Y },
                     carry,
-                    orientation,
+                    carried,
                     0.0,
                 )?;
-            }
+                carried
+            } else {
+                orientation
+            };
             planner.place(object, [container[0], container[1], container[2] + 0.01], carry, orientation);
         }
         TaskId::ReachEasy | TaskId::ReachKitchen => {
             let (body, surface) = if task == TaskId::ReachEasy { ("container", 0.01) } else { ("pot", 0.01) };
             let goal = planner.body(body)?;
             let carry = goal[2] + CARRY_HEIGHT;
-            let orientation = top_down_across(current * Vector3::x(), &current);
+            let orientation = planner.turned(top_down_across(current * Vector3::x(), &current), PLUS_Y);
             planner.navigate(Approach { target: [goal[0], goal[1]], facing: PLUS_Y }, carry, orientation, 0.0)?;
             planner.place(object, [goal[0], goal[1], goal[2] + surface], carry, orientation);
         }
         TaskId::PickPlaceKitchen => {
             let mark = planner.body("target_mark")?;
             let carry = mark[2].max(planner.site("table_surface")?[2]) + CARRY_HEIGHT;
-            let orientation = planner.pick(object, PLUS_X, carry)?;
+            let grasped = planner.pick(object, PLUS_X, carry)?;
+            let orientation = planner.turned(grasped, PLUS_Y);
             planner.navigate(Approach { target: [mark[0], mark[1]], facing: PLUS_Y }, carry, orientation, 0.0)?;
             planner.place(object, mark, carry, orientation);
         }
@@ -288,6 +313,12 @@ pub fn plan(task: TaskId, physics: &Physics, object: ObjectKind) -> Result<std::
         Some(reason) => Err(reason),
         None => Ok(planner.steps),
     })
+}
+
+/// `angle` wrapped to (-pi, pi].
+pub fn wrap_angle(angle: f64) -> f64 {
+    let wrapped = angle.rem_euclid(std::f64::consts::TAU);
+    if wrapped > std::f64::consts::PI { wrapped - std::f64::consts::TAU } else { wrapped }
 }
 
 /// The TCP goal that pulls the door towards `angle` (rad, opening positive).

@@ -3,10 +3,12 @@
 //! scripted sequence of TCP goals shared by every controller, so that the controller alone
 //! decides how the base and the arm move.
 
+mod butterworth;
 mod metrics;
 mod runner;
 mod script;
 
-pub use metrics::{EpisodeMetrics, MotionStats, Phase};
+pub use butterworth::Butterworth;
+pub use metrics::{EpisodeMetrics, MOTION_FILTER, MotionAnalysis, MotionStats, Phase};
 pub use runner::{TrajectorySample, WbcEpisode, WbcOptions, run_episode, run_with_controller};
 pub use script::{Stage, WbcScript};

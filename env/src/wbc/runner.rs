@@ -12,7 +12,7 @@ use crate::physics::Physics;
 use crate::render::CameraImage;
 use crate::task::{object_in_region, object_released};
 
-use super::metrics::{EpisodeMetrics, MotionStats, Phase};
+use super::metrics::{EpisodeMetrics, MotionAnalysis, Phase};
 use super::script::{Stage, WbcScript};
 
 /// Settings of a benchmark run.
@@ -120,9 +120,11 @@ pub fn run_with_controller(
 
     let mut phase_times = [0.0; 4];
     let mut positions = Vec::new();
+    let mut phases = Vec::new();
     let mut trajectory = Vec::new();
     let (mut icn_sum, mut icn_min, mut solve_sum, mut solve_max, mut failures, mut ticks) =
         (0.0, f64::INFINITY, 0.0, 0.0_f64, 0, 0);
+    let mut acceleration_relaxed = 0;
     let mut collided = false;
     let mut failure = None;
     let mut frames = Vec::new();
@@ -148,6 +150,7 @@ pub fn run_with_controller(
         phase_times[phase.index()] += dt;
         let ee = env.physics().ee_pose().pos;
         positions.push(ee);
+        phases.push(phase);
         if ticks % options.trajectory_stride.max(1) == 0 {
             trajectory.push(TrajectorySample { time: step.info.time, ee, base: env.physics().base_pose(), phase });
         }
@@ -157,6 +160,7 @@ pub fn run_with_controller(
             solve_sum += c.solve_us_mean * c.ticks as f64;
             solve_max = solve_max.max(c.solve_us_max);
             failures += c.failures;
+            acceleration_relaxed += c.acceleration_widened + c.acceleration_dropped;
             ticks += c.ticks;
         }
         collided |= step.info.collision;
@@ -174,12 +178,13 @@ pub fn run_with_controller(
         failure,
         phase_times,
         total_time: phase_times.iter().sum(),
-        motion: MotionStats::of(&positions, dt),
+        motion: MotionAnalysis::of(&positions, &phases, dt),
         icn_mean: icn_sum / ticks.max(1) as f64,
         icn_min: if ticks > 0 { icn_min } else { 0.0 },
         solve_us_mean: solve_sum / ticks.max(1) as f64,
         solve_us_max: solve_max,
         qp_failures: failures,
+        acceleration_relaxed,
         ticks,
         collided,
     };
