@@ -1,6 +1,6 @@
 //! Criterion benchmarks of the whole-body QP: one build + solve of the reduced problem (ReM-QP)
 //! with the active-set solver and with Clarabel, the slack formulation with both, and a full
-//! control tick (kinematics, ICN gradient, servo, constraints, solve).
+//! control tick (kinematics, ICN gradient, servo, constraints, acceleration bounds, solve).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use m4d_controllers::QpSolver;
@@ -45,8 +45,14 @@ fn ticks(c: &mut Criterion) {
         icn: Some(IcnPreference { gain: 1.0, gradient: IcnGradient::Analytic }),
         ..ControllerConfig::preset(Preset::RemQp)
     };
+    let mut unbounded = analytic.clone();
+    unbounded.constraints.acceleration = None;
     let mut controller = WholeBodyController::new(analytic).unwrap();
     group.bench_function("rem-qp_analytic_icn", |b| b.iter(|| controller.tick_to_goal(&q, &goal, &[])));
+    let mut controller = WholeBodyController::new(unbounded).unwrap();
+    group.bench_function("rem-qp_analytic_icn_no_acceleration_bounds", |b| {
+        b.iter(|| controller.tick_to_goal(&q, &goal, &[]))
+    });
     group.finish();
 }
 

@@ -189,10 +189,9 @@ fn table1(summaries: &[Summary], seeds: u64) -> String {
     md
 }
 
-fn table2(summaries: &[Summary], seeds: u64) -> String {
-    let mut md = format!(
-        "# Table II: per-phase execution time (s), {seeds} seeds, mean ± std over successful episodes\n\n| Phase |"
-    );
+/// A markdown table with a row per phase and a column per controller of `value`.
+fn phase_table(summaries: &[Summary], value: impl Fn(&Summary, usize) -> String) -> String {
+    let mut md = "| Phase |".to_owned();
     for s in summaries {
         md += &format!(" {} |", s.label);
     }
@@ -202,28 +201,23 @@ fn table2(summaries: &[Summary], seeds: u64) -> String {
     for phase in Phase::ALL {
         md += &format!("| {} |", phase.label());
         for s in summaries {
-            md += &format!(" {} |", s.phase_times[phase.index()].cell(2));
+            md += &format!(" {} |", value(s, phase.index()));
         }
         md += "\n";
     }
+    md
+}
+
+fn table2(summaries: &[Summary], seeds: u64) -> String {
+    let mut md =
+        format!("# Table II: per-phase execution time (s), {seeds} seeds, mean ± std over successful episodes\n\n");
+    md += &phase_table(summaries, |s, k| s.phase_times[k].cell(2));
     md += "| Total |";
     for s in summaries {
         md += &format!(" {} |", s.total_time.cell(2));
     }
-    md += "\n\nFiltered EE jerk RMS per phase (m/s³):\n\n| Phase |";
-    for s in summaries {
-        md += &format!(" {} |", s.label);
-    }
-    md += "\n|---|";
-    md += &"---|".repeat(summaries.len());
-    md += "\n";
-    for phase in Phase::ALL {
-        md += &format!("| {} |", phase.label());
-        for s in summaries {
-            md += &format!(" {} |", s.phase_jerk_rms[phase.index()].cell(2));
-        }
-        md += "\n";
-    }
+    md += "\n\nFiltered EE jerk RMS per phase (m/s³):\n\n";
+    md += &phase_table(summaries, |s, k| s.phase_jerk_rms[k].cell(2));
     md += "\n";
     md += &metric_note();
     md += "\nThe paper's Table II (Baseline, Elim. Slacks, Baseline+ICN, Ours):\n\n| Phase | Baseline | Elim. Slacks | Baseline+ICN | Ours (ReM-QP) |\n|---|---|---|---|---|\n";

@@ -18,7 +18,10 @@ use super::plan::{PlanStep, StepKind, door_goal, door_target, plan};
 /// How far ahead of the TCP, along the base's path, its goal is put (m): far enough that the
 /// servo runs near full speed and the controller drives the base, near enough that the arm
 /// does not stretch out and dip towards the furniture.
-const LOOKAHEAD: f64 = 0.4;
+/// 0.6 m: with the arm reaching its velocity limits, 0.4 m let it fold back over the base when
+/// the path starts by backing away from a counter (4 % collisions in `pick-place-kitchen`);
+/// 0.6 and 0.7 m gave none in 250 episodes, 0.5 m two.
+const LOOKAHEAD: f64 = 0.6;
 /// The base counts as at the end of its path within this distance (m).
 const ARRIVAL: f64 = 0.25;
 /// How far ahead of the current door angle the TCP pulls (rad).
@@ -26,10 +29,10 @@ const DOOR_LEAD: f64 = 0.25;
 /// How far the base may stray from its path before the labeller plans a new one (m).
 const REPLAN_DISTANCE: f64 = 0.3;
 /// The farthest a labeller's goal is put from the TCP (m): a little beyond the farthest the
-/// expert's own goals lead its TCP (0.71 m, its navigation carrot at the start), so a driver far
+/// expert's own goals lead its TCP (0.79 m, its navigation carrot at the start), so a driver far
 /// from where the plan wants it is labelled with the way there, at the pace of the
 /// demonstrations, rather than with a distant goal.
-const LABEL_REACH: f64 = 0.75;
+const LABEL_REACH: f64 = 0.85;
 
 /// The privileged scripted expert of a task.
 #[derive(Debug, Clone)]
