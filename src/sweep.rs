@@ -2,10 +2,11 @@
 //! (and GL contexts), results appended per episode so that an interrupted sweep resumes
 //! without redoing finished episodes.
 
-use std::collections::{HashMap, VecDeque};
+use std::collections::{HashMap, HashSet};
 use std::io::Write;
 use std::path::Path;
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -79,6 +80,27 @@ pub const SPEC_FILE: &str = "sweep.json";
 /// Per-episode records, one JSON object a line, appended as episodes finish.
 pub const LOG_FILE: &str = "results.jsonl";
 
+/// The most worker threads a sweep runs.
+pub const MAX_JOBS: usize = 256;
+
+/// Cuts a last line that a kill left without its newline off the log, so that the next record
+/// appended starts on a line of its own (and is not lost with the torn one).
+fn repair_log_tail(path: &Path) -> Result<()> {
+    let Ok(bytes) = std::fs::read(path) else { return Ok(()) };
+    if bytes.last().is_none_or(|b| *b == b'\n') {
+        return Ok(());
+    }
+    let keep = bytes.iter().rposition(|b| *b == b'\n').map_or(0, |i| i + 1);
+    tracing::warn!("{}: dropped a torn last record ({} bytes)", path.display(), bytes.len() - keep);
+    let file = std::fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .with_context(|| format!("cannot repair {}", path.display()))?;
+    file.set_len(keep as u64).with_context(|| format!("cannot repair {}", path.display()))?;
+    file.sync_all()?;
+    Ok(())
+}
+
 /// Reads the finished records of an earlier run; a line cut short by a kill is dropped.
 fn read_log(path: &Path) -> Result<Vec<EpisodeRecord>> {
     let Ok(text) = std::fs::read_to_string(path) else { return Ok(Vec::new()) };
@@ -93,46 +115,120 @@ fn read_log(path: &Path) -> Result<Vec<EpisodeRecord>> {
 }
 
 impl Sweep {
+    /// Checks the sweep's ranges before anything is written; the message names the option.
+    pub fn validate(&self) -> Result<()> {
+        if self.jobs == 0 || self.jobs > MAX_JOBS {
+            bail!("--jobs {}: expected 1 to {MAX_JOBS} worker threads", self.jobs);
+        }
+        if self.trials == 0 {
+            bail!("--trials 0: expected at least one trial");
+        }
+        if self.tasks.is_empty() || self.agents.is_empty() {
+            bail!("a sweep needs at least one task and one agent");
+        }
+        if self.spec.seed_base.checked_add(self.trials - 1).is_none() {
+            bail!(
+                "--seed {} with --trials {}: trial seeds would pass {}; expected --seed + --trials - 1 <= {}",
+                self.spec.seed_base,
+                self.trials,
+                u64::MAX,
+                u64::MAX
+            );
+        }
+        if self.episode_count().is_none() {
+            bail!(
+                "--trials {}: {} tasks x {} agents x trials overflows a count",
+                self.trials,
+                self.tasks.len(),
+                self.agents.len()
+            );
+        }
+        if self.spec.image_size == 0 {
+            bail!("--size 0: expected a positive image size in pixels");
+        }
+        Preset::parse(&self.spec.controller).map_err(anyhow::Error::msg)?;
+        ObjectKind::parse(&self.spec.object)?;
+        Placement::parse(&self.spec.placement)?;
+        Ok(())
+    }
+
+    /// Episodes in the sweep, if the count fits.
+    fn episode_count(&self) -> Option<u64> {
+        (self.tasks.len() as u64).checked_mul(self.agents.len() as u64)?.checked_mul(self.trials)
+    }
+
+    /// The `index`-th job of the sweep (task-major, then agent, then trial).
+    fn job(&self, index: u64) -> Job {
+        let per_task = self.agents.len() as u64 * self.trials;
+        Job {
+            task: self.tasks[(index / per_task) as usize],
+            agent: ((index % per_task) / self.trials) as usize,
+            trial: index % self.trials,
+        }
+    }
+
     /// Runs the sweep into `out` (refused if it holds another run, unless `resume`), returning
-    /// every record of the sweep (earlier ones included), sorted.
+    /// every record of the sweep (earlier ones included), sorted. A folder whose earlier sweep
+    /// finished no episode (it failed before its first) holds no run and is reused.
     pub fn run(&self, out: &Path, resume: bool) -> Result<Vec<EpisodeRecord>> {
+        self.validate()?;
         crate::output::ensure_dir(out)?;
         let spec_path = out.join(SPEC_FILE);
-        let non_empty = std::fs::read_dir(out)?.next().is_some();
-        if non_empty && !resume {
+        let log_path = out.join(LOG_FILE);
+        if resume {
+            repair_log_tail(&log_path)?;
+        }
+        let mut records: Vec<EpisodeRecord> = read_log(&log_path)?;
+        let other_files = std::fs::read_dir(out)?
+            .filter_map(|entry| entry.ok())
+            .filter(|entry| {
+                let name = entry.file_name();
+                let is_empty_dir = std::fs::read_dir(entry.path()).is_ok_and(|mut d| d.next().is_none());
+                !(name == SPEC_FILE || name == LOG_FILE || (name == "videos" && is_empty_dir))
+            })
+            .count();
+        let holds_run = !records.is_empty() || other_files > 0;
+        if holds_run && !resume {
             bail!(
                 "{} is not empty; pass --resume to carry on the sweep there, or choose another folder",
                 out.display()
             );
         }
-        if spec_path.exists() {
+        if spec_path.exists() && !records.is_empty() {
             let earlier: SweepSpec = serde_json::from_str(&std::fs::read_to_string(&spec_path)?)
                 .with_context(|| format!("{} is not a sweep description", spec_path.display()))?;
             if earlier != self.spec {
                 bail!("{} was run with {earlier:?}; this run asks for {:?}", out.display(), self.spec);
             }
-        } else if non_empty {
+        } else if holds_run && !spec_path.exists() {
             bail!("{} holds files but no {SPEC_FILE}: it is not a sweep to resume", out.display());
         }
         crate::output::write_json(&spec_path, &self.spec)?;
-        let log_path = out.join(LOG_FILE);
-        let mut records: Vec<EpisodeRecord> = read_log(&log_path)?;
-        let queue: VecDeque<Job> = self
-            .tasks
+        let done: HashSet<(String, String, u64)> =
+            records.iter().map(|r| (r.task.clone(), r.agent.clone(), r.trial)).collect();
+        let total = self.episode_count().expect("validated");
+        let is_done =
+            |job: &Job| done.contains(&(job.task.name().to_owned(), self.agents[job.agent].clone(), job.trial));
+        let finished = done
             .iter()
-            .flat_map(|&task| {
-                (0..self.agents.len())
-                    .flat_map(move |agent| (0..self.trials).map(move |trial| Job { task, agent, trial }))
+            .filter(|(task, agent, trial)| {
+                self.tasks.iter().any(|t| t.name() == task) && self.agents.contains(agent) && *trial < self.trials
             })
-            .filter(|job| {
-                let agent = &self.agents[job.agent];
-                !records.iter().any(|r| r.task == job.task.name() && &r.agent == agent && r.trial == job.trial)
-            })
-            .collect();
-        let total = self.tasks.len() as u64 * self.agents.len() as u64 * self.trials;
-        let bar = ProgressBar::new(total).with_position(total - queue.len() as u64);
+            .count() as u64;
+        let bar = ProgressBar::new(total).with_position(finished);
         bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} episodes {elapsed} eta {eta} {msg}")?);
-        let queue = Mutex::new(queue);
+        // jobs are handed out lazily by index, skipping the finished ones
+        let next = AtomicU64::new(0);
+        let take = || loop {
+            let index = next.fetch_add(1, Ordering::Relaxed);
+            if index >= total {
+                return None;
+            }
+            let job = self.job(index);
+            if !is_done(&job) {
+                return Some(job);
+            }
+        };
         let log = Mutex::new(
             std::fs::OpenOptions::new()
                 .create(true)
@@ -145,13 +241,14 @@ impl Sweep {
         if self.video {
             crate::output::ensure_dir(&video_dir)?;
         }
+        let workers = (self.jobs as u64).min(total - finished).max(1) as usize;
         std::thread::scope(|scope| -> Result<()> {
-            let workers: Vec<_> = (0..self.jobs.max(1))
-                .map(|_| {
-                    scope.spawn(|| -> Result<()> {
+            let workers: Vec<_> = (0..workers)
+                .map(|k| {
+                    std::thread::Builder::new().name(format!("sweep-{k}")).spawn_scoped(scope, || -> Result<()> {
                         let mut envs: HashMap<(TaskId, ActionMode, Option<usize>), Env> = HashMap::new();
                         loop {
-                            let Some(job) = queue.lock().expect("queue lock").pop_front() else { return Ok(()) };
+                            let Some(job) = take() else { return Ok(()) };
                             let (record, frames) = self.run_job(job, &mut envs)?;
                             if self.video {
                                 let agent = self.agents[job.agent].replace(['/', '\\'], "_");
@@ -176,7 +273,8 @@ impl Sweep {
                         }
                     })
                 })
-                .collect();
+                .collect::<std::io::Result<_>>()
+                .context("cannot start the sweep's worker threads")?;
             for worker in workers {
                 worker.join().map_err(|_| anyhow::anyhow!("a sweep worker panicked"))??;
             }

@@ -154,11 +154,13 @@ impl EnvConfig {
         let invalid = |field: &'static str, value: String, expected: &str| {
             Err(EnvError::InvalidConfig { field, value, expected: expected.to_owned() })
         };
-        for (field, value) in
-            [("physics_dt", self.physics_dt), ("control_dt", self.control_dt), ("env_dt", self.env_dt)]
-        {
-            if !(value.is_finite() && value > 0.0 && value <= 10.0) {
-                return invalid(field, value.to_string(), "expected a period in (0, 10] seconds");
+        for (field, value, (lo, hi)) in [
+            ("physics_dt", self.physics_dt, PHYSICS_DT_RANGE),
+            ("control_dt", self.control_dt, CONTROL_DT_RANGE),
+            ("env_dt", self.env_dt, ENV_DT_RANGE),
+        ] {
+            if !(value.is_finite() && value >= lo && value <= hi) {
+                return invalid(field, value.to_string(), &format!("expected a period in [{lo}, {hi}] seconds"));
             }
         }
         if !is_multiple(self.control_dt, self.physics_dt) {
@@ -185,8 +187,12 @@ impl EnvConfig {
                 "expected positive sizes",
             );
         }
-        if self.lidar && self.lidar_beams == 0 {
-            return invalid("lidar_beams", "0".into(), "expected at least one beam per fan");
+        if self.lidar && !(1..=MAX_LIDAR_BEAMS).contains(&self.lidar_beams) {
+            return invalid(
+                "lidar_beams",
+                self.lidar_beams.to_string(),
+                &format!("expected 1 to {MAX_LIDAR_BEAMS} beams per fan"),
+            );
         }
         if self.max_episode_steps == 0 {
             return invalid("max_episode_steps", "0".into(), "expected at least one step");
@@ -222,6 +228,16 @@ impl EnvConfig {
         Ok(parsed)
     }
 }
+
+/// The physics time steps MuJoCo integrates this model at (s): the contacts' and the servos'
+/// time constants are 0.01 s and under, and MuJoCo needs a step of at most half of that.
+pub const PHYSICS_DT_RANGE: (f64, f64) = (1e-4, 0.005);
+/// Most beams per lidar fan (a SICK microScan3 resolves 0.1 degrees over 270: 2,700).
+pub const MAX_LIDAR_BEAMS: usize = 4096;
+/// Control periods (s): from one physics step up to 10 Hz.
+pub const CONTROL_DT_RANGE: (f64, f64) = (1e-4, 0.1);
+/// Env step periods (s): up to one second per step.
+pub const ENV_DT_RANGE: (f64, f64) = (1e-4, 1.0);
 
 fn toml_from_str(text: &str) -> std::result::Result<EnvConfig, String> {
     toml::from_str(text).map_err(|e| e.to_string())

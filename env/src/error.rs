@@ -46,6 +46,9 @@ pub enum EnvError {
     /// `step` was called before `reset`, or after the episode ended.
     #[error("{0}")]
     InvalidState(String),
+    /// MuJoCo reported a fatal error (instead of exiting the process).
+    #[error("MuJoCo error while {what}: {message}")]
+    Mujoco { what: &'static str, message: String },
     /// An I/O error while reading or writing files.
     #[error("{path}: {reason}")]
     Io { path: PathBuf, reason: String },

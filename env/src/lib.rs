@@ -14,6 +14,7 @@ pub mod expert;
 pub mod goal_noise;
 pub mod layout;
 pub mod lidar;
+pub mod mujoco_errors;
 pub mod objects;
 pub mod observation;
 pub mod physics;

@@ -39,6 +39,15 @@ pub struct ContactPair {
     pub geom2: String,
 }
 
+/// How far past its range an arm joint may be before the state counts as diverged (rad): joint
+/// limits are soft constraints, penetrated by hundredths of a radian in normal use.
+const ABSURD_JOINT_EXCESS: f64 = 0.5;
+/// The fastest an arm joint may turn before the state counts as diverged (rad/s): ten times
+/// the Panda's fastest joint.
+const ABSURD_JOINT_SPEED: f64 = 26.1;
+/// How far from the origin the base may be (m): the floor plane is 30 m either way.
+const ABSURD_BASE_DISTANCE: f64 = 30.0;
+
 /// A copy of the full simulation state, for snapshots and exact restores.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PhysicsState {
@@ -62,6 +71,8 @@ pub struct Physics {
     source_name: String,
     /// The geom groups as authored, restored when a hidden body is shown again.
     authored_geom_groups: Vec<i32>,
+    /// The MuJoCo fatal error of the last step or forward pass, until the next reset.
+    fatal: Option<String>,
 }
 
 impl std::fmt::Debug for Physics {
@@ -84,9 +95,18 @@ impl Physics {
             }
         }
         let authored_geom_groups = model.geom_group().to_vec();
-        let mut data = MjData::new(Box::new(model));
-        data.forward();
-        Ok(Self { data, robot, source_name: source_name.to_owned(), authored_geom_groups })
+        let mut physics = Self {
+            data: MjData::new(Box::new(model)),
+            robot,
+            source_name: source_name.to_owned(),
+            authored_geom_groups,
+            fatal: None,
+        };
+        physics.forward();
+        match physics.fatal.take() {
+            Some(message) => Err(EnvError::MjcfInvalid { source_name: source_name.to_owned(), message }),
+            None => Ok(physics),
+        }
     }
 
     /// The model.
@@ -129,21 +149,52 @@ impl Physics {
         self.data.model_opt_mut().timestep = dt;
     }
 
-    /// Resets to the model's default state (zero time, zero controls, warnings cleared).
+    /// Resets to the model's default state (zero time, zero controls, warnings and errors
+    /// cleared).
     pub fn reset(&mut self) {
         self.data.reset();
+        self.fatal = None;
     }
 
-    /// Advances `n` physics steps.
+    /// Records a MuJoCo fatal error of a call that was cut short; [`Physics::divergence`]
+    /// reports it and further steps do nothing until [`Physics::reset`].
+    fn record_fatal(&mut self, error: EnvError) {
+        // SAFETY: the unwound call left MuJoCo's stack pointers where it was cut off;
+        // `mj_resetData` clears them to these values, and nothing on the stack is in use
+        // between calls.
+        unsafe {
+            let data = self.data.ffi_mut();
+            data.pstack = 0;
+            data.pbase = 0;
+        }
+        self.fatal.get_or_insert_with(|| error.to_string());
+    }
+
+    /// Advances `n` physics steps (none after a MuJoCo error, until the next reset).
     pub fn step(&mut self, n: usize) {
-        for _ in 0..n {
-            self.data.step();
+        if self.fatal.is_some() {
+            return;
+        }
+        let model: *const mujoco_rs::mujoco_c::mjModel = self.data.model().ffi();
+        // SAFETY: the model lives in its own allocation, apart from the data, for as long as
+        // the data; neither is otherwise borrowed during the call.
+        let outcome = unsafe { crate::mujoco_errors::step(&*model, self.data.ffi_mut(), n) };
+        if let Err(error) = outcome {
+            self.record_fatal(error);
         }
     }
 
     /// Recomputes every derived quantity (poses, contacts) for the current state.
     pub fn forward(&mut self) {
-        self.data.forward();
+        if self.fatal.is_some() {
+            return;
+        }
+        let model: *const mujoco_rs::mujoco_c::mjModel = self.data.model().ffi();
+        // SAFETY: as in `step`.
+        let outcome = unsafe { crate::mujoco_errors::forward(&*model, self.data.ffi_mut()) };
+        if let Err(error) = outcome {
+            self.record_fatal(error);
+        }
     }
 
     /// Base pose in the world: x, y (m) and yaw (rad).
@@ -308,6 +359,9 @@ impl Physics {
     /// A description of the divergence, if the state is no longer usable: a NaN or infinite
     /// value, or a MuJoCo warning that it reset an unstable state.
     pub fn divergence(&self) -> Option<String> {
+        if let Some(fatal) = &self.fatal {
+            return Some(format!("physics failed: {fatal}"));
+        }
         let warnings = self.data.warning();
         for (warning, what) in DIVERGENCE_WARNINGS {
             let stat = &warnings[warning as usize];
@@ -325,6 +379,24 @@ impl Physics {
         }
         if let Some(i) = bad(self.data.qvel()) {
             return Some(format!("physics diverged: qvel[{i}] is not finite at t = {:.3} s", self.time()));
+        }
+        // finite but absurd: an arm joint far outside its range or spinning faster than any
+        // servo drives it, or the base flung off the floor plane
+        let (qpos, qvel) = (self.data.qpos(), self.data.qvel());
+        for (k, joint) in self.robot.arm.iter().enumerate() {
+            let [lo, hi] = self.model().jnt_range()[joint.id];
+            let (q, v) = (qpos[joint.qpos], qvel[joint.dof]);
+            if q < lo - ABSURD_JOINT_EXCESS || q > hi + ABSURD_JOINT_EXCESS || v.abs() > ABSURD_JOINT_SPEED {
+                return Some(format!(
+                    "physics diverged: joint{} at {q:.3} rad, {v:.2} rad/s (range [{lo}, {hi}]) at t = {:.3} s",
+                    k + 1,
+                    self.time()
+                ));
+            }
+        }
+        let [x, y, _] = self.base_pose();
+        if x.abs() > ABSURD_BASE_DISTANCE || y.abs() > ABSURD_BASE_DISTANCE {
+            return Some(format!("physics diverged: the base is at ({x:.1}, {y:.1}) m at t = {:.3} s", self.time()));
         }
         None
     }

@@ -132,3 +132,31 @@ fn the_time_limit_truncates() {
     let last = env.step(&action).unwrap();
     assert!(last.truncated && last.info.truncation.unwrap().contains("time limit"));
 }
+
+#[test]
+fn rates_beyond_what_mujoco_integrates_for_this_model_are_refused() {
+    for (config, field) in [
+        (EnvConfig { physics_dt: 1.0, control_dt: 1.0, env_dt: 1.0, ..headless_config() }, "physics_dt"),
+        (EnvConfig { physics_dt: 0.01, control_dt: 0.01, ..headless_config() }, "physics_dt"),
+        (EnvConfig { control_dt: 0.5, env_dt: 0.5, ..headless_config() }, "control_dt"),
+        (EnvConfig { env_dt: 10.0, ..headless_config() }, "env_dt"),
+    ] {
+        let error = Env::new(config).unwrap_err().to_string();
+        assert!(error.contains(field) && error.contains("expected a period in"), "{error}");
+    }
+    let config = EnvConfig { lidar: true, lidar_beams: 1_000_000_000_000, ..headless_config() };
+    let error = Env::new(config).unwrap_err().to_string();
+    assert!(error.contains("lidar_beams") && error.contains("4096"), "{error}");
+}
+
+#[test]
+fn a_finite_but_absurd_state_is_caught_at_the_step_it_appears() {
+    let mut env = started_env();
+    let joint = env.physics().robot().arm[3];
+    // joint 4 two radians past its lower limit, which no servo or contact puts it at
+    env.physics_mut().data_mut().qpos_mut()[joint.qpos] = -5.0;
+    let step = env.step(&joint_action([0.0; 3], [0.0; 7], 1.0, 0.0)).unwrap();
+    let reason = step.info.truncation.clone().unwrap_or_default();
+    assert!(step.truncated && reason.contains("joint4") && reason.contains("diverged"), "{reason}");
+    assert_eq!(step.info.step, 2, "at the step it happens");
+}

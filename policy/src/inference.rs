@@ -88,6 +88,14 @@ impl DiffusionPolicy {
                 got: input.proprio.len(),
             });
         }
+        if let Some(index) = input.proprio.iter().position(|v| !v.is_finite()) {
+            let field = crate::dataset::PROPRIO_FIELDS.get(index).copied().unwrap_or("proprio");
+            return Err(PolicyError::NonFinite {
+                what: format!("proprioception value '{field}'"),
+                index,
+                value: input.proprio[index],
+            });
+        }
         let offset = (size - crop) / 2;
         let mut images = Vec::with_capacity(c.views.len() * 3 * crop * crop);
         for (view, image) in c.views.iter().zip(input.images) {

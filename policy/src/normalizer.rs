@@ -61,6 +61,28 @@ impl MinMaxNormalizer {
         self
     }
 
+    /// Checks a loaded normaliser: as many minima as maxima, all finite, none above its
+    /// maximum. A dimension with min = max is valid: it is constant in the data, normalised to
+    /// 0 and restored to that constant.
+    pub fn validate(&self) -> Result<()> {
+        if self.min.len() != self.max.len() {
+            return Err(PolicyError::Shape {
+                what: "normalizer max".into(),
+                expected: self.min.len(),
+                got: self.max.len(),
+            });
+        }
+        check_finite("normalizer min", &self.min)?;
+        check_finite("normalizer max", &self.max)?;
+        if let Some(d) = (0..self.dim()).find(|&d| self.min[d] > self.max[d]) {
+            return Err(PolicyError::Config {
+                field: "min",
+                reason: format!("dimension {d}: min {} is above max {}", self.min[d], self.max[d]),
+            });
+        }
+        Ok(())
+    }
+
     /// Number of dimensions.
     pub fn dim(&self) -> usize {
         self.min.len()
@@ -137,6 +159,20 @@ impl MinMaxNormalizer {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_loaded_normaliser_is_checked_and_constant_dimensions_are_explicit() {
+        let upside_down = MinMaxNormalizer { min: vec![0.0, 2.0], max: vec![1.0, 1.0] };
+        let error = upside_down.validate().unwrap_err().to_string();
+        assert!(error.contains("dimension 1") && error.contains("above max"), "{error}");
+        let broken = MinMaxNormalizer { min: vec![f64::NAN], max: vec![1.0] };
+        assert!(broken.validate().unwrap_err().to_string().contains("normalizer min"));
+        // min = max is a constant dimension: normalised to 0 and restored exactly
+        let constant = MinMaxNormalizer { min: vec![5.0], max: vec![5.0] };
+        constant.validate().unwrap();
+        assert_eq!(constant.normalize(&[5.0]).unwrap(), [0.0]);
+        assert_eq!(constant.denormalize(&[0.7]).unwrap(), [5.0]);
+    }
 
     fn data() -> Vec<Vec<f64>> {
         vec![vec![0.0, -2.0, 5.0], vec![1.0, 2.0, 5.0], vec![0.5, 0.0, 5.0]]

@@ -95,3 +95,60 @@ fn datasets_round_trip_validate_and_resume() {
     std::fs::write(dir.path().join(INDEX_FILE), "{ not json").unwrap();
     assert!(validate(dir.path()).unwrap_err().to_string().contains(INDEX_FILE));
 }
+
+/// The dataset in `dir` with its index edited by `edit` (on the parsed JSON).
+fn edit_index(dir: &std::path::Path, edit: impl Fn(&mut serde_json::Value)) {
+    let path = dir.join(INDEX_FILE);
+    let mut index: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    edit(&mut index);
+    std::fs::write(&path, serde_json::to_vec_pretty(&index).unwrap()).unwrap();
+}
+
+#[test]
+fn an_index_is_trusted_only_as_far_as_its_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut writer = DatasetWriter::open(dir.path(), spec(), false).unwrap();
+    for seed in 0..3 {
+        writer.add(&episode(seed, 3)).unwrap();
+    }
+    let pristine = std::fs::read(dir.path().join(INDEX_FILE)).unwrap();
+    let restore = || std::fs::write(dir.path().join(INDEX_FILE), &pristine).unwrap();
+    // a duplicated entry: "4 episodes" from 3
+    edit_index(dir.path(), |index| {
+        let first = index["episodes"][0].clone();
+        index["episodes"].as_array_mut().unwrap().push(first);
+    });
+    let error = validate(dir.path()).unwrap_err().to_string();
+    assert!(error.contains("listed twice") && error.contains("episodes[3]"), "{error}");
+    assert!(load_episodes(dir.path()).is_err());
+    // paths out of the dataset folder
+    for file in ["../../x.safetensors", "/tmp/x.safetensors", "sub/episode_000000.safetensors"] {
+        restore();
+        edit_index(dir.path(), |index| index["episodes"][0]["file"] = file.into());
+        let error = validate(dir.path()).unwrap_err().to_string();
+        assert!(error.contains("episodes[0].file") && error.contains(file), "{error}");
+    }
+    restore();
+    // resuming over a corrupt indexed file sets it aside and collects that seed again
+    let victim = dir.path().join(episode_file_name(1));
+    let mut bytes = std::fs::read(&victim).unwrap();
+    let middle = bytes.len() / 2;
+    bytes[middle] ^= 0xff;
+    std::fs::write(&victim, &bytes).unwrap();
+    let writer = DatasetWriter::open(dir.path(), spec(), true).unwrap();
+    assert!(!writer.has(1) && writer.has(0) && writer.has(2));
+    assert!(dir.path().join(format!("{}.corrupt", episode_file_name(1))).exists(), "kept for inspection");
+    assert_eq!(validate(dir.path()).unwrap().episodes, 2);
+}
+
+#[test]
+fn a_non_finite_value_in_an_episode_names_its_tensor() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut data = episode(0, 2);
+    data.proprio[19 + 4] = f32::NAN;
+    let bytes = data.to_bytes().unwrap();
+    let path = dir.path().join("bad.safetensors");
+    std::fs::write(&path, bytes).unwrap();
+    let error = EpisodeData::read(&path).unwrap_err().to_string();
+    assert!(error.contains("'proprio'") && error.contains("step 1") && error.contains("column 4"), "{error}");
+}

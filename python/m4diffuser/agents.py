@@ -146,6 +146,9 @@ class PolicyAgent:
             proprio = np.concatenate([np.asarray(obs[k], dtype=np.float64).reshape(-1) for k in PROPRIO_FIELDS])
         except KeyError as missing:
             raise ValueError(f"policy '{self.name}' needs the observation field {missing}") from None
+        if not np.all(np.isfinite(proprio)):
+            bad = next(k for k in PROPRIO_FIELDS if not np.all(np.isfinite(np.asarray(obs[k], dtype=np.float64))))
+            raise ValueError(f"observation field '{bad}' holds a non-finite value: {np.asarray(obs[bad]).tolist()}")
         return self._policy.act(images, proprio)
 
     __call__ = act
@@ -177,8 +180,10 @@ def evaluate(
     the GIL released."""
     tasks = list(TABLE_III_TASKS if tasks is None else tasks)
     agents = list(agents)
-    if trials < 1 or jobs < 1:
-        raise ValueError(f"trials and jobs must be at least 1, got trials={trials}, jobs={jobs}")
+    if trials < 1 or not 1 <= jobs <= 256:
+        raise ValueError(f"trials must be at least 1 and jobs 1 to 256, got trials={trials}, jobs={jobs}")
+    if not 0 <= seed <= 2**64 - trials:
+        raise ValueError(f"seed={seed} with trials={trials}: trial seeds must lie in 0 to 2**64 - 1")
     resolved = {(agent, task): resolve_agent(agent, task) for agent in agents for task in tasks}
     needs = {job: _core.agent_requirements(path, job[1]) for job, path in resolved.items()}
 

@@ -17,14 +17,36 @@ PROPRIO_FIELDS = {"ee_pose": 7, "cam_angle": 1, "base_pose": 3, "arm_qpos": 7, "
 
 
 def as_actions(action, shape: tuple[int, ...], layout: str) -> np.ndarray:
-    """``action`` as a contiguous float64 array of ``shape``, or an :class:`ActionError`."""
+    """``action`` as a contiguous float64 array of ``shape``, or an :class:`ActionError`.
+
+    Only real numbers are actions: strings (even numeric ones), complex numbers and objects are
+    refused rather than converted.
+    """
     try:
-        values = np.asarray(action, dtype=np.float64)
+        raw = np.asarray(action)
     except (TypeError, ValueError) as error:
-        raise ActionError(f"action cannot be read as float64 values: {error}") from None
+        raise ActionError(f"action cannot be read as an array: {error}") from None
+    if raw.dtype.kind not in "biuf":
+        raise ActionError(f"action has dtype {raw.dtype} ({raw.dtype.kind!r}), expected real numbers ({layout})")
+    values = raw.astype(np.float64, copy=False)
     if values.shape != shape:
         raise ActionError(f"action has shape {values.shape}, expected {shape} ({layout})")
     return np.ascontiguousarray(values)
+
+
+def check_config_numbers(config: dict[str, Any], prefix: str = "") -> None:
+    """Raises :class:`ConfigError` naming the first NaN or infinite number in ``config``
+    (JSON, which carries the config to Rust, has no such numbers)."""
+    for key, value in config.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            check_config_numbers(value, f"{name}.")
+        elif isinstance(value, float) and not np.isfinite(value):
+            raise ConfigError(f"{name} = {value}: expected a finite number")
+        elif isinstance(value, (list, tuple)):
+            for k, item in enumerate(value):
+                if isinstance(item, float) and not np.isfinite(item):
+                    raise ConfigError(f"{name}[{k}] = {item}: expected a finite number")
 
 
 def observation_space(c: dict[str, Any]) -> spaces.Dict:
@@ -61,6 +83,7 @@ class M4DEnv(gymnasium.Env):
         # episode limits belong to the TimeLimit wrapper (max_episode_steps at registration)
         config.setdefault("max_episode_steps", 10**9)
         self.render_mode = render_mode
+        check_config_numbers(config)
         self._env = _core.Env(json.dumps(config), controller)
         self._config = json.loads(self._env.config_json())
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self._env.env_dt)}

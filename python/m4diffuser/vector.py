@@ -50,7 +50,17 @@ class M4DVectorEnv(gymnasium.vector.VectorEnv):
             seeds = [int(s) for s in seed]
         # the episode seeds M4DEnv draws: each env's np_random, seeded like gymnasium's
         self._rngs = [gymnasium.utils.seeding.np_random(s)[0] for s in seeds]
-        return self._vec.reset([self._draw(i) for i in range(self.num_envs)])
+        obs, infos = self._vec.reset([self._draw(i) for i in range(self.num_envs)])
+        return obs, self._with_object_arrays(infos)
+
+    @staticmethod
+    def _with_object_arrays(infos: dict[str, Any]) -> dict[str, Any]:
+        for key in ("phase", "truncation", "action_clipped"):
+            values = infos[key]
+            array = np.empty(len(values), dtype=object)
+            array[:] = values
+            infos[key] = array
+        return infos
 
     def _draw(self, i: int) -> int:
         return int(self._rngs[i].integers(0, 2**63 - 1))
@@ -59,10 +69,14 @@ class M4DVectorEnv(gymnasium.vector.VectorEnv):
         values = as_actions(actions, self.action_space.shape, "one action row per env")
         pending = self._vec.pending_reset
         reset_seeds = [self._draw(i) if pending[i] else 0 for i in range(self.num_envs)]
-        return self._vec.step(values, reset_seeds)
+        obs, rewards, terminated, truncated, infos = self._vec.step(values, reset_seeds)
+        return obs, rewards, terminated, truncated, self._with_object_arrays(infos)
 
     def close_extras(self, **kwargs):
-        self._vec.close()
+        # a construction that failed leaves no native env to close
+        vec = getattr(self, "_vec", None)
+        if vec is not None:
+            vec.close()
 
 
 def make_vec(env_id: str, num_envs: int, **kwargs: Any) -> M4DVectorEnv:

@@ -34,7 +34,7 @@ pub fn to_py(py: Python<'_>, error: EnvError) -> PyErr {
         EnvError::GlUnavailable { .. } | EnvError::ImageTooLarge { .. } | EnvError::UnknownGlBackend { .. } => {
             RenderError::new_err(message)
         }
-        EnvError::InvalidState(_) => EpisodeError::new_err(message),
+        EnvError::InvalidState(_) | EnvError::Mujoco { .. } => EpisodeError::new_err(message),
         EnvError::MjcfUnreadable { .. }
         | EnvError::MjcfInvalid { .. }
         | EnvError::MissingElement { .. }

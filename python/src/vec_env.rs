@@ -126,6 +126,12 @@ fn stack_infos<'py>(py: Python<'py>, infos: &[Info]) -> PyResult<Bound<'py, PyDi
     dict.set_item("success", PyArray1::from_vec(py, infos.iter().map(|i| i.success).collect()))?;
     dict.set_item("collision", PyArray1::from_vec(py, infos.iter().map(|i| i.collision).collect()))?;
     dict.set_item("collided", PyArray1::from_vec(py, infos.iter().map(|i| i.collided).collect()))?;
+    // per-env values that are strings, absent or lists: Python lists, which the Python layer
+    // turns into object arrays as Gymnasium's vector envs hold them
+    dict.set_item("phase", PyList::new(py, infos.iter().map(|i| i.phase.clone()))?)?;
+    dict.set_item("truncation", PyList::new(py, infos.iter().map(|i| i.truncation.clone()))?)?;
+    let clipped = infos.iter().map(|i| PyList::new(py, &i.action_clipped)).collect::<PyResult<Vec<_>>>()?;
+    dict.set_item("action_clipped", PyList::new(py, clipped)?)?;
     Ok(dict)
 }
 
@@ -214,6 +220,21 @@ impl PyVecEnv {
             ));
         }
         let array = actions.as_array();
+        // the whole batch is checked before any env steps: all or nothing
+        for i in (0..self.num_envs()).filter(|&i| !self.pending_reset[i]) {
+            if let Some(j) = array.row(i).iter().position(|v| !v.is_finite()) {
+                return Err(errors::to_py(
+                    py,
+                    m4d_env::EnvError::InvalidAction {
+                        field: "actions",
+                        reason: format!(
+                            "row {i} (env {i}), column {j} is {}: expected finite values; no env stepped",
+                            array[[i, j]]
+                        ),
+                    },
+                ));
+            }
+        }
         let commands = (0..self.num_envs())
             .map(|i| {
                 Some(if self.pending_reset[i] {

@@ -232,6 +232,25 @@ fn bench_render(profile: VisualProfile, size: usize, quick: bool) -> Result<(Ren
 
 /// Runs `m4d bench`.
 pub fn run(args: Args) -> Result<()> {
+    // every argument is checked before the measurements start
+    if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        output::ensure_dir(parent)?;
+    }
+    if args.out.is_dir() {
+        anyhow::bail!("--out {} is a folder; expected the path of the JSON report", args.out.display());
+    }
+    let mut configs: Vec<PathBuf> = std::fs::read_dir(&args.policy_configs)
+        .map_err(|e| anyhow::anyhow!("--policy-configs: cannot list {}: {e}", args.policy_configs.display()))?
+        .filter_map(|entry| entry.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "json" || e == "toml"))
+        .collect();
+    configs.sort();
+    for path in &configs {
+        m4d_policy::DiffusionConfig::load(path).map_err(|e| anyhow::anyhow!("--policy-configs: {e}"))?;
+    }
+    if let Some(size) = args.sizes.iter().find(|s| **s == 0) {
+        anyhow::bail!("--sizes {size}: expected positive image sizes");
+    }
     let env_step = bench_step(args.quick)?;
     println!(
         "Env::step (no rendering): {:.1} us vs {} bare mj_step calls {:.1} us: ratio {:.3} ({:+.1} %)",
@@ -258,12 +277,6 @@ pub fn run(args: Args) -> Result<()> {
     for row in &controller {
         println!("{:<55} {:>8.2} us  ({:.2}x the ReM-QP solve)", row.name, row.median_us, row.ratio_to_rem_qp_solve);
     }
-    let mut configs: Vec<PathBuf> = std::fs::read_dir(&args.policy_configs)
-        .map_err(|e| anyhow::anyhow!("cannot list {}: {e}", args.policy_configs.display()))?
-        .filter_map(|entry| entry.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|e| e == "json" || e == "toml"))
-        .collect();
-    configs.sort();
     let mut policy = Vec::new();
     for path in configs {
         let row = super::bench_policy::bench_config(&path, args.quick)?;
@@ -288,9 +301,6 @@ pub fn run(args: Args) -> Result<()> {
         controller,
         policy,
     };
-    if let Some(parent) = args.out.parent().filter(|p| !p.as_os_str().is_empty()) {
-        output::ensure_dir(parent)?;
-    }
     output::write_json(&args.out, &report)?;
     println!("{}", args.out.display());
     Ok(())

@@ -46,7 +46,7 @@ pub struct Args {
     /// the states a trained policy strays into, with the expert's goals there). Every episode
     /// is written, whether the driver succeeds or not. It must send `ee_goal` actions. The
     /// expert as labeller waits for the driver to finish each step (no step timeouts), plans
-    /// the base's path anew when the driver strays from it, and keeps its goals within 0.75 m
+    /// the base's path anew when the driver strays from it, and keeps its goals within 0.85 m
     /// of the TCP.
     #[arg(long)]
     pub driver: Option<String>,
@@ -75,6 +75,15 @@ pub fn run(args: Args) -> Result<()> {
     if args.episodes == 0 {
         anyhow::bail!("--episodes must be at least 1");
     }
+    let last_seed = args.seed.checked_add(args.episodes - 1).with_context(|| {
+        format!(
+            "--seed {} with --episodes {}: episode seeds would pass {}; expected --seed + --episodes - 1 <= {}",
+            args.seed,
+            args.episodes,
+            u64::MAX,
+            u64::MAX
+        )
+    })?;
     GoalNoise::new(args.goal_noise, 0).context("--goal-noise")?;
     let config = EnvConfig {
         task: Some(task),
@@ -109,7 +118,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     let mut env = Env::new(config).context("cannot build the collection env")?;
     let mut writer = DatasetWriter::open(&args.out, spec, args.resume)?;
-    let seeds: Vec<u64> = (args.seed..args.seed + args.episodes).filter(|s| !writer.has(*s)).collect();
+    let seeds: Vec<u64> = (args.seed..=last_seed).filter(|s| !writer.has(*s)).collect();
     let done = args.episodes - seeds.len() as u64;
     let bar = ProgressBar::new(args.episodes).with_position(done);
     bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} episodes {elapsed} eta {eta} {msg}")?);

@@ -59,9 +59,6 @@ pub fn run(args: Args) -> Result<()> {
     }
     let agent_names: Vec<&str> = args.agents.iter().map(String::as_str).collect();
     args.variant.parse()?;
-    if args.trials == 0 {
-        anyhow::bail!("--trials must be at least 1");
-    }
     let sweep = Sweep {
         spec: SweepSpec {
             controller: args.variant.controller.clone(),

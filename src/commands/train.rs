@@ -27,9 +27,13 @@ pub struct Args {
     /// Run folder: checkpoints go here.
     #[arg(long)]
     pub out: PathBuf,
-    /// Carry on the run in --out from its last checkpoint.
+    /// Carry on the run in --out from its last checkpoint (an empty or missing --out starts
+    /// one).
     #[arg(long)]
     pub resume: bool,
+    /// Replace what --out holds (a checkpoint or another run) with a new run.
+    #[arg(long, conflicts_with = "resume")]
+    pub overwrite: bool,
     /// Start from the weights and normalisers of this checkpoint (fine-tuning, on new data say)
     /// rather than from the seed's: a new schedule from step 0. Its config must match --config
     /// in everything but the training schedule (learning rate, weight decay, warm-up, steps,
@@ -46,20 +50,20 @@ pub struct Args {
     /// schedule. Trains a checkpoint part-way through a longer schedule, or in sessions.
     #[arg(long)]
     pub stop_at: Option<u64>,
-    /// Write a checkpoint every this many steps (and at the end).
-    #[arg(long, default_value_t = 250)]
+    /// Write a checkpoint every this many steps (and at the end); at least 1.
+    #[arg(long, default_value_t = 250, value_parser = clap::value_parser!(u64).range(1..))]
     pub save_every: u64,
     /// Every this many steps (and at the end), roll the checkpoint out in the task of every
     /// dataset (0: never). Results go to `<out>/evals/step-<N>-<task>/` and one line per
     /// evaluation to `<out>/evals.jsonl`.
     #[arg(long, default_value_t = 0)]
     pub eval_every: u64,
-    /// Episodes per evaluation (seeds 100000.., away from the collection seeds).
-    #[arg(long, default_value_t = 5)]
+    /// Episodes per evaluation (seeds 100000.., away from the collection seeds); at least 1.
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
     pub eval_trials: u64,
-    /// Worker threads of the evaluation rollouts.
-    #[arg(long, default_value_t = 1)]
-    pub eval_jobs: usize,
+    /// Worker threads of the evaluation rollouts (1 to 256).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
+    pub eval_jobs: u64,
 }
 
 /// Training windows the final open-loop replay check samples.
@@ -112,6 +116,87 @@ fn evaluate(run: &std::path::Path, spec: &DatasetSpec, step: u64, trials: u64, j
     })
 }
 
+/// The files a run writes into its folder (the checkpoint, the training state, evaluations).
+const RUN_FILES: [&str; 7] = [
+    checkpoint::MODEL_FILE,
+    checkpoint::CONFIG_FILE,
+    checkpoint::NORMALIZER_FILE,
+    checkpoint::STATE_FILE,
+    checkpoint::STATE_JSON,
+    "evals.jsonl",
+    "evals",
+];
+
+/// What a run does with its `--out` folder.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum OutFolder {
+    /// Carry on the run there.
+    Resume,
+    /// Start a run in an empty or missing folder.
+    Fresh,
+    /// Replace the run files there (`--overwrite`), once training is ready to start.
+    Overwrite,
+}
+
+/// Decides what `--out` may hold: a run to resume (its training state is present), nothing,
+/// or with `--overwrite` a run or checkpoint to replace. Anything else is refused, so that no
+/// checkpoint is overwritten by accident.
+fn check_out_folder(args: &Args) -> Result<OutFolder> {
+    let out = &args.out;
+    let contents: Vec<String> = match std::fs::read_dir(out) {
+        Ok(entries) => entries.filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).collect(),
+        Err(_) => Vec::new(),
+    };
+    let has_state = out.join(checkpoint::STATE_JSON).exists();
+    if args.resume {
+        if has_state {
+            return Ok(OutFolder::Resume);
+        }
+        if !contents.is_empty() {
+            bail!(
+                "--resume: {} has no {} to carry the run on from (it holds {}); a run started \
+                 there anew would overwrite them",
+                out.display(),
+                checkpoint::STATE_JSON,
+                contents.join(", ")
+            );
+        }
+        return Ok(OutFolder::Fresh);
+    }
+    if contents.is_empty() {
+        return Ok(OutFolder::Fresh);
+    }
+    if !args.overwrite {
+        let what = if has_state {
+            "a training run; pass --resume to carry it on"
+        } else if out.join(checkpoint::MODEL_FILE).exists() {
+            "a checkpoint"
+        } else {
+            "other files"
+        };
+        bail!(
+            "{} holds {what} ({}); pass --overwrite to replace it with a new run, or choose another folder",
+            out.display(),
+            contents.join(", ")
+        );
+    }
+    Ok(OutFolder::Overwrite)
+}
+
+/// Removes the files an earlier run left in `out` (for `--overwrite`).
+fn clear_run_files(out: &std::path::Path) -> Result<()> {
+    for name in RUN_FILES {
+        let path = out.join(name);
+        let removed = if path.is_dir() { std::fs::remove_dir_all(&path) } else { std::fs::remove_file(&path) };
+        if let Err(e) = removed
+            && e.kind() != std::io::ErrorKind::NotFound
+        {
+            return Err(e).with_context(|| format!("--overwrite: cannot remove {}", path.display()));
+        }
+    }
+    Ok(())
+}
+
 /// Runs `m4d train`.
 pub fn run(args: Args) -> Result<()> {
     let mut config = DiffusionConfig::load(&args.config)?;
@@ -127,6 +212,7 @@ pub fn run(args: Args) -> Result<()> {
         Some(stop) => stop,
         None => total,
     };
+    let folder = check_out_folder(&args)?;
     let datasets = args
         .data
         .iter()
@@ -134,11 +220,7 @@ pub fn run(args: Args) -> Result<()> {
         .collect::<Result<Vec<_>>>()?;
     let folders: Vec<String> = args.data.iter().map(|d| d.display().to_string()).collect();
     let device = Device::Cpu;
-    let has_run = args.out.join(checkpoint::STATE_JSON).exists();
-    if has_run && !args.resume {
-        bail!("{} holds a training run; pass --resume to carry it on", args.out.display());
-    }
-    let resuming = args.resume && has_run;
+    let resuming = folder == OutFolder::Resume;
     // a run keeps the normalisers its weights were trained with: its own when resumed, the
     // initial checkpoint's when fine-tuned, else fitted on the data
     let start = match (&args.init, resuming) {
@@ -164,6 +246,9 @@ pub fn run(args: Args) -> Result<()> {
         }
         (None, false) => Trainer::new(&config, &device)?,
     };
+    if folder == OutFolder::Overwrite {
+        clear_run_files(&args.out)?;
+    }
     println!(
         "training {:?} ({:?} actions, views {}) on {} windows of {} episodes",
         config.network,
@@ -249,7 +334,7 @@ fn initial_normalizers(dir: &Path, config: &DiffusionConfig, config_file: &Path)
 fn report_evals(args: &Args, specs: &[&DatasetSpec], step: u64) -> Result<()> {
     use std::io::Write;
     for spec in specs {
-        let line = evaluate(&args.out, spec, step, args.eval_trials, args.eval_jobs)?;
+        let line = evaluate(&args.out, spec, step, args.eval_trials, args.eval_jobs as usize)?;
         println!(
             "step {step}: {} success {:.0} %, collisions {:.0} % over {} episodes",
             line.task, line.success_percent, line.collision_percent, line.trials

@@ -55,7 +55,7 @@ impl EglContext {
     pub fn new() -> Result<Self> {
         let egl = instance()?;
         let mut errors = Vec::new();
-        for display in candidate_displays(egl, &mut errors) {
+        for display in candidate_displays(egl, &mut errors).map_err(unavailable)? {
             match Self::on_display(egl, display) {
                 Ok(context) => return Ok(context),
                 Err(e) => errors.push(e),
@@ -113,11 +113,25 @@ impl Drop for EglContext {
     }
 }
 
-/// Displays to try, in order: the chosen or every EGL device, then the surfaceless platform.
-fn candidate_displays(egl: &EglInstance, errors: &mut Vec<String>) -> Vec<egl::Display> {
+/// The device `MUJOCO_EGL_DEVICE_ID` chooses among `count`, if set; as MuJoCo's Python bindings
+/// do, anything but an index below the number of devices is an error.
+fn chosen_device(count: usize) -> std::result::Result<Option<usize>, String> {
+    let Ok(value) = std::env::var("MUJOCO_EGL_DEVICE_ID") else { return Ok(None) };
+    match value.trim().parse::<usize>() {
+        Ok(index) if index < count => Ok(Some(index)),
+        _ => Err(format!(
+            "MUJOCO_EGL_DEVICE_ID = {value:?}: expected an integer from 0 to {} (this machine has {count} EGL devices)",
+            count as isize - 1
+        )),
+    }
+}
+
+/// Displays to try, in order: the chosen device, or every EGL device then the surfaceless
+/// platform.
+fn candidate_displays(egl: &EglInstance, errors: &mut Vec<String>) -> std::result::Result<Vec<egl::Display>, String> {
     let mut displays = Vec::new();
     let devices = query_devices(egl);
-    let chosen = std::env::var("MUJOCO_EGL_DEVICE_ID").ok().and_then(|v| v.parse::<usize>().ok());
+    let chosen = chosen_device(devices.len())?;
     for (index, device) in devices.iter().enumerate() {
         if chosen.is_some_and(|c| c != index) {
             continue;
@@ -129,12 +143,15 @@ fn candidate_displays(egl: &EglInstance, errors: &mut Vec<String>) -> Vec<egl::D
             Err(e) => errors.push(format!("device {index}: {e}")),
         }
     }
+    if chosen.is_some() {
+        return Ok(displays);
+    }
     // SAFETY: the surfaceless platform takes EGL_DEFAULT_DISPLAY (null) as its native display.
     match unsafe { egl.get_platform_display(PLATFORM_SURFACELESS, std::ptr::null_mut(), &[egl::ATTRIB_NONE]) } {
         Ok(display) => displays.push(display),
         Err(e) => errors.push(format!("surfaceless platform: {e}")),
     }
-    displays
+    Ok(displays)
 }
 
 fn query_devices(egl: &EglInstance) -> Vec<*mut c_void> {

@@ -54,6 +54,9 @@ impl std::fmt::Debug for Renderer {
     }
 }
 
+/// The largest offscreen buffer side a model may ask for (px).
+pub const MAX_OFFSCREEN: usize = 16384;
+
 impl Renderer {
     /// Creates a renderer for `cameras` (name, id) at `width` x `height`, which must fit the
     /// model's offscreen buffer.
@@ -69,6 +72,15 @@ impl Renderer {
         let (max_width, max_height) = (global.offwidth as usize, global.offheight as usize);
         if width == 0 || height == 0 || width > max_width || height > max_height {
             return Err(EnvError::ImageTooLarge { width, height, max_width, max_height });
+        }
+        // MuJoCo exits the process when the driver refuses its offscreen buffer; no GL driver
+        // takes one beyond this side (llvmpipe's and most GPUs' renderbuffer limit)
+        if max_width > MAX_OFFSCREEN || max_height > MAX_OFFSCREEN {
+            return Err(EnvError::InvalidConfig {
+                field: "visual/global offwidth, offheight",
+                value: format!("{max_width}x{max_height}"),
+                expected: format!("an offscreen buffer of at most {MAX_OFFSCREEN} px a side"),
+            });
         }
         let gl = GlContext::new(backend, max_width, max_height)?;
         // SAFETY: `GlContext::new` made a context current on this thread; the context outlives

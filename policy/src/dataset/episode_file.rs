@@ -223,10 +223,19 @@ impl EpisodeData {
         if let Some(bad) = phase.iter().find(|&&p| p as usize >= meta.phases.len()) {
             return Err(format!("phase index {bad} beyond the {} phase names", meta.phases.len()));
         }
-        if let Some(i) =
-            [&proprio, &ee_goal, &joint_velocity].iter().find_map(|v| v.iter().position(|x| !x.is_finite()))
-        {
-            return Err(format!("a non-finite value at element {i}"));
+        for (name, values, width) in [
+            ("proprio", &proprio, PROPRIO_FIELDS.len()),
+            ("action.ee_goal", &ee_goal, EE_GOAL_LEN),
+            ("action.joint_velocity", &joint_velocity, JOINT_VELOCITY_LEN),
+        ] {
+            if let Some(i) = values.iter().position(|x| !x.is_finite()) {
+                return Err(format!(
+                    "tensor '{name}' holds {} at step {}, column {}: expected finite values",
+                    values[i],
+                    i / width,
+                    i % width
+                ));
+            }
         }
         Ok(Self { meta, rgb, proprio, ee_goal, joint_velocity, phase })
     }

@@ -123,6 +123,28 @@ fn read_index(dir: &Path) -> Result<DatasetIndex> {
     if index.format != INDEX_FORMAT {
         return Err(bad(&path, format!("format '{}', expected '{INDEX_FORMAT}'", index.format)));
     }
+    let mut seeds = std::collections::HashSet::new();
+    for (k, entry) in index.episodes.iter().enumerate() {
+        // a plain file name inside the dataset: no folders, no way out of it
+        let plain = Path::new(&entry.file).components().count() == 1
+            && matches!(Path::new(&entry.file).components().next(), Some(std::path::Component::Normal(_)));
+        if !plain || !entry.file.ends_with(".safetensors") {
+            return Err(bad(
+                &path,
+                format!(
+                    "episodes[{k}].file = {:?}: expected the name of a .safetensors file in the dataset folder",
+                    entry.file
+                ),
+            ));
+        }
+        if !seeds.insert(entry.seed) {
+            return Err(bad(&path, format!("episodes[{k}]: seed {} is listed twice", entry.seed)));
+        }
+    }
+    let mut files = std::collections::HashSet::new();
+    if let Some((k, entry)) = index.episodes.iter().enumerate().find(|(_, e)| !files.insert(e.file.as_str())) {
+        return Err(bad(&path, format!("episodes[{k}].file = {:?} is listed twice", entry.file)));
+    }
     Ok(index)
 }
 
@@ -177,15 +199,32 @@ impl DatasetWriter {
                 spec
             )));
         }
-        // reconcile the index with the files
-        index.episodes.retain(|e| dir.join(&e.file).is_file());
+        // reconcile the index with the files: an indexed episode whose file is missing or no
+        // longer whole is dropped from the index (and so collected again); a corrupt file is
+        // kept beside the dataset as `<name>.corrupt` for inspection
+        let spec = index.spec.clone();
+        index.episodes.retain(|e| {
+            let path = dir.join(&e.file);
+            if !path.is_file() {
+                return false;
+            }
+            match check_episode(&path, e, &spec) {
+                Ok(_) => true,
+                Err(reason) => {
+                    let aside = dir.join(format!("{}.corrupt", e.file));
+                    tracing::warn!("{}: {reason}; moved to {} and collected again", path.display(), aside.display());
+                    let _ = std::fs::rename(&path, &aside);
+                    false
+                }
+            }
+        });
         for name in &names {
             let path = dir.join(name);
             if name.starts_with('.') && name.contains(".tmp") {
                 let _ = std::fs::remove_file(&path);
                 continue;
             }
-            if !name.ends_with(".safetensors") || index.episodes.iter().any(|e| &e.file == name) {
+            if !name.ends_with(".safetensors") || !path.is_file() || index.episodes.iter().any(|e| &e.file == name) {
                 continue;
             }
             // finished but not indexed: keep it if it is whole and belongs to this dataset

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use candle_core::{Device, Tensor};
 use candle_nn::VarMap;
 
-use crate::atomic::{write_atomic, write_atomic_with};
+use crate::atomic::write_atomic;
 use crate::config::DiffusionConfig;
 use crate::error::{PolicyError, Result};
 use crate::init::SeededVarMap;
@@ -68,16 +68,69 @@ fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
     serde_json::from_str(&text).map_err(|e| file_error(path, e.to_string()))
 }
 
-/// Writes tensors as safetensors through a temporary file and a rename.
-pub fn save_tensors(path: &Path, tensors: &HashMap<String, Tensor>) -> Result<()> {
-    write_atomic_with(path, |temp| {
-        candle_core::safetensors::save(tensors, temp).map_err(|e| file_error(temp, e.to_string()))
-    })
+/// The safetensors metadata key holding the CRC-32 of a tensor file's data section.
+pub const CHECKSUM_KEY: &str = "m4d.crc32";
+
+/// The data section of a safetensors file (after the 8-byte length and the JSON header).
+fn data_section(bytes: &[u8]) -> Option<&[u8]> {
+    let header = u64::from_le_bytes(bytes.get(..8)?.try_into().ok()?) as usize;
+    bytes.get(8usize.checked_add(header)?..)
 }
 
-/// Loads tensors into the variables of `varmap`, requiring every variable with its shape.
+/// Writes tensors as safetensors through a temporary file and a rename, with the CRC-32 of
+/// their data in the header's metadata (so the checksum travels inside the same atomic file).
+pub fn save_tensors(path: &Path, tensors: &HashMap<String, Tensor>) -> Result<()> {
+    let mut raw: Vec<(&str, Vec<usize>, Vec<u8>)> = Vec::with_capacity(tensors.len());
+    for (name, tensor) in tensors {
+        let values = tensor
+            .to_dtype(candle_core::DType::F32)
+            .and_then(|t| t.flatten_all())
+            .and_then(|t| t.to_vec1::<f32>())
+            .map_err(|e| file_error(path, format!("tensor '{name}': {e}")))?;
+        raw.push((name.as_str(), tensor.dims().to_vec(), values.iter().flat_map(|v| v.to_le_bytes()).collect()));
+    }
+    let serialize = |metadata: Option<HashMap<String, String>>| {
+        let views = raw
+            .iter()
+            .map(|(name, shape, bytes)| {
+                safetensors::tensor::TensorView::new(safetensors::Dtype::F32, shape.clone(), bytes).map(|v| (*name, v))
+            })
+            .collect::<std::result::Result<Vec<_>, _>>()
+            .map_err(|e| file_error(path, e.to_string()))?;
+        safetensors::serialize(views, metadata).map_err(|e| file_error(path, e.to_string()))
+    };
+    let plain = serialize(None)?;
+    let crc = crc32fast::hash(data_section(&plain).expect("safetensors writes its header"));
+    let sealed = serialize(Some(HashMap::from([(CHECKSUM_KEY.to_owned(), format!("{crc:08x}"))])))?;
+    write_atomic(path, &sealed)
+}
+
+/// Checks the CRC-32 in a tensor file's metadata against its data. Files written before
+/// checkpoints carried one load with a warning.
+fn verify_checksum(path: &Path, bytes: &[u8]) -> Result<()> {
+    let (_, metadata) = safetensors::SafeTensors::read_metadata(bytes).map_err(|e| file_error(path, e.to_string()))?;
+    let stored = metadata.metadata().as_ref().and_then(|m| m.get(CHECKSUM_KEY).cloned());
+    let Some(stored) = stored else {
+        tracing::warn!("{}: no checksum (written by an older version); loaded unverified", path.display());
+        return Ok(());
+    };
+    let data = data_section(bytes).ok_or_else(|| file_error(path, "truncated header"))?;
+    let crc = format!("{:08x}", crc32fast::hash(data));
+    if crc != stored {
+        return Err(file_error(
+            path,
+            format!("the tensor data's checksum {crc} differs from the stored {stored}: the file is corrupt"),
+        ));
+    }
+    Ok(())
+}
+
+/// Loads tensors into the variables of `varmap`, requiring every variable with its shape,
+/// after checking the file's checksum.
 pub fn load_into(varmap: &VarMap, path: &Path, device: &Device) -> Result<()> {
-    let tensors = candle_core::safetensors::load(path, device).map_err(|e| file_error(path, e.to_string()))?;
+    let bytes = std::fs::read(path).map_err(|e| file_error(path, e.to_string()))?;
+    verify_checksum(path, &bytes)?;
+    let tensors = candle_core::safetensors::load_buffer(&bytes, device).map_err(|e| file_error(path, e.to_string()))?;
     for (name, var) in varmap.data().lock().expect("var map lock").iter() {
         let tensor = tensors.get(name).ok_or_else(|| file_error(path, format!("tensor '{name}' is missing")))?;
         if tensor.shape() != var.shape() {
@@ -111,6 +164,13 @@ pub fn load_meta(dir: &Path) -> Result<(DiffusionConfig, Normalizers)> {
     config.validate().map_err(|e| file_error(&config_path, e.to_string()))?;
     let normalizer_path = dir.join(NORMALIZER_FILE);
     let normalizers: Normalizers = read_json(&normalizer_path)?;
+    for (field, normalizer) in [("proprio", &normalizers.proprio), ("action", &normalizers.action)] {
+        normalizer.validate().map_err(|e| PolicyError::InvalidField {
+            path: normalizer_path.clone(),
+            field,
+            reason: e.to_string(),
+        })?;
+    }
     for (field, got, expected) in [
         ("proprio", normalizers.proprio.dim(), config.proprio_dim),
         ("action", normalizers.action.dim(), config.action_dim()),
