@@ -175,9 +175,6 @@ impl Sweep {
         crate::output::ensure_dir(out)?;
         let spec_path = out.join(SPEC_FILE);
         let log_path = out.join(LOG_FILE);
-        if resume {
-            repair_log_tail(&log_path)?;
-        }
         let mut records: Vec<EpisodeRecord> = read_log(&log_path)?;
         let other_files = std::fs::read_dir(out)?
             .filter_map(|entry| entry.ok())
@@ -204,6 +201,7 @@ impl Sweep {
             bail!("{} holds files but no {SPEC_FILE}: it is not a sweep to resume", out.display());
         }
         crate::output::write_json(&spec_path, &self.spec)?;
+        repair_log_tail(&log_path)?;
         let done: HashSet<(String, String, u64)> =
             records.iter().map(|r| (r.task.clone(), r.agent.clone(), r.trial)).collect();
         let total = self.episode_count().expect("validated");

@@ -411,8 +411,13 @@ impl Physics {
         self.data
             .set_state(&state.values, MjtState::mjSTATE_INTEGRATION as u32)
             .map_err(|e| EnvError::InvalidState(format!("cannot restore physics state: {e}")))?;
-        self.data.forward();
-        Ok(())
+        // a restored state replaces whatever a MuJoCo error left behind
+        self.fatal = None;
+        self.forward();
+        match &self.fatal {
+            Some(fatal) => Err(EnvError::InvalidState(format!("cannot restore physics state: {fatal}"))),
+            None => Ok(()),
+        }
     }
 }
 
