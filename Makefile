@@ -6,7 +6,7 @@ DEMO_OUT := out/demo
 # the first evaluation seed of Table III's sweeps
 DEMO_SEED := 100000
 
-.PHONY: setup demo test test-rust test-python bench fmt clean
+.PHONY: setup demo test test-rust test-python lint bench fmt clean
 
 setup:
 	bash scripts/setup.sh
@@ -23,6 +23,15 @@ test-rust:
 test-python:
 	.venv/bin/python -m pytest python/tests -q
 
+# rustfmt and clippy (warnings are errors) on every crate and target, ruff's lint and format
+# check on the Python package, and the extension's type stubs against the built module
+lint: setup
+	cargo fmt --all -- --check
+	cargo clippy --release --workspace --all-targets -- -D warnings
+	.venv/bin/ruff check python
+	.venv/bin/ruff format --check python
+	cd python && ../.venv/bin/python -m mypy.stubtest m4diffuser._core
+
 bench: setup
 	$(M4D) bench --out out/bench.json
 	.venv/bin/python python/bench/step_overhead.py --out out/python_bench.json
@@ -30,6 +39,7 @@ bench: setup
 
 fmt:
 	cargo fmt --all
+	.venv/bin/ruff format python
 
 clean:
 	cargo clean

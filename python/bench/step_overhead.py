@@ -9,6 +9,7 @@ Usage: .venv/bin/python python/bench/step_overhead.py [--out out/python_bench.js
 """
 
 import argparse
+import functools
 import json
 import subprocess
 import tempfile
@@ -36,12 +37,18 @@ def median_step_us(step, steps=100, rounds=9):
 def rust_step_us():
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "bench.json"
-        subprocess.run([str(ROOT / "target/release/m4d"), "bench", "--quick", "--sizes", "64", "--out", str(out)], check=True, capture_output=True)
+        subprocess.run(
+            [str(ROOT / "target/release/m4d"), "bench", "--quick", "--sizes", "64", "--out", str(out)],
+            check=True,
+            capture_output=True,
+        )
         return json.loads(out.read_text())["env_step"]["env_step_us_median"]
 
 
 def python_step_us(wrapped):
-    env = gym.make("m4diffuser/TwoTable-v0", render=False, max_episode_steps=10**9) if wrapped else m4diffuser.M4DEnv(render=False)
+    env = (
+        gym.make("m4diffuser/TwoTable-v0", render=False, max_episode_steps=10**9) if wrapped else m4diffuser.M4DEnv(render=False)
+    )
     env.reset(seed=0)
     action = np.zeros(12)
     action[10] = 1.0
@@ -76,14 +83,23 @@ def main():
         "overhead_with_gym_wrappers_percent": (wrapped / rust - 1) * 100,
         "batched": [],
     }
-    print(f"Env::step in Rust {rust:.1f} us; M4DEnv.step {raw:.1f} us ({report['overhead_percent']:+.1f} %); through gym.make {wrapped:.1f} us ({report['overhead_with_gym_wrappers_percent']:+.1f} %)")
+    print(
+        f"Env::step in Rust {rust:.1f} us; M4DEnv.step {raw:.1f} us ({report['overhead_percent']:+.1f} %); "
+        f"through gym.make {wrapped:.1f} us ({report['overhead_with_gym_wrappers_percent']:+.1f} %)"
+    )
     for render in (False, True):
         for n in (2, 4, 8):
             kwargs = {"render": render, "image_size": 64, "max_episode_steps": 10**9}
             native = batched_steps_per_second(m4diffuser.make_vec("m4diffuser/TwoTable-v0", n, **kwargs))
-            sync = batched_steps_per_second(gym.vector.SyncVectorEnv([lambda: gym.make("m4diffuser/TwoTable-v0", **kwargs)] * n))
-            report["batched"].append({"num_envs": n, "render": render, "native_steps_per_s": native, "sync_steps_per_s": sync, "ratio": native / sync})
-            print(f"{n} envs, images {'on ' if render else 'off'}: native {native:7.1f} env steps/s, SyncVectorEnv {sync:7.1f}: {native / sync:.2f}x")
+            make_one = functools.partial(gym.make, "m4diffuser/TwoTable-v0", **kwargs)
+            sync = batched_steps_per_second(gym.vector.SyncVectorEnv([make_one] * n))
+            report["batched"].append(
+                {"num_envs": n, "render": render, "native_steps_per_s": native, "sync_steps_per_s": sync, "ratio": native / sync}
+            )
+            print(
+                f"{n} envs, images {'on ' if render else 'off'}: native {native:7.1f} env steps/s, "
+                f"SyncVectorEnv {sync:7.1f}: {native / sync:.2f}x"
+            )
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(report, indent=2))
     print(args.out)

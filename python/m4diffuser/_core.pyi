@@ -1,9 +1,28 @@
 """Type stubs of the Rust extension module ``m4diffuser._core``."""
 
-from typing import Any
+from typing import Any, Self, TypeAlias, final
 
 import numpy as np
 import numpy.typing as npt
+
+__all__ = [
+    "__version__",
+    "scenes",
+    "controller_presets",
+    "default_config_json",
+    "run_wbc_episode",
+    "run_agent_episode",
+    "agent_requirements",
+    "checkpoint_dir",
+    "Agent",
+    "Policy",
+    "Env",
+    "VecEnv",
+    "M4DError",
+    "ConfigError",
+    "RenderError",
+    "EpisodeError",
+]
 
 __version__: str
 
@@ -24,16 +43,17 @@ def default_config_json() -> str:
 def run_wbc_episode(controller: str, seed: int, object: str = "banana") -> dict[str, Any]:
     """One episode of the four-phase controller benchmark (Tables I and II): its metrics."""
 
-Obs = dict[str, Any]
-Info = dict[str, Any]
+_Obs: TypeAlias = dict[str, Any]
+_Info: TypeAlias = dict[str, Any]
 
+@final
 class Env:
     """A simulated scene with the DARKO robot; one per thread or process."""
 
-    def __init__(self, config_json: str = "{}", controller: str | None = None) -> None: ...
+    def __new__(cls, config_json: str = "{}", controller: str | None = None) -> Self: ...
     def config_json(self) -> str: ...
-    def reset(self, seed: int) -> tuple[Obs, Info]: ...
-    def step(self, action: npt.NDArray[np.float64]) -> tuple[Obs, float, bool, bool, Info]: ...
+    def reset(self, seed: int) -> tuple[_Obs, _Info]: ...
+    def step(self, action: npt.NDArray[np.float64]) -> tuple[_Obs, float, bool, bool, _Info]: ...
     def render(self) -> list[npt.NDArray[np.uint8]]: ...
     def close(self) -> None: ...
     @property
@@ -45,16 +65,19 @@ class Env:
     def env_dt(self) -> float: ...
     def state(self) -> dict[str, Any]: ...
 
+@final
 class VecEnv:
     """Envs stepped together, each on its own Rust thread, with the GIL released."""
 
-    def __init__(self, config_json: str, num_envs: int, controller: str | None = None) -> None: ...
+    def __new__(cls, config_json: str, num_envs: int, controller: str | None = None) -> Self: ...
     @property
     def num_envs(self) -> int: ...
     @property
     def pending_reset(self) -> list[bool]: ...
-    def reset(self, seeds: list[int]) -> tuple[Obs, Info]: ...
-    def step(self, actions: npt.NDArray[np.float64], reset_seeds: list[int]) -> tuple[Obs, npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.bool_], Info]: ...
+    def reset(self, seeds: list[int]) -> tuple[_Obs, _Info]: ...
+    def step(
+        self, actions: npt.NDArray[np.float64], reset_seeds: list[int]
+    ) -> tuple[_Obs, npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.bool_], _Info]: ...
     def close(self) -> None: ...
 
 def agent_requirements(name: str, task: str) -> tuple[str, int | None]:
@@ -69,10 +92,11 @@ def checkpoint_dir(name: str, task: str | None = None) -> str:
 def run_agent_episode(config_json: str, agent: str, seed: int, controller: str | None = None) -> str:
     """One episode of any agent in a task env, run with the GIL released: its outcome as JSON."""
 
+@final
 class Policy:
     """A trained diffusion policy loaded from a checkpoint folder."""
 
-    def __init__(self, name: str, path: str) -> None: ...
+    def __new__(cls, name: str, path: str) -> Self: ...
     @property
     def name(self) -> str: ...
     @property
@@ -86,10 +110,11 @@ class Policy:
     def reset(self, seed: int) -> None: ...
     def act(self, images: list[npt.NDArray[np.uint8]], proprio: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]: ...
 
+@final
 class Agent:
     """A built-in agent (expert, planner) bound to the task env it was made for."""
 
-    def __init__(self, name: str, env: Env) -> None: ...
+    def __new__(cls, name: str, env: Env) -> Self: ...
     @property
     def name(self) -> str: ...
     @property

@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Iterable
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import gymnasium
 import numpy as np
@@ -36,6 +37,7 @@ def resolve_agent(name: str, task: str | None = None) -> str:
     if name in POLICY_AGENTS and "M4D_CHECKPOINTS" not in os.environ:
         name = str(_SHIPPED_CHECKPOINTS / name)
     return str(_core.checkpoint_dir(name, task))
+
 
 #: The five tasks of the paper's Table III, in its row order.
 TABLE_III_TASKS = ("reach-easy", "reach-kitchen", "pick-place-easy", "pick-place-kitchen", "open-door-kitchen")
@@ -104,7 +106,9 @@ class PolicyAgent:
             problems.append(f"the env lacks the cameras {missing}")
         size = self.image_size
         if (config["image_width"], config["image_height"]) != (size, size):
-            problems.append(f"the env renders {config['image_width']}x{config['image_height']} images, not {size}x{size} (image_size={size})")
+            problems.append(
+                f"the env renders {config['image_width']}x{config['image_height']} images, not {size}x{size} (image_size={size})"
+            )
         if config["action_mode"] != self.action_mode:
             problems.append(f"it sends '{self.action_mode}' actions but the env's action_mode is '{config['action_mode']}'")
         if problems:

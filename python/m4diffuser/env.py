@@ -74,7 +74,9 @@ class M4DEnv(gymnasium.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
-    def __init__(self, render_mode: str | None = None, controller: str | None = None, image_size: int | None = None, **config: Any):
+    def __init__(
+        self, render_mode: str | None = None, controller: str | None = None, image_size: int | None = None, **config: Any
+    ):
         if render_mode not in (None, "rgb_array"):
             raise ConfigError(f"render_mode={render_mode!r} is not supported; valid: None, 'rgb_array'")
         if image_size is not None:

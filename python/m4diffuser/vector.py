@@ -18,7 +18,14 @@ from m4diffuser.errors import ConfigError
 class M4DVectorEnv(gymnasium.vector.VectorEnv):
     """``num_envs`` copies of an :class:`m4diffuser.M4DEnv` configuration, one Rust thread each."""
 
-    def __init__(self, num_envs: int, max_episode_steps: int | None = None, controller: str | None = None, image_size: int | None = None, **config: Any):
+    def __init__(
+        self,
+        num_envs: int,
+        max_episode_steps: int | None = None,
+        controller: str | None = None,
+        image_size: int | None = None,
+        **config: Any,
+    ):
         if image_size is not None:
             config.setdefault("image_width", image_size)
             config.setdefault("image_height", image_size)
@@ -26,7 +33,11 @@ class M4DVectorEnv(gymnasium.vector.VectorEnv):
             config["max_episode_steps"] = max_episode_steps
         # one single env describes the spaces; it is closed at once
         probe = M4DEnv(controller=controller, **{**config, "render": False})
-        single_config = {**probe.config, "render": config.get("render", True), "observe_images": config.get("observe_images", True)}
+        single_config = {
+            **probe.config,
+            "render": config.get("render", True),
+            "observe_images": config.get("observe_images", True),
+        }
         probe.close()
         self._vec = _core.VecEnv(json.dumps(single_config), num_envs, controller)
         self.num_envs = num_envs

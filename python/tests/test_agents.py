@@ -50,7 +50,12 @@ def test_bad_agents_are_refused_with_the_valid_choices():
 
 def test_evaluate_returns_deterministic_records():
     records = m4diffuser.evaluate(tasks=["reach-easy", "open-door-kitchen"], agents=["expert"], trials=2, jobs=2)
-    assert [(r["task"], r["trial"]) for r in records] == [("reach-easy", 0), ("reach-easy", 1), ("open-door-kitchen", 0), ("open-door-kitchen", 1)]
+    assert [(r["task"], r["trial"]) for r in records] == [
+        ("reach-easy", 0),
+        ("reach-easy", 1),
+        ("open-door-kitchen", 0),
+        ("open-door-kitchen", 1),
+    ]
     assert all(r["success"] and r["seed"] == 100_000 + r["trial"] for r in records)
     again = m4diffuser.evaluate(tasks=["reach-easy"], agents=["expert"], trials=1, jobs=1)
     assert again[0] == records[0]

@@ -45,7 +45,7 @@ def rollout(env, seed, steps=5):
 def test_same_seed_gives_identical_episodes_images_included(small):
     env = gym.make("m4diffuser/TwoTable-v0", **small)
     a, b = rollout(env, 11), rollout(env, 11)
-    for fa, fb in zip(a, b):
+    for fa, fb in zip(a, b, strict=True):
         assert fa.keys() == fb.keys()
         for key in fa:
             np.testing.assert_array_equal(fa[key], fb[key], err_msg=key)
@@ -64,7 +64,7 @@ def test_images_are_non_blank_and_differ_by_camera():
         assert image.std() > 10, f"{name} looks blank"
     names = sorted(images)
     for i, a in enumerate(names):
-        for b in names[i + 1:]:
+        for b in names[i + 1 :]:
             assert np.abs(images[a].astype(int) - images[b].astype(int)).mean() > 5, f"{a} and {b} look alike"
     env.close()
 
@@ -156,7 +156,9 @@ def test_a_backend_that_contradicts_mujoco_gl_is_a_render_error():
         "obs, _ = env.reset(seed=0)\n"
         "print('osmesa ok', obs['rgb']['front'].std() > 10)\n"
     )
-    result = subprocess.run([sys.executable, "-c", code], env={**os.environ, "MUJOCO_GL": "osmesa"}, capture_output=True, text=True, timeout=120)
+    result = subprocess.run(
+        [sys.executable, "-c", code], env={**os.environ, "MUJOCO_GL": "osmesa"}, capture_output=True, text=True, timeout=120
+    )
     assert result.returncode == 0, result.stderr
     assert "refused: egl rendering is not available: MUJOCO_GL=osmesa" in result.stdout, result.stdout
     assert "osmesa ok True" in result.stdout

@@ -28,7 +28,7 @@ def run(vec, steps=7):
 
 
 def assert_same(a, b, where):
-    for step, (x, y) in enumerate(zip(a, b)):
+    for step, (x, y) in enumerate(zip(a, b, strict=True)):
         for key in x:
             if isinstance(x[key], dict):
                 for camera in x[key]:
