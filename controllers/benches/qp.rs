@@ -4,9 +4,9 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use m4d_controllers::QpSolver;
-use m4d_controllers::benchmark::reference_case;
+use m4d_controllers::benchmark::{reference_case, tick_cases};
 use m4d_controllers::constraints::{self, ConstraintConfig};
-use m4d_controllers::controller::{ControllerConfig, IcnGradient, IcnPreference, Preset, WholeBodyController};
+use m4d_controllers::controller::{Preset, WholeBodyController};
 use m4d_controllers::formulation::Formulation;
 use m4d_controllers::kinematics::Kinematics;
 use m4d_controllers::solvers::{ActiveSetSolver, ClarabelSolver};
@@ -37,22 +37,10 @@ fn solves(c: &mut Criterion) {
 fn ticks(c: &mut Criterion) {
     let (q, goal) = reference_case();
     let mut group = c.benchmark_group("control_tick");
-    for preset in Preset::ALL {
-        let mut controller = WholeBodyController::from_preset(preset);
-        group.bench_function(preset.name(), |b| b.iter(|| controller.tick_to_goal(&q, &goal, &[])));
+    for (name, config) in tick_cases() {
+        let mut controller = WholeBodyController::new(config).expect("benchmark configs are valid");
+        group.bench_function(name.replace([' ', ','], "_"), |b| b.iter(|| controller.tick_to_goal(&q, &goal, &[])));
     }
-    let analytic = ControllerConfig {
-        icn: Some(IcnPreference { gain: 1.0, gradient: IcnGradient::Analytic }),
-        ..ControllerConfig::preset(Preset::RemQp)
-    };
-    let mut unbounded = analytic.clone();
-    unbounded.constraints.acceleration = None;
-    let mut controller = WholeBodyController::new(analytic).unwrap();
-    group.bench_function("rem-qp_analytic_icn", |b| b.iter(|| controller.tick_to_goal(&q, &goal, &[])));
-    let mut controller = WholeBodyController::new(unbounded).unwrap();
-    group.bench_function("rem-qp_analytic_icn_no_acceleration_bounds", |b| {
-        b.iter(|| controller.tick_to_goal(&q, &goal, &[]))
-    });
     group.finish();
 }
 

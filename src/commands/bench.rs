@@ -6,9 +6,8 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Result;
-use m4d_controllers::benchmark::reference_case;
+use m4d_controllers::benchmark::{reference_case, tick_cases};
 use m4d_controllers::constraints;
-use m4d_controllers::controller::{ControllerConfig, IcnGradient, IcnPreference};
 use m4d_controllers::formulation::Formulation;
 use m4d_controllers::kinematics::Kinematics;
 use m4d_controllers::solvers::{ActiveSetSolver, ClarabelSolver};
@@ -122,24 +121,12 @@ fn bench_controller(quick: bool) -> Vec<TimingReport> {
             }),
         ));
     }
-    let analytic = ControllerConfig {
-        icn: Some(IcnPreference { gain: 10.0, gradient: IcnGradient::Analytic }),
-        ..ControllerConfig::preset(Preset::RemQp)
-    };
-    let mut ticks: Vec<(String, WholeBodyController)> = Preset::ALL
-        .iter()
-        .map(|p| (format!("control tick, {}", p.name()), WholeBodyController::from_preset(*p)))
+    let ticks: Vec<(String, WholeBodyController)> = tick_cases()
+        .into_iter()
+        .map(|(name, config)| {
+            (format!("control tick, {name}"), WholeBodyController::new(config).expect("benchmark configs are valid"))
+        })
         .collect();
-    let mut unbounded = analytic.clone();
-    unbounded.constraints.acceleration = None;
-    ticks.push((
-        "control tick, rem-qp with the analytic ICN gradient".into(),
-        WholeBodyController::new(analytic).expect("valid"),
-    ));
-    ticks.push((
-        "control tick, rem-qp with the analytic ICN gradient, no acceleration bounds".into(),
-        WholeBodyController::new(unbounded).expect("valid"),
-    ));
     for (name, mut controller) in ticks {
         rows.push((
             name,
