@@ -85,8 +85,8 @@ pub struct EnvConfig {
     pub profile: VisualProfile,
     /// OpenGL backend; default: `MUJOCO_GL`, else EGL.
     pub gl_backend: Option<GlBackend>,
-    /// Steps after which an episode is truncated (a task may cut it shorter). Default 900 (90 s
-    /// at 10 Hz: the longest task time limit).
+    /// A cap on the episode length (env steps) below the time limit, which the task sets (or
+    /// [`SCENE_TIME_LIMIT`] in a scene without a task). Default none (`usize::MAX`).
     pub max_episode_steps: usize,
     /// Reset randomisation.
     pub reset_noise: ResetNoise,
@@ -116,7 +116,7 @@ impl Default for EnvConfig {
             lidar_beams: 91,
             profile: VisualProfile::Fast,
             gl_backend: None,
-            max_episode_steps: 900,
+            max_episode_steps: usize::MAX,
             reset_noise: ResetNoise::default(),
         }
     }
@@ -136,11 +136,12 @@ impl EnvConfig {
         }
     }
 
-    /// Env steps after which an episode is truncated: `max_episode_steps`, or the task's time
-    /// limit if shorter.
+    /// Env steps after which an episode is truncated: the time limit of the task (or of a scene
+    /// without one) at the env rate, or `max_episode_steps` if that is fewer. The one source of
+    /// the episode length: the CLI and the Gymnasium registrations read it from here.
     pub fn episode_steps(&self) -> usize {
-        let task_steps = self.task.map_or(usize::MAX, |t| (t.time_limit() / self.env_dt).round() as usize);
-        self.max_episode_steps.min(task_steps)
+        let limit = self.task.map_or(SCENE_TIME_LIMIT, |t| t.time_limit());
+        self.max_episode_steps.min((limit / self.env_dt).round() as usize)
     }
 
     /// Physics steps per controller tick and controller ticks per env step.
@@ -232,6 +233,8 @@ impl EnvConfig {
 /// The physics time steps MuJoCo integrates this model at (s): the contacts' and the servos'
 /// time constants are 0.01 s and under, and MuJoCo needs a step of at most half of that.
 pub const PHYSICS_DT_RANGE: (f64, f64) = (1e-4, 0.005);
+/// Time limit of an episode in a scene without a task (s).
+pub const SCENE_TIME_LIMIT: f64 = 60.0;
 /// Most beams per lidar fan (a SICK microScan3 resolves 0.1 degrees over 270: 2,700).
 pub const MAX_LIDAR_BEAMS: usize = 4096;
 /// Control periods (s): from one physics step up to 10 Hz.

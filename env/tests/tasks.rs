@@ -133,3 +133,15 @@ fn the_shifted_placement_moves_the_goal() {
     assert!((shifted[0] - nominal[0] - 0.3).abs() < 1e-9, "{nominal:?} -> {shifted:?}");
     assert!(TaskId::parse("pick-place").unwrap_err().to_string().contains("pick-place-easy"));
 }
+
+#[test]
+fn the_episode_length_is_the_time_limit_of_the_task_or_scene() {
+    for task in [TaskId::WbcTwoTable, TaskId::ReachEasy, TaskId::PickPlaceKitchen] {
+        let config = EnvConfig { task: Some(task), ..EnvConfig::default() };
+        assert_eq!(config.episode_steps(), (task.time_limit() / config.env_dt).round() as usize, "{}", task.name());
+    }
+    assert_eq!(EnvConfig { task: Some(TaskId::WbcTwoTable), ..EnvConfig::default() }.episode_steps(), 1800);
+    assert_eq!(EnvConfig::default().episode_steps(), 600, "a scene: 60 s");
+    let capped = EnvConfig { task: Some(TaskId::WbcTwoTable), max_episode_steps: 50, ..EnvConfig::default() };
+    assert_eq!(capped.episode_steps(), 50);
+}

@@ -10,6 +10,7 @@ __all__ = [
     "scenes",
     "controller_presets",
     "default_config_json",
+    "episode_steps",
     "run_wbc_episode",
     "run_agent_episode",
     "agent_requirements",
@@ -39,6 +40,9 @@ def controller_presets() -> list[str]:
 
 def default_config_json() -> str:
     """The default env configuration as JSON."""
+
+def episode_steps(config_json: str) -> int:
+    """The env steps an episode of this configuration lasts (its task's or scene's time limit)."""
 
 def run_wbc_episode(controller: str, seed: int, object: str = "banana") -> dict[str, Any]:
     """One episode of the four-phase controller benchmark (Tables I and II): its metrics."""

@@ -29,6 +29,13 @@ fn default_config_json() -> String {
     serde_json::to_string(&m4d_env::EnvConfig::default()).expect("configs serialize")
 }
 
+/// The number of env steps an episode of `config_json` lasts (the task's time limit, or a
+/// scene's): what the Gymnasium registrations use as `max_episode_steps`.
+#[pyfunction]
+fn episode_steps(config_json: &str) -> PyResult<usize> {
+    Ok(env::config_from(config_json, None)?.episode_steps())
+}
+
 /// The extension module.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -36,6 +43,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scenes, m)?)?;
     m.add_function(wrap_pyfunction!(controller_presets, m)?)?;
     m.add_function(wrap_pyfunction!(default_config_json, m)?)?;
+    m.add_function(wrap_pyfunction!(episode_steps, m)?)?;
     m.add_function(wrap_pyfunction!(wbc::run_wbc_episode, m)?)?;
     m.add_function(wrap_pyfunction!(agents::run_agent_episode, m)?)?;
     m.add_function(wrap_pyfunction!(agents::agent_requirements, m)?)?;

@@ -27,3 +27,13 @@ def test_the_controller_benchmark_runs_from_python():
     assert result["trajectory_ee"].shape[1] == 3 and result["qp_failures"] == 0
     with __import__("pytest").raises(m4diffuser.ConfigError, match="valid: baseline"):
         m4diffuser.run_wbc_episode("fastest", 0)
+
+
+def test_episode_lengths_come_from_the_rust_time_limits():
+    steps = {env_id: n for env_id, (_, n) in m4diffuser.ENVIRONMENTS.items()}
+    assert steps["m4diffuser/WbcTwoTable-v0"] == 1800  # 180 s at 10 Hz
+    assert steps["m4diffuser/PickPlaceEasy-v0"] == steps["m4diffuser/PickPlaceKitchen-v0"] == 900
+    assert steps["m4diffuser/ReachEasy-v0"] == steps["m4diffuser/OpenDoorKitchen-v0"] == 600
+    assert steps["m4diffuser/TwoTable-v0"] == 600  # a scene without a task: 60 s
+    for env_id, n in steps.items():
+        assert gym.spec(env_id).max_episode_steps == n

@@ -126,7 +126,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     let requested = EnvConfig { render: args.render, ..args.scene.config()? };
     let (mut agent, config) = agent_and_config(&args.agent, requested)?;
-    let max_steps = args.steps.unwrap_or(if config.task.is_some() { config.max_episode_steps } else { 50 });
+    let max_steps = args.steps.unwrap_or(if config.task.is_some() { config.episode_steps() } else { 50 });
     let mut env = Env::new(config.clone())?;
     output::ensure_dir(&args.out)?;
     let frames_dir = args.out.join("frames");
