@@ -2,12 +2,6 @@
 
 /// Position of the Panda's base (link 0) in the mobile base frame (m).
 pub const ARM_MOUNT: [f64; 3] = [0.20, 0.0, 0.48];
-/// Base footprint, length x width (m).
-pub const FOOTPRINT: [f64; 2] = [0.76, 0.67];
-/// Mecanum wheel radius (m).
-pub const WHEEL_RADIUS: f64 = 0.127;
-/// Half wheel base and half track of the mecanum wheels (m).
-pub const WHEEL_OFFSETS: [f64; 2] = [0.21528, 0.259];
 /// Base velocity limits in the base frame: vx (m/s), vy (m/s), yaw rate (rad/s).
 pub const BASE_VEL_MAX: [f64; 3] = [0.5, 0.5, 1.0];
 /// Range of the rear camera pan joint phi_cam (rad).

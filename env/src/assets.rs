@@ -111,8 +111,3 @@ fn model_error_message(error: mujoco_rs::error::MjModelError) -> String {
         other => other.to_string(),
     }
 }
-
-/// The embedded MJCF text of a file under `mjcf/`, for `m4d info` and for writing copies.
-pub fn embedded_mjcf(relative_path: &str) -> Option<&'static str> {
-    EMBEDDED_MJCF.iter().find(|(name, _)| *name == relative_path).map(|(_, text)| *text)
-}

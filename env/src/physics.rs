@@ -224,12 +224,6 @@ impl Physics {
         self.robot.arm.map(|j| q[j.qpos])
     }
 
-    /// Arm joint velocities (rad/s).
-    pub fn arm_qvel(&self) -> [f64; 7] {
-        let v = self.data.qvel();
-        self.robot.arm.map(|j| v[j.dof])
-    }
-
     /// Sets the arm joints and the servos' position targets to `q`, at rest.
     pub fn set_arm_qpos(&mut self, q: [f64; 7]) {
         let (arm, arm_act) = (self.robot.arm, self.robot.arm_act);
