@@ -9,6 +9,9 @@ __all__ = [
     "__version__",
     "scenes",
     "controller_presets",
+    "builtin_agents",
+    "policy_agents",
+    "table_iii_tasks",
     "default_config_json",
     "episode_steps",
     "run_wbc_episode",
@@ -37,6 +40,15 @@ def scenes() -> list[str]:
 
 def controller_presets() -> list[str]:
     """Names of the whole-body controller presets."""
+
+def builtin_agents() -> list[str]:
+    """Names of the built-in agents (any other agent name is a trained policy)."""
+
+def policy_agents() -> list[str]:
+    """Names of the trained policies of Table III, shipped under ``checkpoints/<name>``."""
+
+def table_iii_tasks() -> list[str]:
+    """Names of the five tasks of Table III, in its row order."""
 
 def default_config_json() -> str:
     """The default env configuration as JSON."""

@@ -17,11 +17,11 @@ from m4diffuser import _core
 from m4diffuser.env import PROPRIO_FIELDS
 from m4diffuser.errors import ConfigError
 
-#: The built-in agents; any other name is a trained policy.
-BUILTIN_AGENTS = ("expert", "planner")
+#: The built-in agents; any other name is a trained policy (names from the Rust crates).
+BUILTIN_AGENTS = tuple(_core.builtin_agents())
 
 #: The trained policies of the paper's Table III, shipped under ``checkpoints/<name>``.
-POLICY_AGENTS = ("m4diffuser", "dp-multi-remqp", "dp-multi", "dp-single")
+POLICY_AGENTS = tuple(_core.policy_agents())
 
 #: The checkpoints shipped with the source tree (used when ``M4D_CHECKPOINTS`` is not set).
 _SHIPPED_CHECKPOINTS = Path(__file__).resolve().parents[2] / "checkpoints"
@@ -40,7 +40,7 @@ def resolve_agent(name: str, task: str | None = None) -> str:
 
 
 #: The five tasks of the paper's Table III, in its row order.
-TABLE_III_TASKS = ("reach-easy", "reach-kitchen", "pick-place-easy", "pick-place-kitchen", "open-door-kitchen")
+TABLE_III_TASKS = tuple(_core.table_iii_tasks())
 
 
 class Agent:

@@ -23,6 +23,24 @@ fn controller_presets() -> Vec<&'static str> {
     m4d_controllers::Preset::ALL.iter().map(|p| p.name()).collect()
 }
 
+/// Names of the built-in agents (any other agent name is a trained policy).
+#[pyfunction]
+fn builtin_agents() -> Vec<&'static str> {
+    m4d_env::BUILTIN_AGENTS.to_vec()
+}
+
+/// Names of the trained policies of Table III, shipped under `checkpoints/<name>`.
+#[pyfunction]
+fn policy_agents() -> Vec<&'static str> {
+    m4diffuser::agents::POLICY_AGENTS.to_vec()
+}
+
+/// Names of the five tasks of Table III, in its row order.
+#[pyfunction]
+fn table_iii_tasks() -> Vec<&'static str> {
+    m4d_env::TaskId::TABLE_III.iter().map(|t| t.name()).collect()
+}
+
 /// The default env configuration as JSON.
 #[pyfunction]
 fn default_config_json() -> String {
@@ -42,6 +60,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(scenes, m)?)?;
     m.add_function(wrap_pyfunction!(controller_presets, m)?)?;
+    m.add_function(wrap_pyfunction!(builtin_agents, m)?)?;
+    m.add_function(wrap_pyfunction!(policy_agents, m)?)?;
+    m.add_function(wrap_pyfunction!(table_iii_tasks, m)?)?;
     m.add_function(wrap_pyfunction!(default_config_json, m)?)?;
     m.add_function(wrap_pyfunction!(episode_steps, m)?)?;
     m.add_function(wrap_pyfunction!(wbc::run_wbc_episode, m)?)?;

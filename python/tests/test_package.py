@@ -37,3 +37,15 @@ def test_episode_lengths_come_from_the_rust_time_limits():
     assert steps["m4diffuser/TwoTable-v0"] == 600  # a scene without a task: 60 s
     for env_id, n in steps.items():
         assert gym.spec(env_id).max_episode_steps == n
+
+
+def test_agent_and_task_names_come_from_rust():
+    assert m4diffuser.POLICY_AGENTS == ("m4diffuser", "dp-multi-remqp", "dp-multi", "dp-single")
+    assert m4diffuser.TABLE_III_TASKS == (
+        "reach-easy",
+        "reach-kitchen",
+        "pick-place-easy",
+        "pick-place-kitchen",
+        "open-door-kitchen",
+    )
+    assert set(m4diffuser.agents.BUILTIN_AGENTS) == {"expert", "planner"}
