@@ -31,6 +31,26 @@ pub fn render(
     RgbImage::from_raw(width, height, pixels).ok_or_else(|| anyhow::anyhow!("plot buffer of {width}x{height}"))
 }
 
+/// The series legend every plot draws: upper right, on a translucent white box.
+fn draw_legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<
+        'a,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| anyhow::anyhow!("plot legend: {e}"))
+}
+
 /// Axis-aligned rectangles to draw as furniture (x0, y0, x1, y1) with a label.
 pub type Furniture = [(f64, f64, f64, f64, &'static str)];
 
@@ -89,12 +109,7 @@ pub fn trajectories(panels: &[(String, Vec<TrajectorySample>)], furniture: &Furn
                 .draw_series(std::iter::once(PathElement::new(vec![(0.0, 0.0)], RGBColor(120, 120, 120))))?
                 .label("base (heading ticks)")
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], RGBColor(120, 120, 120).stroke_width(2)));
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()?;
+            draw_legend(&mut chart)?;
         }
         Ok(())
     })
@@ -173,12 +188,7 @@ pub fn paths(title: &str, samples: &[PathSample]) -> Result<RgbImage> {
                 .label(label)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(3)));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()?;
+        draw_legend(&mut chart)?;
         Ok(())
     })
 }
@@ -218,12 +228,7 @@ pub fn pareto(title: &str, x_desc: &str, y_desc: &str, curves: &[ParetoCurve]) -
                 finite.iter().map(|(x, y, label)| Text::new(label.clone(), (*x, *y), ("sans-serif", 13).into_font())),
             )?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()?;
+        draw_legend(&mut chart)?;
         Ok(())
     })
 }

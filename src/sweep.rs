@@ -157,6 +157,12 @@ impl Sweep {
         (self.tasks.len() as u64).checked_mul(self.agents.len() as u64)?.checked_mul(self.trials)
     }
 
+    /// Whether an episode of `task` by `agent`, trial `trial`, belongs to this sweep (a resumed
+    /// folder may hold records of other tasks, agents or more trials).
+    fn includes(&self, task: &str, agent: &str, trial: u64) -> bool {
+        self.tasks.iter().any(|t| t.name() == task) && self.agents.iter().any(|a| a == agent) && trial < self.trials
+    }
+
     /// The `index`-th job of the sweep (task-major, then agent, then trial).
     fn job(&self, index: u64) -> Job {
         let per_task = self.agents.len() as u64 * self.trials;
@@ -180,8 +186,9 @@ impl Sweep {
             .filter_map(|entry| entry.ok())
             .filter(|entry| {
                 let name = entry.file_name();
-                let is_empty_dir = std::fs::read_dir(entry.path()).is_ok_and(|mut d| d.next().is_none());
-                !(name == SPEC_FILE || name == LOG_FILE || (name == "videos" && is_empty_dir))
+                let empty_videos =
+                    name == "videos" && std::fs::read_dir(entry.path()).is_ok_and(|mut d| d.next().is_none());
+                !(name == SPEC_FILE || name == LOG_FILE || empty_videos)
             })
             .count();
         let holds_run = !records.is_empty() || other_files > 0;
@@ -207,12 +214,7 @@ impl Sweep {
         let total = self.episode_count().expect("validated");
         let is_done =
             |job: &Job| done.contains(&(job.task.name().to_owned(), self.agents[job.agent].clone(), job.trial));
-        let finished = done
-            .iter()
-            .filter(|(task, agent, trial)| {
-                self.tasks.iter().any(|t| t.name() == task) && self.agents.contains(agent) && *trial < self.trials
-            })
-            .count() as u64;
+        let finished = done.iter().filter(|(task, agent, trial)| self.includes(task, agent, *trial)).count() as u64;
         let bar = ProgressBar::new(total).with_position(finished);
         bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} episodes {elapsed} eta {eta} {msg}")?);
         // jobs are handed out lazily by index, skipping the finished ones
@@ -280,9 +282,7 @@ impl Sweep {
         })?;
         bar.finish();
         records.extend(fresh.into_inner().expect("records lock"));
-        records.retain(|r| {
-            self.tasks.iter().any(|t| t.name() == r.task) && self.agents.contains(&r.agent) && r.trial < self.trials
-        });
+        records.retain(|r| self.includes(&r.task, &r.agent, r.trial));
         records.sort_by(|a, b| (&a.task, &a.agent, a.trial).cmp(&(&b.task, &b.agent, b.trial)));
         records.dedup_by(|a, b| a.task == b.task && a.agent == b.agent && a.trial == b.trial);
         Ok(records)

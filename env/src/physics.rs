@@ -170,31 +170,32 @@ impl Physics {
         self.fatal.get_or_insert_with(|| error.to_string());
     }
 
-    /// Advances `n` physics steps (none after a MuJoCo error, until the next reset).
-    pub fn step(&mut self, n: usize) {
+    /// Runs a guarded MuJoCo call on the model and data, recording its error; nothing runs
+    /// after an error until the next reset.
+    fn run_guarded(
+        &mut self,
+        call: impl FnOnce(&mujoco_rs::mujoco_c::mjModel, &mut mujoco_rs::mujoco_c::mjData) -> Result<()>,
+    ) {
         if self.fatal.is_some() {
             return;
         }
         let model: *const mujoco_rs::mujoco_c::mjModel = self.data.model().ffi();
         // SAFETY: the model lives in its own allocation, apart from the data, for as long as
         // the data; neither is otherwise borrowed during the call.
-        let outcome = unsafe { crate::mujoco_errors::step(&*model, self.data.ffi_mut(), n) };
+        let outcome = unsafe { call(&*model, self.data.ffi_mut()) };
         if let Err(error) = outcome {
             self.record_fatal(error);
         }
     }
 
+    /// Advances `n` physics steps (none after a MuJoCo error, until the next reset).
+    pub fn step(&mut self, n: usize) {
+        self.run_guarded(|model, data| crate::mujoco_errors::step(model, data, n));
+    }
+
     /// Recomputes every derived quantity (poses, contacts) for the current state.
     pub fn forward(&mut self) {
-        if self.fatal.is_some() {
-            return;
-        }
-        let model: *const mujoco_rs::mujoco_c::mjModel = self.data.model().ffi();
-        // SAFETY: as in `step`.
-        let outcome = unsafe { crate::mujoco_errors::forward(&*model, self.data.ffi_mut()) };
-        if let Err(error) = outcome {
-            self.record_fatal(error);
-        }
+        self.run_guarded(crate::mujoco_errors::forward);
     }
 
     /// Base pose in the world: x, y (m) and yaw (rad).

@@ -112,18 +112,22 @@ impl Derivatives {
         }
     }
 
-    /// RMS over the samples `range` of the position trace of a series that starts at sample
-    /// `offset`.
-    fn rms(series: &[f64], offset: usize, range: &std::ops::Range<usize>) -> f64 {
+    /// The part of `series` (which starts at position sample `offset`) over the position
+    /// samples `range`.
+    fn window<'a>(series: &'a [f64], offset: usize, range: &std::ops::Range<usize>) -> &'a [f64] {
         let from = range.start.max(offset) - offset;
         let to = (range.end.max(offset) - offset).min(series.len());
-        if to <= from { 0.0 } else { (series[from..to].iter().sum::<f64>() / (to - from) as f64).sqrt() }
+        &series[from.min(to)..to]
+    }
+
+    /// RMS of a series of squared norms over the position samples `range`.
+    fn rms(series: &[f64], offset: usize, range: &std::ops::Range<usize>) -> f64 {
+        let part = Self::window(series, offset, range);
+        if part.is_empty() { 0.0 } else { (part.iter().sum::<f64>() / part.len() as f64).sqrt() }
     }
 
     fn sum(series: &[f64], offset: usize, range: &std::ops::Range<usize>) -> f64 {
-        let from = range.start.max(offset) - offset;
-        let to = (range.end.max(offset) - offset).min(series.len());
-        if to <= from { 0.0 } else { series[from..to].iter().sum() }
+        Self::window(series, offset, range).iter().sum()
     }
 }
 

@@ -123,12 +123,12 @@ fn read_index(dir: &Path) -> Result<DatasetIndex> {
     if index.format != INDEX_FORMAT {
         return Err(bad(&path, format!("format '{}', expected '{INDEX_FORMAT}'", index.format)));
     }
-    let mut seeds = std::collections::HashSet::new();
+    let (mut seeds, mut files) = (std::collections::HashSet::new(), std::collections::HashSet::new());
     for (k, entry) in index.episodes.iter().enumerate() {
         // a plain file name inside the dataset: no folders, no way out of it
-        let plain = Path::new(&entry.file).components().count() == 1
-            && matches!(Path::new(&entry.file).components().next(), Some(std::path::Component::Normal(_)));
-        if !plain || !entry.file.ends_with(".safetensors") {
+        let components: Vec<_> = Path::new(&entry.file).components().collect();
+        if !matches!(components.as_slice(), [std::path::Component::Normal(_)]) || !entry.file.ends_with(".safetensors")
+        {
             return Err(bad(
                 &path,
                 format!(
@@ -140,10 +140,9 @@ fn read_index(dir: &Path) -> Result<DatasetIndex> {
         if !seeds.insert(entry.seed) {
             return Err(bad(&path, format!("episodes[{k}]: seed {} is listed twice", entry.seed)));
         }
-    }
-    let mut files = std::collections::HashSet::new();
-    if let Some((k, entry)) = index.episodes.iter().enumerate().find(|(_, e)| !files.insert(e.file.as_str())) {
-        return Err(bad(&path, format!("episodes[{k}].file = {:?} is listed twice", entry.file)));
+        if !files.insert(entry.file.as_str()) {
+            return Err(bad(&path, format!("episodes[{k}].file = {:?} is listed twice", entry.file)));
+        }
     }
     Ok(index)
 }
