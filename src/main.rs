@@ -4,9 +4,7 @@ mod commands;
 mod output;
 mod plots;
 mod report;
-mod sweep;
-
-use m4diffuser::agents;
+mod sweep_progress;
 
 use clap::{Parser, Subcommand};
 

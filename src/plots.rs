@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use image::RgbImage;
-use m4d_env::wbc::{Phase, TrajectorySample};
+use m4d_agents::wbc::{Phase, TrajectorySample};
 use plotters::prelude::*;
 
 /// The colours of the plots' series, in order (the first six of matplotlib's tab10).

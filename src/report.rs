@@ -6,7 +6,7 @@ use image::RgbImage;
 use m4d_env::TaskId;
 use plotters::prelude::*;
 
-use crate::sweep::EpisodeRecord;
+use m4d_agents::sweep::EpisodeRecord;
 
 /// Success and collision rates of one agent on one task.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]

@@ -174,7 +174,11 @@ fn noise_injected_demonstrations_execute_the_noise_and_record_the_experts_goals(
     let tcp_gap = (clean.proprio[10 * 19] - noisy.proprio[10 * 19]).abs()
         + (clean.proprio[10 * 19 + 1] - noisy.proprio[10 * 19 + 1]).abs();
     assert!(tcp_gap > 1e-3, "TCP 10 steps in differs by {tcp_gap} m only");
-    assert_collection_refused(dir.path(), &["--goal-noise", "0.5"], "goal_noise");
+    assert_collection_refused(
+        dir.path(),
+        &["--goal-noise", "0.5"],
+        "--goal-noise 0.5: a standard deviation from 0 to 0.2 m",
+    );
 }
 
 #[test]

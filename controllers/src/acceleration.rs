@@ -9,6 +9,7 @@
 
 use nalgebra::DVector;
 
+use crate::error::ControllerError;
 use crate::kinematics::{ARM_START, DOF, JointVector};
 
 /// Acceleration limits of the base and the arm.
@@ -54,14 +55,14 @@ pub enum Relaxation {
 
 impl AccelerationLimits {
     /// Checks every field; the message names the first invalid one.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ControllerError> {
         for (name, values) in [("acceleration.arm", &self.arm[..]), ("acceleration.base", &self.base[..])] {
             if let Some(v) = values.iter().find(|v| !(**v > 0.0 && v.is_finite())) {
-                return Err(format!("{name} contains {v}: expected positive, finite limits"));
+                return Err(ControllerError::config(name, v, "positive, finite limits"));
             }
         }
         if !(self.relax_factor > 1.0 && self.relax_factor.is_finite()) {
-            return Err(format!("acceleration.relax_factor = {}: expected a finite factor > 1", self.relax_factor));
+            return Err(ControllerError::config("acceleration.relax_factor", self.relax_factor, "a finite factor > 1"));
         }
         Ok(())
     }
@@ -139,8 +140,8 @@ mod tests {
     #[test]
     fn invalid_limits_are_named() {
         let limits = AccelerationLimits { arm: [15.0, 0.0, 10.0, 12.5, 15.0, 20.0, 20.0], ..Default::default() };
-        assert!(limits.validate().unwrap_err().contains("acceleration.arm"));
+        assert!(limits.validate().unwrap_err().to_string().contains("acceleration.arm"));
         let limits = AccelerationLimits { relax_factor: 1.0, ..Default::default() };
-        assert!(limits.validate().unwrap_err().contains("relax_factor"));
+        assert!(limits.validate().unwrap_err().to_string().contains("relax_factor"));
     }
 }

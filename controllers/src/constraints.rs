@@ -6,6 +6,7 @@
 use nalgebra::{DMatrix, DVector, SMatrix, Vector3};
 
 use crate::acceleration::AccelerationLimits;
+use crate::error::ControllerError;
 use crate::kinematics::{ARM_START, DOF, JointVector};
 use crate::{darko, panda};
 
@@ -28,12 +29,10 @@ impl Damper {
         (d < self.influence).then(|| self.gain * (d - self.stop) / (self.influence - self.stop))
     }
 
-    fn validate(&self, name: &str) -> Result<(), String> {
+    fn validate(&self, name: &str) -> Result<(), ControllerError> {
         if !(self.stop >= 0.0 && self.influence > self.stop && self.gain > 0.0) {
-            return Err(format!(
-                "{name}: expected 0 <= stop < influence and gain > 0, got stop {}, influence {}, gain {}",
-                self.stop, self.influence, self.gain
-            ));
+            let value = format!("stop {}, influence {}, gain {}", self.stop, self.influence, self.gain);
+            return Err(ControllerError::config(name, value, "0 <= stop < influence and gain > 0"));
         }
         Ok(())
     }
@@ -71,12 +70,12 @@ impl Default for ConstraintConfig {
 
 impl ConstraintConfig {
     /// Checks every field; the message names the first invalid one.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ControllerError> {
         if !(self.arm_velocity_scale > 0.0 && self.arm_velocity_scale <= 1.0) {
-            return Err(format!("arm_velocity_scale = {}: expected (0, 1]", self.arm_velocity_scale));
+            return Err(ControllerError::config("arm_velocity_scale", self.arm_velocity_scale, "(0, 1]"));
         }
         if let Some(v) = self.base_velocity.iter().find(|v| !(**v > 0.0 && v.is_finite())) {
-            return Err(format!("base_velocity contains {v}: expected positive limits"));
+            return Err(ControllerError::config("base_velocity", v, "positive limits"));
         }
         self.joint_damper.validate("joint_damper")?;
         self.collision_damper.validate("collision_damper")?;

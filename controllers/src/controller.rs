@@ -8,6 +8,7 @@ use nalgebra::{Isometry3, Vector3};
 
 use crate::acceleration::{AccelerationLimits, Relaxation};
 use crate::constraints::{self, CollisionPoint, ConstraintConfig};
+use crate::error::ControllerError;
 use crate::formulation::{CostTerms, Formulation};
 use crate::kinematics::{ARM_START, DOF, DarkoKinematics, JointVector, KinematicState, Kinematics, Twist};
 use crate::manipulability::{icn, icn_gradient_analytic, icn_gradient_fd, yoshikawa_gradient};
@@ -46,14 +47,14 @@ impl WeightSchedule {
         }
     }
 
-    fn validate(&self, name: &str) -> Result<(), String> {
+    fn validate(&self, name: &str) -> Result<(), ControllerError> {
         let ok = match *self {
             WeightSchedule::Constant { value } => value > 0.0 && value.is_finite(),
             WeightSchedule::InverseError { scale, min_error, max_error } => {
                 scale > 0.0 && scale.is_finite() && min_error > 0.0 && max_error >= min_error
             }
         };
-        if ok { Ok(()) } else { Err(format!("{name}: weights must be positive and finite, got {self:?}")) }
+        if ok { Ok(()) } else { Err(ControllerError::config(name, format!("{self:?}"), "positive, finite weights")) }
     }
 }
 
@@ -134,11 +135,11 @@ impl Preset {
     }
 
     /// Parses a preset name; the error lists the valid ones.
-    pub fn parse(name: &str) -> Result<Self, String> {
-        Self::ALL
-            .into_iter()
-            .find(|p| p.name() == name)
-            .ok_or_else(|| format!("unknown controller '{name}'; valid: {}", Self::ALL.map(|p| p.name()).join(", ")))
+    pub fn parse(name: &str) -> Result<Self, ControllerError> {
+        Self::ALL.into_iter().find(|p| p.name() == name).ok_or_else(|| ControllerError::UnknownPreset {
+            name: name.to_owned(),
+            valid: Self::ALL.map(|p| p.name()).to_vec(),
+        })
     }
 }
 
@@ -226,31 +227,31 @@ impl ControllerConfig {
     }
 
     /// Checks every field; the message names the first invalid one.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ControllerError> {
         if !(self.arm_weight > 0.0 && self.arm_weight.is_finite()) {
-            return Err(format!("arm_weight = {}: expected a positive weight", self.arm_weight));
+            return Err(ControllerError::config("arm_weight", self.arm_weight, "a positive weight"));
         }
         self.base_weight.validate("base_weight")?;
         self.task_weight.validate("task_weight")?;
         for (name, gain) in [("manipulability_gain", self.manipulability_gain), ("heading_gain", self.heading_gain)] {
             if !(gain >= 0.0 && gain.is_finite()) {
-                return Err(format!("{name} = {gain}: expected a gain >= 0"));
+                return Err(ControllerError::config(name, gain, "a gain >= 0"));
             }
         }
         if let Some(icn) = &self.icn {
             if !(icn.gain >= 0.0 && icn.gain.is_finite()) {
-                return Err(format!("icn.gain = {}: expected a gain >= 0", icn.gain));
+                return Err(ControllerError::config("icn.gain", icn.gain, "a gain >= 0"));
             }
             if let IcnGradient::FiniteDifference { delta } = icn.gradient
                 && !(delta > 0.0 && delta < 0.1)
             {
-                return Err(format!("icn.gradient.delta = {delta}: expected (0, 0.1) rad"));
+                return Err(ControllerError::config("icn.gradient.delta", delta, "(0, 0.1) rad"));
             }
         }
         if let Formulation::Holistic { slack_bound: Some(b) } = self.formulation
             && (b.is_nan() || b <= 0.0)
         {
-            return Err(format!("formulation.slack_bound = {b}: expected a positive bound"));
+            return Err(ControllerError::config("formulation.slack_bound", b, "a positive bound"));
         }
         let servo = &self.servo;
         for (name, v) in [
@@ -262,7 +263,7 @@ impl ControllerConfig {
             ("servo.arrival_angle", servo.arrival_angle),
         ] {
             if !(v > 0.0 && v.is_finite()) {
-                return Err(format!("{name} = {v}: expected a positive value"));
+                return Err(ControllerError::config(name, v, "a positive value"));
             }
         }
         self.constraints.validate()
@@ -333,7 +334,7 @@ impl std::fmt::Debug for WholeBodyController {
 
 impl WholeBodyController {
     /// A controller with a validated configuration.
-    pub fn new(config: ControllerConfig) -> Result<Self, String> {
+    pub fn new(config: ControllerConfig) -> Result<Self, ControllerError> {
         config.validate()?;
         let solver = config.solver.build();
         Ok(Self {
@@ -347,9 +348,9 @@ impl WholeBodyController {
     }
 
     /// Sets the seconds between ticks, over which the acceleration limits allow a change.
-    pub fn set_period(&mut self, period: f64) -> Result<(), String> {
+    pub fn set_period(&mut self, period: f64) -> Result<(), ControllerError> {
         if !(period > 0.0 && period.is_finite()) {
-            return Err(format!("control period = {period}: expected a positive number of seconds"));
+            return Err(ControllerError::config("control period", period, "a positive number of seconds"));
         }
         self.period = period;
         Ok(())

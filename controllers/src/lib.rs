@@ -10,6 +10,7 @@ pub mod benchmark;
 pub mod constraints;
 pub mod controller;
 pub mod darko;
+pub mod error;
 pub mod formulation;
 pub mod kinematics;
 pub mod manipulability;
@@ -19,5 +20,6 @@ pub mod servo;
 pub mod solvers;
 
 pub use controller::{ControlOutput, ControllerConfig, Preset, WholeBodyController};
+pub use error::ControllerError;
 pub use kinematics::{DOF, DarkoKinematics, Jacobian, JointVector, Kinematics, Twist};
 pub use qp::{QpProblem, QpSolution, QpSolver, SolveStatus};

@@ -2,6 +2,7 @@
 //!
 //! `min 1/2 x^T H x + c^T x  s.t.  A_eq x = b_eq,  A_in x <= b_in,  lower <= x <= upper`.
 
+use crate::error::ControllerError;
 use nalgebra::{DMatrix, DVector};
 
 /// A dense QP; bounds may be infinite.
@@ -60,7 +61,7 @@ impl QpProblem {
     }
 
     /// Checks shapes and values; the message names the first problem.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ControllerError> {
         let n = self.dim();
         let shapes = [
             ("hessian", self.hessian.shape(), (n, n)),
@@ -71,11 +72,17 @@ impl QpProblem {
         ];
         for (name, got, expected) in shapes {
             if got != expected {
-                return Err(format!("{name} is {}x{}, expected {}x{}", got.0, got.1, expected.0, expected.1));
+                return Err(ControllerError::InvalidProblem {
+                    part: name.into(),
+                    problem: format!("is {}x{}, expected {}x{}", got.0, got.1, expected.0, expected.1),
+                });
             }
         }
         let finite = |name: &str, values: &[f64]| match values.iter().position(|v| !v.is_finite()) {
-            Some(i) => Err(format!("{name}[{i}] is {}", values[i])),
+            Some(i) => Err(ControllerError::InvalidProblem {
+                part: format!("{name}[{i}]"),
+                problem: format!("is {}, expected a finite number", values[i]),
+            }),
             None => Ok(()),
         };
         finite("hessian", self.hessian.as_slice())?;
@@ -87,7 +94,10 @@ impl QpProblem {
         if let Some(i) =
             (0..n).find(|&i| self.lower[i].is_nan() || self.upper[i].is_nan() || self.lower[i] > self.upper[i])
         {
-            return Err(format!("bounds of x[{i}] are [{}, {}]", self.lower[i], self.upper[i]));
+            return Err(ControllerError::InvalidProblem {
+                part: format!("bounds of x[{i}]"),
+                problem: format!("are [{}, {}], expected lower <= upper", self.lower[i], self.upper[i]),
+            });
         }
         Ok(())
     }

@@ -96,7 +96,7 @@ fn without_acceleration_limits_the_first_command_may_jump() {
 fn invalid_acceleration_settings_are_refused() {
     let mut config = ControllerConfig::preset(Preset::Baseline);
     config.constraints.acceleration = Some(AccelerationLimits { base: [1.0, -1.0, 2.0], ..Default::default() });
-    assert!(WholeBodyController::new(config).unwrap_err().contains("acceleration.base"));
+    assert!(WholeBodyController::new(config).unwrap_err().to_string().contains("acceleration.base"));
     let mut controller = WholeBodyController::from_preset(Preset::Baseline);
-    assert!(controller.set_period(0.0).unwrap_err().contains("control period"));
+    assert!(controller.set_period(0.0).unwrap_err().to_string().contains("control period"));
 }

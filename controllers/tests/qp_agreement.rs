@@ -163,9 +163,9 @@ fn an_infeasible_problem_yields_the_safe_command_and_a_status() {
 fn invalid_configs_name_the_field() {
     let config =
         ControllerConfig { task_weight: WeightSchedule::Constant { value: -1.0 }, ..ControllerConfig::default() };
-    assert!(WholeBodyController::new(config).unwrap_err().contains("task_weight"));
+    assert!(WholeBodyController::new(config).unwrap_err().to_string().contains("task_weight"));
     let mut config = ControllerConfig::default();
     config.servo.max_linear = 0.0;
-    assert!(WholeBodyController::new(config).unwrap_err().contains("servo.max_linear"));
-    assert!(Preset::parse("fast").unwrap_err().contains("baseline, elim-slacks, baseline-icn, rem-qp"));
+    assert!(WholeBodyController::new(config).unwrap_err().to_string().contains("servo.max_linear"));
+    assert!(Preset::parse("fast").unwrap_err().to_string().contains("baseline, elim-slacks, baseline-icn, rem-qp"));
 }

@@ -198,9 +198,7 @@ impl EnvConfig {
         if self.max_episode_steps == 0 {
             return invalid("max_episode_steps", "0".into(), "expected at least one step");
         }
-        if let Err(message) = self.controller.validate() {
-            return invalid("controller", message, "expected a valid controller configuration");
-        }
+        self.controller.validate()?;
         let n = &self.reset_noise;
         for (field, value) in [
             ("reset_noise.base_xy", n.base_xy),

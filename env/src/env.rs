@@ -85,13 +85,8 @@ impl Env {
         } else {
             None
         };
-        let invalid_controller = |message| EnvError::InvalidConfig {
-            field: "controller",
-            value: message,
-            expected: "a valid controller configuration".into(),
-        };
-        let mut controller = WholeBodyController::new(config.controller.clone()).map_err(invalid_controller)?;
-        controller.set_period(config.control_dt).map_err(invalid_controller)?;
+        let mut controller = WholeBodyController::new(config.controller.clone())?;
+        controller.set_period(config.control_dt)?;
         let proximity = config.collision_dampers.then(|| ProximityWatch::new(&physics));
         let collision_rules = match config.task {
             Some(task) => CollisionRules {
@@ -152,7 +147,7 @@ impl Env {
         self.controller.reset_motion(JointVector::zeros());
         let obs = self.observe()?;
         let phase = match self.config.task {
-            Some(task) => Some(task.status(&self.physics, self.config.object)?.phase.to_owned()),
+            Some(task) => Some(task.status(&self.physics, self.config.object)?.phase.name().to_owned()),
             None => None,
         };
         let info = Info { time: self.physics.time(), phase, ..Info::default() };
@@ -247,7 +242,7 @@ impl Env {
             collision,
             collided: episode.collided,
             collision_pairs,
-            phase: status.map(|s| s.phase.to_owned()),
+            phase: status.map(|s| s.phase.name().to_owned()),
             action_clipped,
             truncation,
             controller: controller_info.map(|mut c| {

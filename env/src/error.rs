@@ -32,6 +32,9 @@ pub enum EnvError {
     /// A configuration value is out of its valid range.
     #[error("config field '{field}' = {value}: {expected}")]
     InvalidConfig { field: &'static str, value: String, expected: String },
+    /// The controller config (field `controller`) is invalid.
+    #[error("config field 'controller': {0}")]
+    Controller(#[from] m4d_controllers::ControllerError),
     /// The requested image is larger than the model's offscreen buffer.
     #[error(
         "image size {width}x{height} exceeds the offscreen buffer {max_width}x{max_height} of the model (<visual><global offwidth offheight>)"

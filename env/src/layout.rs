@@ -1,7 +1,8 @@
-//! Where things stand in each shipped scene: the robot's nominal start and the surface the
-//! object starts on. The numbers mirror the MJCF files in `mjcf/scenes/`.
+//! Where things stand in a bare scene (no task): the robot's nominal start and the object's
+//! place on its support, taken from the tasks set in the scene.
 
 use crate::assets::SceneId;
+use crate::task::TaskId;
 
 /// Nominal placements of a scene.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -15,21 +16,25 @@ pub struct SceneLayout {
 }
 
 impl SceneLayout {
-    /// The layout of a shipped scene.
+    /// The layout of a shipped scene: a bare scene starts as its tasks do, without their
+    /// jitter, obstacles and goals.
     pub fn of(scene: SceneId) -> Self {
-        match scene {
-            // Robot at the origin facing Table A (x = 3 m); object near Table A's robot-side edge.
-            SceneId::TwoTable => SceneLayout {
-                robot_start: [0.0, 0.0, 0.0],
-                object_start: [2.78, 0.0, 0.75],
-                object_yaw: std::f64::consts::FRAC_PI_2,
-            },
-            // Robot in the middle of the room facing the counter; object on the dining table.
-            SceneId::Kitchen => SceneLayout {
-                robot_start: [1.5, 0.9, std::f64::consts::FRAC_PI_2],
-                object_start: [2.72, 0.2, 0.75],
-                object_yaw: std::f64::consts::FRAC_PI_2,
-            },
-        }
+        let layout = |task: TaskId| task.rules().layout();
+        let (robot_start, [x, y, surface, object_yaw]) = match scene {
+            // robot at the origin facing Table A, object near its robot-side edge (the benchmark's start)
+            SceneId::TwoTable => {
+                let start = layout(TaskId::WbcTwoTable);
+                (start.robot, start.object.expect("the benchmark starts with the object on Table A"))
+            }
+            // robot in the middle of the room facing the counter (the door task's start), object on
+            // the dining table (where the kitchen pick-and-place finds it)
+            SceneId::Kitchen => (
+                layout(TaskId::OpenDoorKitchen).robot,
+                layout(TaskId::PickPlaceKitchen)
+                    .object
+                    .expect("the kitchen pick-and-place starts with the object on the table"),
+            ),
+        };
+        SceneLayout { robot_start, object_start: [x, y, surface], object_yaw }
     }
 }

@@ -5,8 +5,8 @@ use mujoco_rs::prelude::*;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
 
 use crate::error::{EnvError, Result};
-use crate::objects::ObjectKind;
 use crate::robot::RobotIndex;
+use crate::scene_index::SceneIndex;
 use m4d_controllers::panda::FINGER_TRAVEL;
 
 /// The MuJoCo state type used throughout: the data owns its model.
@@ -68,6 +68,7 @@ pub const HIDDEN_GEOM_GROUP: i32 = 5;
 pub struct Physics {
     data: SimData,
     robot: RobotIndex,
+    scene: SceneIndex,
     source_name: String,
     /// The geom groups as authored, restored when a hidden body is shown again.
     authored_geom_groups: Vec<i32>,
@@ -85,28 +86,22 @@ impl Physics {
     /// Wraps a compiled model; fails if the model lacks a robot element.
     pub fn new(model: MjModel, source_name: &str) -> Result<Self> {
         let robot = RobotIndex::new(&model, source_name)?;
-        for object in ObjectKind::ALL {
-            if model.name_to_id(MjtObjBase::mjOBJ_JOINT, object.name()).is_none() {
-                return Err(EnvError::MissingElement {
-                    source_name: source_name.to_owned(),
-                    kind: "free joint",
-                    name: object.name().to_owned(),
-                });
-            }
-        }
         let authored_geom_groups = model.geom_group().to_vec();
         let mut physics = Self {
             data: MjData::new(Box::new(model)),
             robot,
+            // resolved below, after the forward pass that places the static table tops
+            scene: SceneIndex::default(),
             source_name: source_name.to_owned(),
             authored_geom_groups,
             fatal: None,
         };
         physics.forward();
-        match physics.fatal.take() {
-            Some(message) => Err(EnvError::MjcfInvalid { source_name: source_name.to_owned(), message }),
-            None => Ok(physics),
+        if let Some(message) = physics.fatal.take() {
+            return Err(EnvError::MjcfInvalid { source_name: source_name.to_owned(), message });
         }
+        physics.scene = SceneIndex::new(&physics.data, source_name)?;
+        Ok(physics)
     }
 
     /// The model.
@@ -122,6 +117,11 @@ impl Physics {
     /// The MuJoCo state, mutable (for tasks, tests and renderers).
     pub fn data_mut(&mut self) -> &mut SimData {
         &mut self.data
+    }
+
+    /// Ids of the scene's elements that tasks and agents read.
+    pub fn scene(&self) -> &SceneIndex {
+        &self.scene
     }
 
     /// Indices of the robot's elements.

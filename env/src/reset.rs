@@ -4,7 +4,6 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use m4d_controllers::panda;
-use mujoco_rs::prelude::MjtObjBase;
 
 use crate::config::{EnvConfig, ResetNoise};
 use crate::error::Result;
@@ -45,7 +44,7 @@ pub fn randomize(physics: &mut Physics, config: &EnvConfig, layout: &SceneLayout
     let noise = &config.reset_noise;
     place_robot(physics, layout.robot_start, noise, rng);
     for object in ObjectKind::ALL {
-        let joint = physics.id_of("free joint", MjtObjBase::mjOBJ_JOINT, object.name())?;
+        let ids = physics.scene().object(object);
         let pose = if object == config.object {
             let [ox, oy, surface] = layout.object_start;
             Pose {
@@ -59,15 +58,11 @@ pub fn randomize(physics: &mut Physics, config: &EnvConfig, layout: &SceneLayout
         } else {
             Pose { pos: object.parking_spot(), quat: [1.0, 0.0, 0.0, 0.0] }
         };
-        physics.set_free_body_pose(joint, pose);
-        let body = physics.id_of("body", MjtObjBase::mjOBJ_BODY, object.name())?;
-        physics.set_body_visible(body, object == config.object);
+        physics.set_free_body_pose(ids.joint, pose);
+        physics.set_body_visible(ids.body, object == config.object);
     }
     // Obstacles wait off stage unless a task places them.
-    for index in 0.. {
-        let Some(body) = physics.model().name_to_id(MjtObjBase::mjOBJ_BODY, &format!("obstacle_{index}")) else {
-            break;
-        };
+    for body in physics.scene().obstacles.clone() {
         physics.set_body_visible(body, false);
     }
     physics.forward();

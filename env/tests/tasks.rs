@@ -4,7 +4,7 @@
 mod common;
 
 use common::{headless_config, joint_action};
-use m4d_env::task::{door_angle, object_held, object_in_region};
+use m4d_env::task::{Phase, door_angle, object_held, object_in_region};
 use m4d_env::{Env, EnvConfig, ObjectKind, Placement, Pose, TaskId};
 use mujoco_rs::prelude::MjtObjBase;
 
@@ -31,7 +31,7 @@ fn every_task_resets_to_a_sane_deterministic_start() {
         assert!(env.physics().divergence().is_none());
         let phase = info.phase.expect("tasks report a phase");
         assert!(["nav_a", "navigate"].contains(&phase.as_str()), "{}: {phase}", task.name());
-        let held = object_held(env.physics(), ObjectKind::Banana).unwrap();
+        let held = object_held(env.physics(), ObjectKind::Banana);
         assert_eq!(held, task.starts_holding(), "{}: held = {held}", task.name());
         // the episode runs: holding still for a second neither succeeds nor collides
         for _ in 0..10 {
@@ -39,7 +39,7 @@ fn every_task_resets_to_a_sane_deterministic_start() {
             assert!(!step.terminated && !step.truncated && !step.info.collision, "{}: {:?}", task.name(), step.info);
         }
         if task.starts_holding() {
-            assert!(object_held(env.physics(), ObjectKind::Banana).unwrap(), "{}: the grasp holds", task.name());
+            assert!(object_held(env.physics(), ObjectKind::Banana), "{}: the grasp holds", task.name());
         }
     }
 }
@@ -77,8 +77,8 @@ fn a_held_object_inside_the_goal_is_not_yet_a_success() {
     let mut env = task_env(TaskId::ReachEasy);
     env.reset(0).unwrap();
     let status = TaskId::ReachEasy.status(env.physics(), ObjectKind::Banana).unwrap();
-    assert!(!status.success && status.phase == "navigate");
-    assert!(object_held(env.physics(), ObjectKind::Banana).unwrap());
+    assert!(!status.success && status.phase == Phase::Navigate);
+    assert!(object_held(env.physics(), ObjectKind::Banana));
 }
 
 #[test]
@@ -92,7 +92,7 @@ fn the_door_counts_as_open_past_sixty_degrees() {
     env.physics_mut().data_mut().qpos_mut()[adr] = -1.2;
     env.physics_mut().forward();
     let status = TaskId::OpenDoorKitchen.status(env.physics(), ObjectKind::Banana).unwrap();
-    assert!(status.success && status.phase == "open", "{status:?}");
+    assert!(status.success && status.phase == Phase::Open, "{status:?}");
     env.physics_mut().data_mut().qpos_mut()[adr] = -0.5;
     env.physics_mut().forward();
     assert!(!TaskId::OpenDoorKitchen.status(env.physics(), ObjectKind::Banana).unwrap().success);

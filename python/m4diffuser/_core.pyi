@@ -15,8 +15,7 @@ __all__ = [
     "default_config_json",
     "episode_steps",
     "run_wbc_episode",
-    "run_agent_episode",
-    "agent_requirements",
+    "run_sweep",
     "checkpoint_dir",
     "Agent",
     "Policy",
@@ -96,17 +95,24 @@ class VecEnv:
     ) -> tuple[_Obs, npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.bool_], _Info]: ...
     def close(self) -> None: ...
 
-def agent_requirements(name: str, task: str) -> tuple[str, int | None]:
-    """What agent ``name`` (built-in, policy name or checkpoint path) needs of an env of
-    ``task``: its action mode and the side of the camera images it reads (None for the built-in
-    agents)."""
-
 def checkpoint_dir(name: str, task: str | None = None) -> str:
     """The checkpoint of a policy name (under ``M4D_CHECKPOINTS`` or ``checkpoints/``) or path
     that acts in ``task`` (a folder of one checkpoint per task needs the task)."""
 
-def run_agent_episode(config_json: str, agent: str, seed: int, controller: str | None = None) -> str:
-    """One episode of any agent in a task env, run with the GIL released: its outcome as JSON."""
+def run_sweep(
+    tasks: list[str],
+    agents: list[str],
+    trials: int,
+    seed: int,
+    controller: str,
+    object: str,
+    placement: str,
+    jobs: int,
+    out: str,
+    resume: bool,
+) -> str:
+    """The evaluation sweep of ``m4d eval`` into the folder ``out``, run with the GIL released:
+    every record as JSON."""
 
 @final
 class Policy:

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import json
 import os
+import tempfile
 from collections.abc import Iterable
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -175,31 +175,39 @@ def evaluate(
     object: str = "banana",
     placement: str = "nominal",
     jobs: int = 2,
+    out: str | os.PathLike[str] | None = None,
+    resume: bool = False,
 ) -> list[dict[str, Any]]:
-    """Runs tasks x agents x trials (trial ``k`` with seed ``seed + k``) on ``jobs`` threads
-    and returns one record per episode, as ``m4d eval`` writes them to ``results.json``: task,
-    agent, trial, seed, success, collided, collision_pairs, steps, sim_time, truncation,
-    final_phase, base_path, qp_failures. Agents are built-in names, trained policy names or
-    checkpoint paths; policies get camera images at their size. The episodes run in Rust with
-    the GIL released."""
+    """Runs tasks x agents x trials (trial ``k`` with seed ``seed + k``) on ``jobs`` threads:
+    the sweep of ``m4d eval``, in Rust with the GIL released. Returns one record per episode,
+    as ``m4d eval`` writes them to ``results.json`` (task, agent, trial, seed, success,
+    collided, collision_pairs, steps, sim_time, truncation, final_phase, base_path,
+    qp_failures, and the episode's wall-clock ``wall_s``), in the order of ``tasks``, then
+    ``agents``, then trials. Agents are built-in names, trained policy names or checkpoint
+    paths; policies get camera images at their size. Given ``out``, the sweep's log is kept
+    there and ``resume=True`` carries on an interrupted sweep; without it, a temporary folder
+    is used."""
     tasks = list(TABLE_III_TASKS if tasks is None else tasks)
     agents = list(agents)
     if trials < 1 or not 1 <= jobs <= 256:
         raise ValueError(f"trials must be at least 1 and jobs 1 to 256, got trials={trials}, jobs={jobs}")
     if not 0 <= seed <= 2**64 - trials:
         raise ValueError(f"seed={seed} with trials={trials}: trial seeds must lie in 0 to 2**64 - 1")
-    resolved = {(agent, task): resolve_agent(agent, task) for agent in agents for task in tasks}
-    needs = {job: _core.agent_requirements(path, job[1]) for job, path in resolved.items()}
+    # policy names run from the checkpoints shipped with the source tree unless M4D_CHECKPOINTS is set
+    shipped = "M4D_CHECKPOINTS" not in os.environ
+    paths = {agent: str(_SHIPPED_CHECKPOINTS / agent) if shipped and agent in POLICY_AGENTS else agent for agent in agents}
+    names = {path: agent for agent, path in paths.items()}
 
-    def run(job: tuple[str, str, int]) -> dict[str, Any]:
-        task, agent, trial = job
-        mode, size = needs[agent, task]
-        config = {"task": task, "object": object, "placement": placement, "action_mode": mode, "render": size is not None}
-        if size is not None:
-            config.update(observe_images=True, image_width=size, image_height=size)
-        outcome = json.loads(_core.run_agent_episode(json.dumps(config), resolved[agent, task], seed + trial, controller))
-        return {"task": task, "agent": agent, "trial": trial, **outcome}
+    def sweep(folder: str) -> list[dict[str, Any]]:
+        records = json.loads(
+            _core.run_sweep(tasks, list(paths.values()), trials, seed, controller, object, placement, jobs, folder, resume)
+        )
+        for record in records:
+            record["agent"] = names[record["agent"]]
+        order = {(task, agent): k for k, (task, agent) in enumerate((t, a) for t in tasks for a in agents)}
+        return sorted(records, key=lambda r: (order[r["task"], r["agent"]], r["trial"]))
 
-    jobs_list = [(task, agent, trial) for task in tasks for agent in agents for trial in range(trials)]
-    with ThreadPoolExecutor(max_workers=jobs) as pool:
-        return list(pool.map(run, jobs_list))
+    if out is not None:
+        return sweep(os.fspath(out))
+    with tempfile.TemporaryDirectory(prefix="m4d-evaluate-") as folder:
+        return sweep(folder)

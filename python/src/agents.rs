@@ -1,13 +1,14 @@
 //! The built-in task agents (scripted expert, decoupled planner) from Python as callables bound
-//! to an env, and whole episodes of any agent (trained policies included) run in Rust with the
-//! GIL released.
+//! to an env, and evaluation sweeps of any agent (trained policies included): the Rust sweep of
+//! `m4d eval`, run with the GIL released.
 
-use m4d_env::episode::run_episode;
-use m4d_env::{Action, Agent, Env, Observation, TaskId};
+use m4d_agents::sweep::{Silent, Sweep, SweepSpec};
+use m4d_agents::{Agent, registry};
+use m4d_env::{Action, Env, Observation, TaskId};
 use numpy::PyArray1;
 use pyo3::prelude::*;
 
-use crate::env::{PyEnv, config_from};
+use crate::env::PyEnv;
 use crate::errors::{self, ConfigError};
 
 /// A built-in agent acting in a task env. It reads the env's simulator state (the expert and
@@ -29,7 +30,8 @@ impl PyAgent {
     fn new(py: Python<'_>, name: &str, env: &mut PyEnv) -> PyResult<Self> {
         let env = env.env()?;
         let task = task_of(env)?;
-        let agent = m4d_env::agent::builtin(name, task, env.config().object).map_err(|e| errors::to_py(py, e))?;
+        let agent =
+            m4d_agents::agent::builtin(name, task, env.config().object).map_err(|e| errors::agent_to_py(py, e))?;
         if agent.action_mode() != env.config().action_mode {
             return Err(ConfigError::new_err(format!(
                 "agent '{name}' sends '{}' actions but the env's action_mode is '{}'",
@@ -61,47 +63,51 @@ impl PyAgent {
     fn act<'py>(&mut self, py: Python<'py>, env: &mut PyEnv) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let env = env.env()?;
         let obs = Observation::proprioceptive(env.physics());
-        let action: Action = self.agent.act(&obs, env.physics()).map_err(|e| errors::to_py(py, e))?;
+        let action: Action = self.agent.act(&obs, env.physics()).map_err(|e| errors::agent_to_py(py, e))?;
         Ok(PyArray1::from_vec(py, action.to_flat()))
     }
 }
 
-/// The agent `name` (built-in, trained policy name or checkpoint path), or a `ConfigError`.
-fn make(name: &str, task: TaskId, object: m4d_env::ObjectKind) -> PyResult<Box<dyn Agent + Send>> {
-    m4diffuser::agents::make(name, task, object).map_err(|e| ConfigError::new_err(format!("{e:#}")))
-}
-
-/// What agent `name` needs of an env of `task`: its action mode and the side of the camera
-/// images it reads (None for the privileged built-in agents).
+/// Runs the evaluation sweep `tasks` x `agents` x `trials` (trial k with seed `seed + k`) on
+/// `jobs` threads into the folder `out` (resumed with `resume`), as `m4d eval` does, and
+/// returns every record as JSON. The GIL is released while it runs.
 #[pyfunction]
-pub fn agent_requirements(name: &str, task: &str) -> PyResult<(&'static str, Option<usize>)> {
-    let task = TaskId::parse(task).map_err(|e| ConfigError::new_err(e.to_string()))?;
-    let agent = make(name, task, m4d_env::ObjectKind::Banana)?;
-    Ok((agent.action_mode().name(), agent.image_size()))
-}
-
-/// Runs episode `seed` of agent `agent` (built-in, trained policy name or checkpoint path) in
-/// an env built from a JSON `EnvConfig` (with a task, the agent's action mode and, for
-/// policies, camera images of their size) and returns the outcome as JSON. The GIL is released
-/// while it runs, so threads run episodes in parallel.
-#[pyfunction]
-#[pyo3(signature = (config_json, agent, seed, controller = None))]
-pub fn run_agent_episode(
+#[pyo3(signature = (tasks, agents, trials, seed, controller, object, placement, jobs, out, resume))]
+#[allow(clippy::too_many_arguments)]
+pub fn run_sweep(
     py: Python<'_>,
-    config_json: &str,
-    agent: &str,
+    tasks: Vec<String>,
+    agents: Vec<String>,
+    trials: u64,
     seed: u64,
-    controller: Option<&str>,
+    controller: String,
+    object: String,
+    placement: String,
+    jobs: usize,
+    out: std::path::PathBuf,
+    resume: bool,
 ) -> PyResult<String> {
-    let config = config_from(config_json, controller)?;
-    let task =
-        config.task.ok_or_else(|| ConfigError::new_err("run_agent_episode needs a task (config field 'task')"))?;
-    let mut agent = make(agent, task, config.object)?;
-    let outcome = py
-        .detach(|| -> m4d_env::Result<_> {
-            let mut env = Env::new(config)?;
-            run_episode(&mut env, agent.as_mut(), seed, |_| Ok(()))
-        })
+    let tasks = tasks
+        .iter()
+        .map(|t| TaskId::parse(t))
+        .collect::<m4d_env::Result<Vec<_>>>()
         .map_err(|e| errors::to_py(py, e))?;
-    Ok(serde_json::to_string(&outcome).expect("outcomes serialize"))
+    let sweep = Sweep {
+        spec: SweepSpec { controller, object, placement, seed_base: seed, render: false, image_size: 96 },
+        tasks,
+        agents,
+        trials,
+        jobs,
+        video: false,
+    };
+    let records = py
+        .detach(|| -> m4d_agents::Result<_> {
+            sweep.validate()?;
+            for agent in &sweep.agents {
+                registry::check(agent, &sweep.tasks)?;
+            }
+            sweep.run(&out, resume, &Silent)
+        })
+        .map_err(|e| errors::agent_to_py(py, e))?;
+    Ok(serde_json::to_string(&records).expect("records serialize"))
 }

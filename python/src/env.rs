@@ -14,7 +14,8 @@ pub fn config_from(config_json: &str, controller: Option<&str>) -> PyResult<EnvC
     let mut config: EnvConfig =
         serde_json::from_str(config_json).map_err(|e| ConfigError::new_err(format!("env config: {e}")))?;
     if let Some(name) = controller {
-        config.controller = ControllerConfig::preset(Preset::parse(name).map_err(ConfigError::new_err)?);
+        config.controller =
+            ControllerConfig::preset(Preset::parse(name).map_err(|e| ConfigError::new_err(e.to_string()))?);
     }
     config.validate().map_err(|e| ConfigError::new_err(e.to_string()))?;
     Ok(config)

@@ -1,6 +1,7 @@
 //! The Python exception tree: every error of the Rust layers arrives as a subclass of
 //! `m4diffuser.M4DError`, with the Rust message.
 
+use m4d_agents::AgentError;
 use m4d_env::EnvError;
 use pyo3::exceptions::{PyException, PyValueError};
 use pyo3::prelude::*;
@@ -24,25 +25,66 @@ fn action_error(py: Python<'_>, message: String) -> PyErr {
     }
 }
 
-/// The Python exception for an env error.
-pub fn to_py(py: Python<'_>, error: EnvError) -> PyErr {
-    let message = error.to_string();
+/// The Python class an error arrives as.
+#[derive(Clone, Copy)]
+enum Kind {
+    Action,
+    Render,
+    Episode,
+    Config,
+}
+
+/// The class of an env error.
+fn kind_of(error: &EnvError) -> Kind {
     match error {
         EnvError::NonFiniteAction { .. } | EnvError::ActionLength { .. } | EnvError::InvalidAction { .. } => {
-            action_error(py, message)
+            Kind::Action
         }
         EnvError::GlUnavailable { .. } | EnvError::ImageTooLarge { .. } | EnvError::UnknownGlBackend { .. } => {
-            RenderError::new_err(message)
+            Kind::Render
         }
-        EnvError::InvalidState(_) | EnvError::Mujoco { .. } => EpisodeError::new_err(message),
+        EnvError::InvalidState(_) | EnvError::Mujoco { .. } => Kind::Episode,
         EnvError::MjcfUnreadable { .. }
         | EnvError::MjcfInvalid { .. }
         | EnvError::MissingElement { .. }
         | EnvError::UnknownName { .. }
         | EnvError::InvalidConfig { .. }
+        | EnvError::Controller(_)
         | EnvError::Io { .. }
-        | EnvError::BadFile { .. } => ConfigError::new_err(message),
+        | EnvError::BadFile { .. } => Kind::Config,
     }
+}
+
+/// An exception of class `kind` with `message`.
+fn raise(py: Python<'_>, kind: Kind, message: String) -> PyErr {
+    match kind {
+        Kind::Action => action_error(py, message),
+        Kind::Render => RenderError::new_err(message),
+        Kind::Episode => EpisodeError::new_err(message),
+        Kind::Config => ConfigError::new_err(message),
+    }
+}
+
+/// The Python exception for an env error.
+pub fn to_py(py: Python<'_>, error: EnvError) -> PyErr {
+    raise(py, kind_of(&error), error.to_string())
+}
+
+/// The Python exception for an agents error: an env error as [`to_py`] maps it, a failed
+/// episode by what failed in it (with the episode named in the message), a failed worker as
+/// an `EpisodeError`, everything else (names, options, checkpoints, folders, files) as a
+/// `ConfigError`.
+pub fn agent_to_py(py: Python<'_>, error: AgentError) -> PyErr {
+    let mut cause = &error;
+    while let AgentError::Episode { source, .. } = cause {
+        cause = source;
+    }
+    let kind = match cause {
+        AgentError::Env(env) => kind_of(env),
+        AgentError::Worker(_) => Kind::Episode,
+        _ => Kind::Config,
+    };
+    raise(py, kind, error.to_string())
 }
 
 /// Registers the exception classes on the module.

@@ -26,13 +26,13 @@ fn controller_presets() -> Vec<&'static str> {
 /// Names of the built-in agents (any other agent name is a trained policy).
 #[pyfunction]
 fn builtin_agents() -> Vec<&'static str> {
-    m4d_env::BUILTIN_AGENTS.to_vec()
+    m4d_agents::BUILTIN_AGENTS.to_vec()
 }
 
 /// Names of the trained policies of Table III, shipped under `checkpoints/<name>`.
 #[pyfunction]
 fn policy_agents() -> Vec<&'static str> {
-    m4diffuser::agents::POLICY_AGENTS.to_vec()
+    m4d_agents::POLICY_AGENTS.to_vec()
 }
 
 /// Names of the five tasks of Table III, in its row order.
@@ -66,8 +66,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(default_config_json, m)?)?;
     m.add_function(wrap_pyfunction!(episode_steps, m)?)?;
     m.add_function(wrap_pyfunction!(wbc::run_wbc_episode, m)?)?;
-    m.add_function(wrap_pyfunction!(agents::run_agent_episode, m)?)?;
-    m.add_function(wrap_pyfunction!(agents::agent_requirements, m)?)?;
+    m.add_function(wrap_pyfunction!(agents::run_sweep, m)?)?;
     m.add_function(wrap_pyfunction!(policy::checkpoint_dir, m)?)?;
     m.add_class::<agents::PyAgent>()?;
     m.add_class::<policy::PyPolicy>()?;

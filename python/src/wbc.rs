@@ -1,8 +1,8 @@
 //! The whole-body control benchmark from Python.
 
+use m4d_agents::wbc::{Phase, WbcOptions, run_episode};
 use m4d_controllers::Preset;
 use m4d_env::ObjectKind;
-use m4d_env::wbc::{Phase, WbcOptions, run_episode};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -20,10 +20,10 @@ pub fn run_wbc_episode<'py>(
     seed: u64,
     object: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let preset = Preset::parse(controller).map_err(ConfigError::new_err)?;
+    let preset = Preset::parse(controller).map_err(|e| ConfigError::new_err(e.to_string()))?;
     let object = ObjectKind::parse(object).map_err(|e| errors::to_py(py, e))?;
     let options = WbcOptions { object, ..WbcOptions::default() };
-    let episode = py.detach(|| run_episode(preset, seed, &options)).map_err(|e| errors::to_py(py, e))?;
+    let episode = py.detach(|| run_episode(preset, seed, &options)).map_err(|e| errors::agent_to_py(py, e))?;
     let m = &episode.metrics;
     let dict = PyDict::new(py);
     dict.set_item("controller", preset.name())?;

@@ -58,7 +58,7 @@ def test_evaluate_returns_deterministic_records():
     ]
     assert all(r["success"] and r["seed"] == 100_000 + r["trial"] for r in records)
     again = m4diffuser.evaluate(tasks=["reach-easy"], agents=["expert"], trials=1, jobs=1)
-    assert again[0] == records[0]
+    assert _without_wall_time(again[0]) == _without_wall_time(records[0])
     with pytest.raises(m4diffuser.ConfigError, match="unknown task 'juggle'; valid: .*reach-easy"):
         m4diffuser.evaluate(tasks=["juggle"], trials=1)
     with pytest.raises(m4diffuser.ConfigError, match="valid: expert, planner"):
@@ -67,3 +67,8 @@ def test_evaluate_returns_deterministic_records():
         m4diffuser.evaluate(trials=0)
     assert m4diffuser.TABLE_III_TASKS[0] == "reach-easy"
     assert np.isfinite([r["sim_time"] for r in records]).all()
+
+
+def _without_wall_time(record):
+    """A sweep record without its wall-clock time (the one field that is not deterministic)."""
+    return {k: v for k, v in record.items() if k != "wall_s"}

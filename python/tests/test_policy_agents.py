@@ -70,7 +70,7 @@ def test_evaluate_runs_policy_agents():
     assert [r["agent"] for r in records] == ["m4diffuser", "expert"]
     assert records[0]["steps"] > 0 and records[1]["success"]
     again = m4diffuser.evaluate(tasks=["reach-easy"], agents=["m4diffuser"], trials=1, jobs=1)
-    assert again[0] == records[0]
+    assert _without_wall_time(again[0]) == _without_wall_time(records[0])
 
 
 def test_a_policy_trained_per_task_acts_with_the_checkpoint_of_its_task(tmp_path):
@@ -90,3 +90,8 @@ def test_a_policy_trained_per_task_acts_with_the_checkpoint_of_its_task(tmp_path
     assert records[0]["steps"] > 0
     with pytest.raises(m4diffuser.ConfigError, match="open-door-kitchen"):
         m4diffuser.evaluate(tasks=["open-door-kitchen"], agents=[folder], trials=1)
+
+
+def _without_wall_time(record):
+    """A sweep record without its wall-clock time (the one field that is not deterministic)."""
+    return {k: v for k, v in record.items() if k != "wall_s"}

@@ -5,13 +5,14 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
+use m4d_agents::ScriptedExpert;
+use m4d_agents::goal_noise::GoalNoise;
+use m4d_agents::run_relabelled_episode;
 use m4d_controllers::ControllerConfig;
-use m4d_env::episode::run_relabelled_episode;
-use m4d_env::goal_noise::GoalNoise;
-use m4d_env::{ActionMode, Env, EnvConfig, ScriptedExpert, TaskId};
+use m4d_env::{ActionMode, Env, EnvConfig, TaskId};
 use m4d_policy::dataset::{DatasetSpec, DatasetWriter, EpisodeData};
 
-use crate::agents;
+use m4d_agents::registry as agents;
 
 /// Arguments of `m4d collect`.
 #[derive(clap::Args, Debug)]
@@ -84,7 +85,7 @@ pub fn run(args: Args) -> Result<()> {
             u64::MAX
         )
     })?;
-    GoalNoise::new(args.goal_noise, 0).context("--goal-noise")?;
+    GoalNoise::new(args.goal_noise, 0)?;
     let config = EnvConfig {
         task: Some(task),
         object,
@@ -138,21 +139,20 @@ pub fn run(args: Args) -> Result<()> {
             &mut env,
             agent.as_mut(),
             seed,
-            |label, obs, physics| match &mut driver {
-                Some(driver) => driver.act(obs, physics),
-                None => Ok(noise.perturb(label)),
+            |label, obs, physics| -> Result<_> {
+                Ok(match &mut driver {
+                    Some(driver) => driver.act(obs, physics)?,
+                    None => noise.perturb(label),
+                })
             },
-            |t| {
+            |t| -> Result<()> {
                 let joint = m4d_env::Action::JointVelocity(t.env.last_joint_command()).to_flat();
                 let rgb = cameras
                     .iter()
                     .map(|c| t.obs.image(c).map(|i| i.rgb.as_slice()))
                     .collect::<Option<Vec<&[u8]>>>()
-                    .ok_or_else(|| {
-                        m4d_env::EnvError::InvalidState("a camera image is missing from the observation".into())
-                    })?;
-                data.push(&rgb, &t.obs.proprio(), &t.action.to_flat(), &joint, t.phase)
-                    .map_err(|e| m4d_env::EnvError::InvalidState(e.to_string()))
+                    .with_context(|| format!("a camera of {cameras:?} is missing from the observation"))?;
+                Ok(data.push(&rgb, &t.obs.proprio(), &t.action.to_flat(), &joint, t.phase)?)
             },
         )
         .with_context(|| format!("episode seed {seed}"))?;

@@ -6,9 +6,11 @@ use std::path::PathBuf;
 use anyhow::Result;
 use m4d_env::TaskId;
 
+use crate::output;
 use crate::report;
-use crate::sweep::{Sweep, SweepSpec};
-use crate::{agents, output};
+use crate::sweep_progress::SweepProgress;
+use m4d_agents::registry as agents;
+use m4d_agents::sweep::{Sweep, SweepSpec};
 
 /// Arguments of `m4d eval`.
 #[derive(clap::Args, Debug)]
@@ -74,8 +76,11 @@ pub fn run(args: Args) -> Result<()> {
         jobs: args.jobs,
         video: args.video,
     };
+    sweep.validate()?;
+    let progress = SweepProgress::new(&args.out, args.video)?;
     let started = std::time::Instant::now();
-    let records = sweep.run(&args.out, args.resume)?;
+    let records = sweep.run(&args.out, args.resume, &progress)?;
+    progress.finish();
     let wall = started.elapsed().as_secs_f64();
     output::write_json(&args.out.join("results.json"), &records)?;
     let table = report::table(&records, &tasks, &agent_names);

@@ -79,10 +79,6 @@ pub struct EpisodeVariant {
 impl EpisodeVariant {
     /// The parsed names; an unknown one lists the valid ones.
     pub fn parse(&self) -> anyhow::Result<(Preset, ObjectKind, Placement)> {
-        Ok((
-            Preset::parse(&self.controller).map_err(anyhow::Error::msg)?,
-            ObjectKind::parse(&self.object)?,
-            Placement::parse(&self.placement)?,
-        ))
+        Ok((Preset::parse(&self.controller)?, ObjectKind::parse(&self.object)?, Placement::parse(&self.placement)?))
     }
 }

@@ -7,14 +7,18 @@
 use std::path::PathBuf;
 
 use anyhow::{Result, bail};
-use m4d_env::{Agent, Env, EnvConfig, Observation, RandomAgent, ZeroAgent};
+use m4d_agents::{Agent, RandomAgent, ZeroAgent, registry, run_episode};
+use m4d_env::{Env, EnvConfig, Observation};
 use serde::Serialize;
 
 use super::SceneArgs;
-use crate::{agents, output, plots};
+use crate::{output, plots};
 
 /// Simple agents `m4d rollout` runs in any scene.
 const SIMPLE_AGENTS: [&str; 2] = ["zero", "random"];
+
+/// Steps of a rollout in a bare scene unless `--steps` says otherwise.
+const BARE_SCENE_STEPS: usize = 50;
 
 /// Arguments of `m4d rollout`.
 #[derive(clap::Args, Debug)]
@@ -98,25 +102,20 @@ struct EpisodeRecord {
 
 /// The agent and the env config it acts in: a task agent sets the action mode, and a policy
 /// the rendering at its image size.
-fn agent_and_config(name: &str, mut config: EnvConfig) -> Result<(Box<dyn Agent>, EnvConfig)> {
-    let agent: Box<dyn Agent> = match (name, config.task) {
-        ("zero", _) => Box::new(ZeroAgent::new(config.action_mode)),
-        ("random", _) => Box::new(RandomAgent::new(config.action_mode, 0.5)?),
+fn agent_and_config(name: &str, config: EnvConfig) -> Result<(Box<dyn Agent>, EnvConfig)> {
+    Ok(match (name, config.task) {
+        ("zero", _) => (Box::new(ZeroAgent::new(config.action_mode)), config),
+        ("random", _) => (Box::new(RandomAgent::new(config.action_mode, 0.5)?), config),
         (other, Some(task)) => {
-            let agent = agents::make(other, task, config.object)?;
-            config.action_mode = agent.action_mode();
-            if let Some(size) = agent.image_size() {
-                (config.render, config.observe_images) = (true, true);
-                (config.image_width, config.image_height) = (size, size);
-            }
-            agent
+            let agent = registry::make(other, task, config.object)?;
+            let config = registry::config_for(config, agent.action_mode(), agent.image_size());
+            (agent, config)
         }
         (other, None) => bail!(
             "unknown agent '{other}' without --task; valid: {} (task agents need --task)",
             SIMPLE_AGENTS.join(", ")
         ),
-    };
-    Ok((agent, config))
+    })
 }
 
 /// Runs `m4d rollout`.
@@ -124,9 +123,14 @@ pub fn run(args: Args) -> Result<()> {
     if args.frames_every == 0 {
         bail!("--frames-every must be at least 1");
     }
+    if args.steps == Some(0) {
+        bail!("--steps 0: expected at least one step");
+    }
     let requested = EnvConfig { render: args.render, ..args.scene.config()? };
-    let (mut agent, config) = agent_and_config(&args.agent, requested)?;
-    let max_steps = args.steps.unwrap_or(if config.task.is_some() { config.episode_steps() } else { 50 });
+    let (mut agent, mut config) = agent_and_config(&args.agent, requested)?;
+    if let Some(steps) = args.steps.or(config.task.is_none().then_some(BARE_SCENE_STEPS)) {
+        config.max_episode_steps = steps;
+    }
     let mut env = Env::new(config.clone())?;
     output::ensure_dir(&args.out)?;
     let frames_dir = args.out.join("frames");
@@ -134,9 +138,6 @@ pub fn run(args: Args) -> Result<()> {
         output::ensure_dir(&frames_dir)?;
     }
 
-    let (mut obs, _) = env.reset(args.seed)?;
-    agent.reset(args.seed);
-    let initial = StateRecord::of(&obs);
     let mut sheet_frames = Vec::new();
     let mut save_frames = |obs: &Observation, step: usize| -> Result<()> {
         let images = obs.images.iter().map(output::to_rgb_image).collect::<Result<Vec<_>>>()?;
@@ -146,27 +147,27 @@ pub fn run(args: Args) -> Result<()> {
         sheet_frames.push(images);
         Ok(())
     };
-    if args.render {
-        save_frames(&obs, 0)?;
-    }
-
-    let mut steps = Vec::with_capacity(max_steps);
-    let (mut collided, mut success, mut final_phase) = (false, false, None);
-    let mut trajectory = vec![plots::PathSample::of(&obs, None)];
-    for _ in 0..max_steps {
-        let action = agent.act(&obs, env.physics())?;
-        let step = env.step(&action)?;
-        (collided, success, final_phase) = (step.info.collided, step.info.success, step.info.phase.clone());
+    let mut initial = None;
+    let mut steps = Vec::with_capacity(config.episode_steps().min(10_000));
+    let mut trajectory = Vec::new();
+    let outcome = run_episode(&mut env, agent.as_mut(), args.seed, |t| -> Result<()> {
+        if initial.is_none() {
+            initial = Some(StateRecord::of(t.obs));
+            trajectory.push(plots::PathSample::of(t.obs, None));
+            if args.render {
+                save_frames(t.obs, 0)?;
+            }
+        }
+        let step = t.step;
         trajectory.push(plots::PathSample::of(&step.obs, step.info.phase.clone()));
         let ended = step.terminated || step.truncated;
         if args.render && (step.info.step % args.frames_every == 0 || ended) {
             save_frames(&step.obs, step.info.step)?;
         }
-        let ended = step.terminated || step.truncated;
         steps.push(StepRecord {
             step: step.info.step,
             time: step.info.time,
-            action: action.to_flat(),
+            action: t.action.to_flat(),
             reward: step.reward,
             terminated: step.terminated,
             truncated: step.truncated,
@@ -176,11 +177,8 @@ pub fn run(args: Args) -> Result<()> {
             action_clipped: step.info.action_clipped.clone(),
             state: StateRecord::of(&step.obs),
         });
-        obs = step.obs;
-        if ended {
-            break;
-        }
-    }
+        Ok(())
+    })?;
     let place = config.task.map_or(config.scene.name(), |t| t.name());
     let plot = plots::paths(&format!("{} in {place}, seed {}", args.agent, args.seed), &trajectory)?;
     output::write_png(&args.out.join("trajectory.png"), &plot)?;
@@ -190,11 +188,11 @@ pub fn run(args: Args) -> Result<()> {
         agent: args.agent.clone(),
         seed: args.seed,
         config,
-        initial,
+        initial: initial.expect("an episode takes at least one step"),
         steps,
-        collided,
-        success,
-        final_phase,
+        collided: outcome.collided,
+        success: outcome.success,
+        final_phase: outcome.final_phase,
     };
     let episode_path = args.out.join("episode.json");
     output::write_json(&episode_path, &record)?;

@@ -12,7 +12,8 @@ use m4d_policy::dataset::load_episodes;
 use m4d_policy::train::{Checkpoint, Normalizers, Trainer, TrainingData, checkpoint};
 
 use crate::report;
-use crate::sweep::{Sweep, SweepSpec};
+use crate::sweep_progress::SweepProgress;
+use m4d_agents::sweep::{Sweep, SweepSpec};
 
 /// Arguments of `m4d train`.
 #[derive(clap::Args, Debug)]
@@ -102,9 +103,11 @@ fn evaluate(run: &std::path::Path, spec: &DatasetSpec, step: u64, trials: u64, j
     if out.exists() {
         std::fs::remove_dir_all(&out).with_context(|| format!("cannot clear {}", out.display()))?;
     }
-    let records = sweep.run(&out, false)?;
+    let progress = SweepProgress::new(&out, false)?;
+    let records = sweep.run(&out, false, &progress)?;
+    progress.finish();
     crate::output::write_atomic(&out.join("table.md"), report::table(&records, &[task], &[agent.as_str()]).as_bytes())?;
-    let share = |f: fn(&crate::sweep::EpisodeRecord) -> bool| {
+    let share = |f: fn(&m4d_agents::EpisodeRecord) -> bool| {
         100.0 * records.iter().filter(|r| f(r)).count() as f64 / records.len().max(1) as f64
     };
     Ok(EvalLine {

@@ -7,9 +7,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{Result, anyhow, bail};
 use indicatif::{ProgressBar, ProgressStyle};
+use m4d_agents::wbc::{MOTION_FILTER, Phase, WbcEpisode, WbcOptions, run_with_controller};
 use m4d_controllers::{ControllerConfig, Preset};
 use m4d_env::ObjectKind;
-use m4d_env::wbc::{MOTION_FILTER, Phase, WbcEpisode, WbcOptions, run_with_controller};
 use serde::Serialize;
 
 use crate::{output, plots};
@@ -244,7 +244,7 @@ struct EpisodeRecord<'a> {
     preset: &'static str,
     stiffness: f64,
     seed: u64,
-    metrics: &'a m4d_env::wbc::EpisodeMetrics,
+    metrics: &'a m4d_agents::wbc::EpisodeMetrics,
 }
 
 /// Writes camera frames as PNG files and a contact sheet into `dir`.
@@ -324,8 +324,11 @@ fn pareto_plot(presets: &[Preset], summaries: &[Summary]) -> Result<image::RgbIm
 
 /// Runs `m4d wbc-bench`.
 pub fn run(args: Args) -> Result<()> {
-    let presets =
-        args.controllers.iter().map(|name| Preset::parse(name).map_err(|e| anyhow!(e))).collect::<Result<Vec<_>>>()?;
+    let presets = args
+        .controllers
+        .iter()
+        .map(|name| Preset::parse(name).map_err(anyhow::Error::from))
+        .collect::<Result<Vec<_>>>()?;
     if presets.is_empty() || args.seeds == 0 {
         bail!("--controllers and --seeds must name at least one controller and one seed");
     }

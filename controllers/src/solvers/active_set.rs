@@ -180,8 +180,8 @@ impl QpSolver for ActiveSetSolver {
 
     fn solve(&mut self, problem: &QpProblem) -> QpSolution {
         let n = problem.dim();
-        if let Err(message) = problem.validate() {
-            return QpSolution::failed(SolveStatus::NumericalError(message), n, 0);
+        if let Err(error) = problem.validate() {
+            return QpSolution::failed(SolveStatus::NumericalError(error.to_string()), n, 0);
         }
         let Some(cholesky) = problem.hessian.clone().cholesky() else {
             return QpSolution::failed(

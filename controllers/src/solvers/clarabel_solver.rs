@@ -43,8 +43,8 @@ impl QpSolver for ClarabelSolver {
 
     fn solve(&mut self, problem: &QpProblem) -> QpSolution {
         let n = problem.dim();
-        if let Err(message) = problem.validate() {
-            return QpSolution::failed(SolveStatus::NumericalError(message), n, 0);
+        if let Err(error) = problem.validate() {
+            return QpSolution::failed(SolveStatus::NumericalError(error.to_string()), n, 0);
         }
         // stack: equalities (zero cone), then inequalities and finite bounds (nonnegative cone)
         let mut rows: Vec<(Vec<f64>, f64)> = Vec::new();

@@ -1,12 +1,22 @@
-//! The paper's tasks (Sec. IV-B and IV-D): each names its scene, its seeded reset distribution
-//! (robot start, object, obstacles, container or target), its time limit, its phases and its
-//! success predicate.
+//! The paper's tasks (Sec. IV-B and IV-D), one file each behind the [`Task`] trait: its scene,
+//! its seeded reset distribution (robot start, object, obstacles, goal placement), its time
+//! limit, its phases, its success predicate and its collision rules. Adding a task is its file
+//! and one line in [`TaskId::rules`].
 
+mod object_task;
+mod open_door_kitchen;
+mod phase;
+mod pick_place_easy;
+mod pick_place_kitchen;
 mod predicates;
+mod reach_easy;
+mod reach_kitchen;
 mod reset;
+mod wbc_two_table;
 
-pub use predicates::{door_angle, object_held, object_in_region, object_released, object_speed};
-pub use reset::reset;
+pub use phase::Phase;
+pub use predicates::{door_angle, object_held, object_in_region, object_position, object_released, object_speed};
+pub use reset::{ResetLayout, reset};
 
 use crate::assets::SceneId;
 use crate::error::{Result, parse_named};
@@ -15,10 +25,28 @@ use crate::physics::Physics;
 
 /// Angle past which the microwave door counts as open (rad; 60 degrees).
 pub const DOOR_OPEN_ANGLE: f64 = 1.05;
-/// Largest object speed that counts as at rest (m/s).
-const REST_SPEED: f64 = 0.05;
-/// Centre of Table A in the two-table scene (m).
-const TABLE_A: [f64; 3] = [3.0, 0.0, 0.75];
+
+/// The rules of one task.
+pub trait Task: Sync {
+    /// The scene the task is set in.
+    fn scene(&self) -> SceneId;
+    /// Time limit in seconds of simulated time.
+    fn time_limit(&self) -> f64;
+    /// The nominal placements its reset distribution jitters.
+    fn layout(&self) -> ResetLayout;
+    /// Whether the robot starts with the object in its hand.
+    fn starts_holding(&self) -> bool {
+        false
+    }
+    /// The site the object must end in, for the object tasks.
+    fn goal_site(&self) -> Option<&'static str>;
+    /// Scene geoms (name prefixes) beyond the object that the fingers may touch.
+    fn touchable(&self) -> &'static [&'static str] {
+        &[]
+    }
+    /// Success and phase in the current state.
+    fn status(&self, physics: &Physics, object: ObjectKind) -> Result<TaskStatus>;
+}
 
 /// A task of the paper.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -77,7 +105,7 @@ pub struct TaskStatus {
     /// The success predicate holds.
     pub success: bool,
     /// The current phase.
-    pub phase: &'static str,
+    pub phase: Phase,
 }
 
 impl TaskId {
@@ -129,96 +157,46 @@ impl TaskId {
         parse_named("task", name, &Self::ALL, Self::name)
     }
 
+    /// The task's rules: the one place a task is registered.
+    pub fn rules(self) -> &'static dyn Task {
+        match self {
+            TaskId::WbcTwoTable => &wbc_two_table::WbcTwoTable,
+            TaskId::ReachEasy => &reach_easy::ReachEasy,
+            TaskId::ReachKitchen => &reach_kitchen::ReachKitchen,
+            TaskId::PickPlaceEasy => &pick_place_easy::PickPlaceEasy,
+            TaskId::PickPlaceKitchen => &pick_place_kitchen::PickPlaceKitchen,
+            TaskId::OpenDoorKitchen => &open_door_kitchen::OpenDoorKitchen,
+        }
+    }
+
     /// The scene the task is set in.
     pub fn scene(self) -> SceneId {
-        match self {
-            TaskId::WbcTwoTable | TaskId::ReachEasy | TaskId::PickPlaceEasy => SceneId::TwoTable,
-            TaskId::ReachKitchen | TaskId::PickPlaceKitchen | TaskId::OpenDoorKitchen => SceneId::Kitchen,
-        }
+        self.rules().scene()
     }
 
     /// Time limit in seconds of simulated time.
     pub fn time_limit(self) -> f64 {
-        match self {
-            TaskId::WbcTwoTable => 180.0,
-            TaskId::ReachEasy | TaskId::ReachKitchen | TaskId::OpenDoorKitchen => 60.0,
-            TaskId::PickPlaceEasy | TaskId::PickPlaceKitchen => 90.0,
-        }
+        self.rules().time_limit()
     }
 
     /// Whether the robot starts with the object in its hand.
     pub fn starts_holding(self) -> bool {
-        matches!(self, TaskId::ReachEasy | TaskId::ReachKitchen)
+        self.rules().starts_holding()
     }
 
     /// The site the object must end in, for the object tasks.
     pub fn goal_site(self) -> Option<&'static str> {
-        match self {
-            TaskId::WbcTwoTable | TaskId::ReachEasy | TaskId::PickPlaceEasy => Some("container_inside"),
-            TaskId::ReachKitchen => Some("pot_inside"),
-            TaskId::PickPlaceKitchen => Some("target_zone"),
-            TaskId::OpenDoorKitchen => None,
-        }
+        self.rules().goal_site()
     }
 
-    /// Robot geoms that may touch scene geoms beyond the object: the handle for the door task.
+    /// Scene geoms (name prefixes) the fingers may touch without a collision: the object in
+    /// use, and the task's own (the handle and the door for the door task).
     pub fn allowed_targets(self, object: ObjectKind) -> Vec<String> {
-        let mut targets = vec![object.name().to_owned()];
-        if self == TaskId::OpenDoorKitchen {
-            targets.extend(["handle".to_owned(), "door_panel".to_owned()]);
-        }
-        targets
+        std::iter::once(object.name()).chain(self.rules().touchable().iter().copied()).map(str::to_owned).collect()
     }
 
     /// Success and phase in the current state.
     pub fn status(self, physics: &Physics, object: ObjectKind) -> Result<TaskStatus> {
-        let tcp = physics.ee_pose().pos;
-        if self == TaskId::OpenDoorKitchen {
-            let angle = door_angle(physics)?;
-            let handle = physics.data().site_xpos()
-                [physics.id_of("site", mujoco_rs::prelude::MjtObjBase::mjOBJ_SITE, "handle_grasp")?];
-            let near = distance(tcp, handle) < 0.25;
-            let phase = if angle >= 0.17 {
-                "open"
-            } else if near {
-                "grasp"
-            } else {
-                "navigate"
-            };
-            return Ok(TaskStatus { success: angle >= DOOR_OPEN_ANGLE, phase });
-        }
-        let site = self.goal_site().expect("object tasks have a goal site");
-        let inside = object_in_region(physics, object, site)?;
-        let held = object_held(physics, object)?;
-        let released = object_released(physics, object)?;
-        let at_rest = object_speed(physics, object)? < REST_SPEED;
-        let goal =
-            physics.data().site_xpos()[physics.id_of("site", mujoco_rs::prelude::MjtObjBase::mjOBJ_SITE, site)?];
-        let object_pos = physics
-            .free_body_pose(physics.id_of("free joint", mujoco_rs::prelude::MjtObjBase::mjOBJ_JOINT, object.name())?)
-            .pos;
-        let near_goal = horizontal_distance(object_pos, goal) < 0.35;
-        let near_object = distance(tcp, object_pos) < 0.3;
-        let phase = match (self, held, near_goal) {
-            (TaskId::WbcTwoTable, _, true) => "desk_b",
-            (TaskId::WbcTwoTable, true, false) if horizontal_distance(object_pos, TABLE_A) < 0.7 => "desk_a",
-            (TaskId::WbcTwoTable, true, false) => "nav_b",
-            (TaskId::WbcTwoTable, false, false) if near_object => "desk_a",
-            (TaskId::WbcTwoTable, false, false) => "nav_a",
-            (_, _, true) => "place",
-            (_, true, false) if self.starts_holding() => "navigate",
-            (_, true, false) => "carry",
-            (_, false, false) if near_object => "grasp",
-            (_, false, false) => "navigate",
-        };
-        Ok(TaskStatus { success: inside && released && at_rest, phase })
+        self.rules().status(physics, object)
     }
-}
-
-fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-}
-
-fn horizontal_distance(a: [f64; 3], b: [f64; 3]) -> f64 {
-    (a[0] - b[0]).hypot(a[1] - b[1])
 }

@@ -1,20 +1,15 @@
 //! State predicates of the tasks: where the object is, whether the gripper holds it, the door.
 
-use mujoco_rs::prelude::{MjtGeomBase, MjtObjBase};
+use mujoco_rs::prelude::MjtGeomBase;
 
 use crate::error::Result;
 use crate::objects::ObjectKind;
 use crate::physics::Physics;
 
-fn object_body(physics: &Physics, object: ObjectKind) -> Result<usize> {
-    physics.id_of("body", MjtObjBase::mjOBJ_BODY, object.name())
-}
-
 /// Whether the object's body origin lies inside the goal site (a box or a cylinder).
 pub fn object_in_region(physics: &Physics, object: ObjectKind, site: &str) -> Result<bool> {
-    let site = physics.id_of("site", MjtObjBase::mjOBJ_SITE, site)?;
-    let body = object_body(physics, object)?;
-    let p = physics.data().xpos()[body];
+    let site = physics.scene().site(site)?;
+    let p = physics.data().xpos()[physics.scene().object(object).body];
     let c = physics.data().site_xpos()[site];
     let m = physics.data().site_xmat()[site];
     // the object's position in the site frame
@@ -28,10 +23,9 @@ pub fn object_in_region(physics: &Physics, object: ObjectKind, site: &str) -> Re
 }
 
 /// Object geoms in contact with each finger pad: (left, right).
-fn finger_contacts(physics: &Physics, object: ObjectKind) -> Result<(bool, bool)> {
-    let body = object_body(physics, object)?;
-    let left = physics.id_of("geom", MjtObjBase::mjOBJ_GEOM, "finger_left_pad")?;
-    let right = physics.id_of("geom", MjtObjBase::mjOBJ_GEOM, "finger_right_pad")?;
+fn finger_contacts(physics: &Physics, object: ObjectKind) -> (bool, bool) {
+    let body = physics.scene().object(object).body;
+    let [left, right] = physics.scene().finger_pads;
     let of_object = |g: usize| physics.model().geom_bodyid()[g] as usize == body;
     let (mut l, mut r) = (false, false);
     for (g1, g2) in physics.contact_geoms() {
@@ -42,31 +36,44 @@ fn finger_contacts(physics: &Physics, object: ObjectKind) -> Result<(bool, bool)
             }
         }
     }
-    Ok((l, r))
+    (l, r)
 }
 
 /// Whether both fingers touch the object.
-pub fn object_held(physics: &Physics, object: ObjectKind) -> Result<bool> {
-    let (l, r) = finger_contacts(physics, object)?;
-    Ok(l && r)
+pub fn object_held(physics: &Physics, object: ObjectKind) -> bool {
+    let (l, r) = finger_contacts(physics, object);
+    l && r
 }
 
 /// Whether no finger touches the object.
-pub fn object_released(physics: &Physics, object: ObjectKind) -> Result<bool> {
-    let (l, r) = finger_contacts(physics, object)?;
-    Ok(!l && !r)
+pub fn object_released(physics: &Physics, object: ObjectKind) -> bool {
+    let (l, r) = finger_contacts(physics, object);
+    !l && !r
 }
 
 /// Linear speed of the object (m/s).
-pub fn object_speed(physics: &Physics, object: ObjectKind) -> Result<f64> {
-    let joint = physics.id_of("free joint", MjtObjBase::mjOBJ_JOINT, object.name())?;
-    let adr = physics.model().jnt_dofadr()[joint] as usize;
+pub fn object_speed(physics: &Physics, object: ObjectKind) -> f64 {
+    let adr = physics.scene().object(object).dof_adr;
     let v = &physics.data().qvel()[adr..adr + 3];
-    Ok((v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+/// The object's position (m).
+pub fn object_position(physics: &Physics, object: ObjectKind) -> [f64; 3] {
+    physics.free_body_pose(physics.scene().object(object).joint).pos
 }
 
 /// How far the microwave door is open (rad, 0 closed).
 pub fn door_angle(physics: &Physics) -> Result<f64> {
-    let joint = physics.id_of("joint", MjtObjBase::mjOBJ_JOINT, "door")?;
-    Ok(-physics.data().qpos()[physics.model().jnt_qposadr()[joint] as usize])
+    Ok(-physics.data().qpos()[physics.scene().door()?.qpos_adr])
+}
+
+/// Euclidean distance (m).
+pub(crate) fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// Distance in the horizontal plane (m).
+pub(crate) fn horizontal_distance(a: [f64; 3], b: [f64; 3]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
 }

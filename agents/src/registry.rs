@@ -5,10 +5,11 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, anyhow, bail};
-use m4d_env::{Agent, BUILTIN_AGENTS, ObjectKind, TaskId};
+use m4d_env::{ActionMode, ObjectKind, TaskId};
 
-use crate::policy_agent::PolicyAgent;
+use crate::agent::{Agent, BUILTIN_AGENTS, builtin};
+use crate::error::{AgentError, Result};
+use crate::policy_agent::{PolicyAgent, action_mode_of};
 
 /// The trained policies, each loaded from `checkpoints/<name>`.
 pub const POLICY_AGENTS: [&str; 4] = ["m4diffuser", "dp-multi-remqp", "dp-multi", "dp-single"];
@@ -51,27 +52,24 @@ pub fn checkpoint_for(dir: &Path, task: Option<TaskId>) -> Result<PathBuf> {
         return Ok(dir.to_owned());
     }
     let tasks: Vec<&str> = tasks_with_checkpoints(dir).into_iter().map(TaskId::name).collect();
-    match (task, tasks.is_empty()) {
-        (_, true) => bail!("{} holds no checkpoint (no {CONFIG_FILE}, nor a <task>/{CONFIG_FILE})", dir.display()),
-        (None, false) => {
-            bail!("{} holds one checkpoint per task ({}): name the task", dir.display(), tasks.join(", "))
-        }
-        (Some(task), false) => bail!(
-            "{} has no checkpoint for the task '{}': it has {CONFIG_FILE}s for {} only",
-            dir.display(),
+    let problem = match (task, tasks.is_empty()) {
+        (_, true) => format!("holds no checkpoint (no {CONFIG_FILE}, nor a <task>/{CONFIG_FILE})"),
+        (None, false) => format!("holds one checkpoint per task ({}): name the task", tasks.join(", ")),
+        (Some(task), false) => format!(
+            "has no checkpoint for the task '{}': it has {CONFIG_FILE}s for {} only",
             task.name(),
             tasks.join(", ")
         ),
-    }
+    };
+    Err(AgentError::Checkpoint { dir: dir.to_owned(), problem })
 }
 
 /// The error of an unknown agent name, listing the valid ones.
-pub fn unknown(name: &str) -> anyhow::Error {
-    anyhow!(
-        "unknown agent '{name}'; valid: {}, {}, or the path of a checkpoint folder",
-        BUILTIN_AGENTS.join(", "),
-        POLICY_AGENTS.join(", ")
-    )
+pub fn unknown(name: &str) -> AgentError {
+    AgentError::UnknownAgent {
+        name: name.to_owned(),
+        valid: BUILTIN_AGENTS.iter().chain(&POLICY_AGENTS).map(|n| n.to_string()).collect(),
+    }
 }
 
 /// Checks an agent name before any episode runs, listing the valid ones: a built-in agent,
@@ -82,7 +80,7 @@ pub fn check(name: &str, tasks: &[TaskId]) -> Result<()> {
     }
     let dir = checkpoint_dir(name).ok_or_else(|| unknown(name))?;
     for task in tasks {
-        checkpoint_for(&dir, Some(*task)).with_context(|| format!("agent '{name}'"))?;
+        checkpoint_for(&dir, Some(*task))?;
     }
     Ok(())
 }
@@ -90,10 +88,34 @@ pub fn check(name: &str, tasks: &[TaskId]) -> Result<()> {
 /// The agent `name` for episodes of `task` with `object`.
 pub fn make(name: &str, task: TaskId, object: ObjectKind) -> Result<Box<dyn Agent + Send>> {
     if BUILTIN_AGENTS.contains(&name) {
-        return Ok(m4d_env::agent::builtin(name, task, object)?);
+        return builtin(name, task, object);
     }
     let dir = checkpoint_dir(name).ok_or_else(|| unknown(name))?;
     Ok(Box::new(PolicyAgent::load(name, &checkpoint_for(&dir, Some(task))?)?))
+}
+
+/// What agent `name` needs of an env of `task`: the action mode it sends and the side of the
+/// square camera images it reads (None for the privileged built-in agents). A policy's needs
+/// are read from its checkpoint's config alone, without loading its weights.
+pub fn requirements(name: &str, task: TaskId) -> Result<(ActionMode, Option<usize>)> {
+    if BUILTIN_AGENTS.contains(&name) {
+        return Ok((builtin(name, task, ObjectKind::default())?.action_mode(), None));
+    }
+    let dir = checkpoint_for(&checkpoint_dir(name).ok_or_else(|| unknown(name))?, Some(task))?;
+    let config = m4d_policy::DiffusionConfig::load(&dir.join(CONFIG_FILE))
+        .map_err(|source| AgentError::Policy { name: name.to_owned(), source })?;
+    Ok((action_mode_of(config.action_space), Some(config.image_size)))
+}
+
+/// The env config an agent of `mode` reading images of side `images` (if any) needs, from
+/// `config`: its action mode, and for image readers rendered camera images of that size.
+pub fn config_for(mut config: m4d_env::EnvConfig, mode: ActionMode, images: Option<usize>) -> m4d_env::EnvConfig {
+    config.action_mode = mode;
+    if let Some(size) = images {
+        (config.render, config.observe_images) = (true, true);
+        (config.image_width, config.image_height) = (size, size);
+    }
+    config
 }
 
 #[cfg(test)]

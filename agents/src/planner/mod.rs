@@ -18,16 +18,16 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::action::{Action, ActionMode, JointVelocityAction};
 use crate::agent::Agent;
 use crate::error::Result;
 use crate::expert::map::ClearanceMap;
 use crate::expert::navigation::{BaseFootprint, plan_path, point_at, progress_of};
 use crate::expert::plan::{handle_grasp_rotation, top_down_across};
-use crate::objects::ObjectKind;
-use crate::observation::Observation;
-use crate::physics::Physics;
-use crate::task::{DOOR_OPEN_ANGLE, TaskId};
+use m4d_env::action::{Action, ActionMode, JointVelocityAction};
+use m4d_env::objects::ObjectKind;
+use m4d_env::observation::Observation;
+use m4d_env::physics::Physics;
+use m4d_env::task::{DOOR_OPEN_ANGLE, TaskId};
 
 /// The arm pose while the base drives: the TCP 0.26 m ahead of the base centre (behind the
 /// chassis front) and 1.15 m high, above every counter and container rim, tool down.
@@ -174,7 +174,7 @@ impl DecoupledPlanner {
     /// The sequence of the task, from the known map.
     fn sequence(&self, physics: &Physics) -> Result<VecDeque<Goal>> {
         let body = |name: &str| -> Result<[f64; 2]> {
-            let p = physics.data().xpos()[physics.id_of("body", mujoco_rs::prelude::MjtObjBase::mjOBJ_BODY, name)?];
+            let p = physics.data().xpos()[physics.scene().body(name)?];
             Ok([p[0], p[1]])
         };
         const PLUS_X: [f64; 2] = [1.0, 0.0];

@@ -3,13 +3,13 @@
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
-use crate::action::{Action, ActionMode, EeGoalAction};
 use crate::agent::Agent;
 use crate::error::Result;
-use crate::objects::ObjectKind;
-use crate::observation::Observation;
-use crate::physics::{Physics, Pose};
-use crate::task::{TaskId, door_angle};
+use m4d_env::action::{Action, ActionMode, EeGoalAction};
+use m4d_env::objects::ObjectKind;
+use m4d_env::observation::Observation;
+use m4d_env::physics::{Physics, Pose};
+use m4d_env::task::{TaskId, door_angle};
 
 use super::map::ClearanceMap;
 use super::navigation::{BaseFootprint, plan_path, point_at, progress_of};

@@ -1,16 +1,15 @@
 //! Runs one benchmark episode with one controller preset and measures it.
 
 use m4d_controllers::{ControllerConfig, Preset};
-use mujoco_rs::prelude::MjtObjBase;
 
-use crate::action::{Action, ActionMode};
-use crate::config::EnvConfig;
-use crate::env::Env;
 use crate::error::Result;
-use crate::objects::ObjectKind;
-use crate::physics::Physics;
-use crate::render::CameraImage;
-use crate::task::{object_in_region, object_released};
+use m4d_env::action::{Action, ActionMode};
+use m4d_env::config::EnvConfig;
+use m4d_env::env::Env;
+use m4d_env::objects::ObjectKind;
+use m4d_env::physics::Physics;
+use m4d_env::render::CameraImage;
+use m4d_env::task::{object_in_region, object_position, object_released};
 
 use super::metrics::{EpisodeMetrics, MotionAnalysis, Phase};
 use super::script::{Stage, WbcScript};
@@ -75,12 +74,11 @@ pub struct WbcEpisode {
 /// Why the object does not rest inside the container, released; `None` when it does.
 fn placement_failure(physics: &Physics, object: ObjectKind) -> Result<Option<String>> {
     if !object_in_region(physics, object, "container_inside")? {
-        let joint = physics.id_of("free joint", MjtObjBase::mjOBJ_JOINT, object.name())?;
-        let site = physics.id_of("site", MjtObjBase::mjOBJ_SITE, "container_inside")?;
-        let (pos, centre) = (physics.free_body_pose(joint).pos, physics.data().site_xpos()[site]);
+        let site = physics.scene().site("container_inside")?;
+        let (pos, centre) = (object_position(physics, object), physics.data().site_xpos()[site]);
         return Ok(Some(format!("the object is at {pos:.3?}, outside the container at {centre:.3?}")));
     }
-    if !object_released(physics, object)? {
+    if !object_released(physics, object) {
         return Ok(Some("the object is in the container but still held".into()));
     }
     Ok(None)

@@ -4,7 +4,7 @@
 
 use mujoco_rs::prelude::MjtGeomBase as MjtGeom;
 
-use crate::physics::Physics;
+use m4d_env::physics::Physics;
 
 /// Geoms whose lowest point is above this height do not block the base or the carried arm (m).
 const BLOCKING_HEIGHT: f64 = 1.7;
@@ -61,7 +61,7 @@ pub fn footprints(physics: &Physics) -> Vec<Footprint> {
         let collidable = model.geom_contype()[g] != 0 || model.geom_conaffinity()[g] != 0;
         let body = model.geom_bodyid()[g] as usize;
         let free_object = model.body_jntnum()[body] > 0 && model.body_rootid()[body] as usize == body && body != 0;
-        let parked = model.geom_group()[g] == crate::physics::HIDDEN_GEOM_GROUP;
+        let parked = model.geom_group()[g] == m4d_env::physics::HIDDEN_GEOM_GROUP;
         if !collidable || physics.is_robot_geom(g) || free_object || parked {
             continue;
         }

@@ -1,7 +1,7 @@
 //! Every controller preset completes the four-phase benchmark for a fixed seed.
 
+use m4d_agents::wbc::{Phase, WbcOptions, run_episode};
 use m4d_controllers::Preset;
-use m4d_env::wbc::{Phase, WbcOptions, run_episode};
 
 #[test]
 fn each_preset_completes_wbc_two_table() {

@@ -4,11 +4,12 @@
 mod common;
 
 use common::headless_config;
+use m4d_agents::planner::{CollisionChecker, Estimate, Marker, inverse_kinematics, observe, plan_arm_path};
+use m4d_agents::{Agent, DecoupledPlanner};
+use m4d_agents::{no_hook, run_episode};
 use m4d_controllers::kinematics::{ARM_START, DarkoKinematics, JointVector, Kinematics};
 use m4d_controllers::panda;
-use m4d_env::episode::run_episode;
-use m4d_env::planner::{CollisionChecker, Estimate, Marker, inverse_kinematics, observe, plan_arm_path};
-use m4d_env::{ActionMode, Agent, DecoupledPlanner, Env, EnvConfig, ObjectKind, Pose, TaskId};
+use m4d_env::{ActionMode, Env, EnvConfig, ObjectKind, Pose, TaskId};
 use mujoco_rs::prelude::MjtObjBase;
 use nalgebra::Isometry3;
 use rand::SeedableRng;
@@ -119,7 +120,7 @@ fn the_planner_solves_reaching_and_opening_the_door_for_a_fixed_seed() {
         let mut env = task_env(task);
         let mut planner = DecoupledPlanner::new(task, ObjectKind::Banana);
         assert_eq!(planner.action_mode(), ActionMode::JointVelocity);
-        let outcome = run_episode(&mut env, &mut planner, 2, |_| Ok(())).unwrap();
+        let outcome = run_episode(&mut env, &mut planner, 2, no_hook).unwrap();
         assert!(
             outcome.success,
             "{}: {outcome:?}, stage {}, failure {:?}",

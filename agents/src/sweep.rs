@@ -1,6 +1,7 @@
 //! Evaluation sweeps: tasks x agents x seeds on worker threads, each worker with its own envs
 //! (and GL contexts), results appended per episode so that an interrupted sweep resumes
-//! without redoing finished episodes.
+//! without redoing finished episodes. A [`SweepObserver`] sees the progress and each
+//! episode's video frames (the command line shows a progress bar and writes GIFs).
 
 use std::collections::{HashMap, HashSet};
 use std::io::Write;
@@ -8,13 +9,12 @@ use std::path::Path;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use anyhow::{Context, Result, bail};
-use indicatif::{ProgressBar, ProgressStyle};
 use m4d_controllers::{ControllerConfig, Preset};
-use m4d_env::episode::{EpisodeOutcome, run_episode};
-use m4d_env::{ActionMode, CameraImage, Env, EnvConfig, ObjectKind, Placement, TaskId};
+use m4d_env::{ActionMode, CameraImage, Env, EnvConfig, EnvError, ObjectKind, Placement, TaskId};
 
-use crate::agents;
+use crate::episode::{EpisodeOutcome, run_episode};
+use crate::error::{AgentError, Result};
+use crate::registry;
 
 /// The settings a sweep's episodes share: a resumed sweep must keep them.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -71,9 +71,25 @@ pub struct Sweep {
     pub trials: u64,
     /// Worker threads.
     pub jobs: usize,
-    /// Write an animated GIF of each episode.
+    /// Render every episode and hand its video frames to the observer.
     pub video: bool,
 }
+
+/// What a running sweep reports. Its methods are called from the worker threads.
+pub trait SweepObserver: Sync {
+    /// The sweep starts with `finished` of its `total` episodes done by an earlier run.
+    fn started(&self, _finished: u64, _total: u64) {}
+    /// An episode finished (its record is already in the log); `frames` are its video frames
+    /// (every [`VIDEO_STRIDE`]-th step's camera images) when the sweep records videos.
+    fn finished(&self, _record: &EpisodeRecord, _frames: &[Vec<CameraImage>]) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// An observer that reports nothing.
+pub struct Silent;
+
+impl SweepObserver for Silent {}
 
 /// File names inside a sweep folder.
 pub const SPEC_FILE: &str = "sweep.json";
@@ -92,13 +108,9 @@ fn repair_log_tail(path: &Path) -> Result<()> {
     }
     let keep = bytes.iter().rposition(|b| *b == b'\n').map_or(0, |i| i + 1);
     tracing::warn!("{}: dropped a torn last record ({} bytes)", path.display(), bytes.len() - keep);
-    let file = std::fs::OpenOptions::new()
-        .write(true)
-        .open(path)
-        .with_context(|| format!("cannot repair {}", path.display()))?;
-    file.set_len(keep as u64).with_context(|| format!("cannot repair {}", path.display()))?;
-    file.sync_all()?;
-    Ok(())
+    let file = std::fs::OpenOptions::new().write(true).open(path).map_err(AgentError::io(path))?;
+    file.set_len(keep as u64).map_err(AgentError::io(path))?;
+    file.sync_all().map_err(AgentError::io(path))
 }
 
 /// Reads the finished records of an earlier run; a line cut short by a kill is dropped.
@@ -117,39 +129,41 @@ fn read_log(path: &Path) -> Result<Vec<EpisodeRecord>> {
 impl Sweep {
     /// Checks the sweep's ranges before anything is written; the message names the option.
     pub fn validate(&self) -> Result<()> {
+        let invalid =
+            |option, value: String, expected: String| Err(AgentError::InvalidOption { option, value, expected });
         if self.jobs == 0 || self.jobs > MAX_JOBS {
-            bail!("--jobs {}: expected 1 to {MAX_JOBS} worker threads", self.jobs);
+            return invalid("--jobs", self.jobs.to_string(), format!("expected 1 to {MAX_JOBS} worker threads"));
         }
         if self.trials == 0 {
-            bail!("--trials 0: expected at least one trial");
+            return invalid("--trials", "0".into(), "expected at least one trial".into());
         }
         if self.tasks.is_empty() || self.agents.is_empty() {
-            bail!("a sweep needs at least one task and one agent");
+            let counts = format!("{} tasks, {} agents", self.tasks.len(), self.agents.len());
+            return invalid("--tasks/--agents", counts, "a sweep needs at least one task and one agent".into());
         }
         if self.spec.seed_base.checked_add(self.trials - 1).is_none() {
-            bail!(
-                "--seed {} with --trials {}: trial seeds would pass {}; expected --seed + --trials - 1 <= {}",
-                self.spec.seed_base,
-                self.trials,
-                u64::MAX,
-                u64::MAX
+            return invalid(
+                "--seed",
+                format!("{} with --trials {}", self.spec.seed_base, self.trials),
+                format!("trial seeds would pass {}; expected --seed + --trials - 1 <= {}", u64::MAX, u64::MAX),
             );
         }
         if self.episode_count().is_none() {
-            bail!(
-                "--trials {}: {} tasks x {} agents x trials overflows a count",
-                self.trials,
-                self.tasks.len(),
-                self.agents.len()
-            );
+            let counts = format!("{} tasks x {} agents x trials", self.tasks.len(), self.agents.len());
+            return invalid("--trials", self.trials.to_string(), format!("{counts} overflows a count"));
         }
         if self.spec.image_size == 0 {
-            bail!("--size 0: expected a positive image size in pixels");
+            return invalid("--size", "0".into(), "expected a positive image size in pixels".into());
         }
-        Preset::parse(&self.spec.controller).map_err(anyhow::Error::msg)?;
+        self.preset()?;
         ObjectKind::parse(&self.spec.object)?;
         Placement::parse(&self.spec.placement)?;
         Ok(())
+    }
+
+    /// The controller preset of the spec.
+    fn preset(&self) -> Result<Preset> {
+        Ok(Preset::parse(&self.spec.controller).map_err(EnvError::from)?)
     }
 
     /// Episodes in the sweep, if the count fits.
@@ -176,13 +190,14 @@ impl Sweep {
     /// Runs the sweep into `out` (refused if it holds another run, unless `resume`), returning
     /// every record of the sweep (earlier ones included), sorted. A folder whose earlier sweep
     /// finished no episode (it failed before its first) holds no run and is reused.
-    pub fn run(&self, out: &Path, resume: bool) -> Result<Vec<EpisodeRecord>> {
+    pub fn run(&self, out: &Path, resume: bool, observer: &dyn SweepObserver) -> Result<Vec<EpisodeRecord>> {
         self.validate()?;
-        crate::output::ensure_dir(out)?;
+        std::fs::create_dir_all(out).map_err(AgentError::io(out))?;
         let spec_path = out.join(SPEC_FILE);
         let log_path = out.join(LOG_FILE);
         let mut records: Vec<EpisodeRecord> = read_log(&log_path)?;
-        let other_files = std::fs::read_dir(out)?
+        let other_files = std::fs::read_dir(out)
+            .map_err(AgentError::io(out))?
             .filter_map(|entry| entry.ok())
             .filter(|entry| {
                 let name = entry.file_name();
@@ -192,22 +207,22 @@ impl Sweep {
             })
             .count();
         let holds_run = !records.is_empty() || other_files > 0;
+        let folder = |problem: String| Err(AgentError::SweepFolder { path: out.to_owned(), problem });
         if holds_run && !resume {
-            bail!(
-                "{} is not empty; pass --resume to carry on the sweep there, or choose another folder",
-                out.display()
-            );
+            return folder("is not empty; pass --resume to carry on the sweep there, or choose another folder".into());
         }
         if spec_path.exists() && !records.is_empty() {
-            let earlier: SweepSpec = serde_json::from_str(&std::fs::read_to_string(&spec_path)?)
-                .with_context(|| format!("{} is not a sweep description", spec_path.display()))?;
+            let text = std::fs::read_to_string(&spec_path).map_err(AgentError::io(&spec_path))?;
+            let earlier: SweepSpec =
+                serde_json::from_str(&text).map_err(|source| AgentError::Json { path: spec_path.clone(), source })?;
             if earlier != self.spec {
-                bail!("{} was run with {earlier:?}; this run asks for {:?}", out.display(), self.spec);
+                return folder(format!("was run with {earlier:?}; this run asks for {:?}", self.spec));
             }
         } else if holds_run && !spec_path.exists() {
-            bail!("{} holds files but no {SPEC_FILE}: it is not a sweep to resume", out.display());
+            return folder(format!("holds files but no {SPEC_FILE}: it is not a sweep to resume"));
         }
-        crate::output::write_json(&spec_path, &self.spec)?;
+        let spec_text = serde_json::to_string_pretty(&self.spec).expect("a sweep spec serializes");
+        m4d_policy::atomic::write_atomic(&spec_path, spec_text.as_bytes()).map_err(AgentError::Write)?;
         repair_log_tail(&log_path)?;
         let done: HashSet<(String, String, u64)> =
             records.iter().map(|r| (r.task.clone(), r.agent.clone(), r.trial)).collect();
@@ -215,8 +230,7 @@ impl Sweep {
         let is_done =
             |job: &Job| done.contains(&(job.task.name().to_owned(), self.agents[job.agent].clone(), job.trial));
         let finished = done.iter().filter(|(task, agent, trial)| self.includes(task, agent, *trial)).count() as u64;
-        let bar = ProgressBar::new(total).with_position(finished);
-        bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} episodes {elapsed} eta {eta} {msg}")?);
+        observer.started(finished, total);
         // jobs are handed out lazily by index, skipping the finished ones
         let next = AtomicU64::new(0);
         let take = || loop {
@@ -230,17 +244,9 @@ impl Sweep {
             }
         };
         let log = Mutex::new(
-            std::fs::OpenOptions::new()
-                .create(true)
-                .append(true)
-                .open(&log_path)
-                .with_context(|| format!("cannot open {}", log_path.display()))?,
+            std::fs::OpenOptions::new().create(true).append(true).open(&log_path).map_err(AgentError::io(&log_path))?,
         );
         let fresh = Mutex::new(Vec::new());
-        let video_dir = out.join("videos");
-        if self.video {
-            crate::output::ensure_dir(&video_dir)?;
-        }
         let workers = (self.jobs as u64).min(total - finished).max(1) as usize;
         std::thread::scope(|scope| -> Result<()> {
             let workers: Vec<_> = (0..workers)
@@ -250,37 +256,25 @@ impl Sweep {
                         loop {
                             let Some(job) = take() else { return Ok(()) };
                             let (record, frames) = self.run_job(job, &mut envs)?;
-                            if self.video {
-                                let agent = self.agents[job.agent].replace(['/', '\\'], "_");
-                                let name = format!("{}_{agent}_{:03}.gif", job.task.name(), job.trial);
-                                crate::output::write_gif(&video_dir.join(name), &frames)?;
-                            }
-                            let line = serde_json::to_string(&record)?;
+                            let line = serde_json::to_string(&record).expect("a record serializes");
                             {
                                 let mut file = log.lock().expect("log lock");
-                                writeln!(file, "{line}")?;
-                                file.flush()?;
+                                writeln!(file, "{line}")
+                                    .and_then(|_| file.flush())
+                                    .map_err(AgentError::io(&log_path))?;
                             }
-                            bar.set_message(format!(
-                                "{} {} #{}: {}",
-                                record.task,
-                                record.agent,
-                                record.trial,
-                                if record.outcome.success { "success" } else { "failure" }
-                            ));
-                            bar.inc(1);
+                            observer.finished(&record, &frames)?;
                             fresh.lock().expect("records lock").push(record);
                         }
                     })
                 })
                 .collect::<std::io::Result<_>>()
-                .context("cannot start the sweep's worker threads")?;
+                .map_err(|e| AgentError::Worker(format!("cannot start the worker threads: {e}")))?;
             for worker in workers {
-                worker.join().map_err(|_| anyhow::anyhow!("a sweep worker panicked"))??;
+                worker.join().map_err(|_| AgentError::Worker("a worker panicked".into()))??;
             }
             Ok(())
         })?;
-        bar.finish();
         records.extend(fresh.into_inner().expect("records lock"));
         records.retain(|r| self.includes(&r.task, &r.agent, r.trial));
         records.sort_by(|a, b| (&a.task, &a.agent, a.trial).cmp(&(&b.task, &b.agent, b.trial)));
@@ -296,7 +290,10 @@ impl Sweep {
     ) -> Result<(EpisodeRecord, Vec<Vec<CameraImage>>)> {
         let object = ObjectKind::parse(&self.spec.object)?;
         let name = &self.agents[job.agent];
-        let mut agent = agents::make(name, job.task, object)?;
+        let seed = self.spec.seed_base + job.trial;
+        let in_episode =
+            |source| AgentError::Episode { task: job.task.name(), agent: name.clone(), seed, source: Box::new(source) };
+        let mut agent = registry::make(name, job.task, object).map_err(in_episode)?;
         let (mode, images) = (agent.action_mode(), agent.image_size());
         let env = match envs.entry((job.task, mode, images)) {
             std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
@@ -304,16 +301,15 @@ impl Sweep {
                 e.insert(Env::new(self.env_config(job.task, mode, images)?)?)
             }
         };
-        let seed = self.spec.seed_base + job.trial;
         let started = std::time::Instant::now();
         let mut frames = Vec::new();
-        let outcome = run_episode(env, agent.as_mut(), seed, |t| {
+        let outcome = run_episode(env, agent.as_mut(), seed, |t| -> Result<()> {
             if self.video && t.step.info.step % VIDEO_STRIDE == 1 {
                 frames.push(t.step.obs.images.clone());
             }
             Ok(())
         })
-        .with_context(|| format!("{} with {name} (seed {seed})", job.task.name()))?;
+        .map_err(in_episode)?;
         let record = EpisodeRecord {
             task: job.task.name().into(),
             agent: name.clone(),
@@ -326,23 +322,22 @@ impl Sweep {
 
     /// The env of `task` for an agent of `mode` that needs images of side `images`, if any.
     fn env_config(&self, task: TaskId, mode: ActionMode, images: Option<usize>) -> Result<EnvConfig> {
-        let preset = Preset::parse(&self.spec.controller).map_err(anyhow::Error::msg)?;
-        let render = self.spec.render || self.video || images.is_some();
-        let size = images.unwrap_or(self.spec.image_size);
-        Ok(EnvConfig {
+        let render = self.spec.render || self.video;
+        let size = self.spec.image_size;
+        let config = EnvConfig {
             task: Some(task),
             object: ObjectKind::parse(&self.spec.object)?,
             placement: Placement::parse(&self.spec.placement)?,
-            action_mode: mode,
-            controller: ControllerConfig::preset(preset),
+            controller: ControllerConfig::preset(self.preset()?),
             render,
             observe_images: render,
             image_width: size,
             image_height: size,
             ..EnvConfig::default()
-        })
+        };
+        Ok(registry::config_for(config, mode, images))
     }
 }
 
 /// Every this many env steps a video frame is kept (2 frames a second at 10 Hz).
-const VIDEO_STRIDE: usize = 5;
+pub const VIDEO_STRIDE: usize = 5;

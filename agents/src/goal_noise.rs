@@ -8,8 +8,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-use crate::action::Action;
-use crate::error::{EnvError, Result};
+use crate::error::{AgentError, Result};
+use m4d_env::action::Action;
 
 /// Largest accepted standard deviation of the offset (m).
 pub const MAX_GOAL_NOISE: f64 = 0.2;
@@ -32,8 +32,8 @@ impl GoalNoise {
     /// [`MAX_GOAL_NOISE`]).
     pub fn new(sigma: f64, seed: u64) -> Result<Self> {
         if !(0.0..=MAX_GOAL_NOISE).contains(&sigma) {
-            return Err(EnvError::InvalidConfig {
-                field: "goal_noise",
+            return Err(AgentError::InvalidOption {
+                option: "--goal-noise",
                 value: sigma.to_string(),
                 expected: format!("a standard deviation from 0 to {MAX_GOAL_NOISE} m"),
             });
@@ -62,8 +62,8 @@ impl GoalNoise {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::action::EeGoalAction;
-    use crate::physics::Pose;
+    use m4d_env::action::EeGoalAction;
+    use m4d_env::physics::Pose;
 
     fn goal() -> Action {
         Action::EeGoal(EeGoalAction {
@@ -106,7 +106,7 @@ mod tests {
         assert!(positions(&mut GoalNoise::new(0.0, 7).unwrap(), 5).iter().all(|p| *p == [1.0, 2.0, 0.9]));
         for bad in [-0.01, 0.5, f64::NAN] {
             let error = GoalNoise::new(bad, 0).unwrap_err().to_string();
-            assert!(error.contains("goal_noise") && error.contains("0.2"), "{error}");
+            assert!(error.contains("--goal-noise") && error.contains("0.2"), "{error}");
         }
     }
 }

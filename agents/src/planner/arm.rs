@@ -11,7 +11,7 @@ use nalgebra::{Isometry3, SMatrix, SVector, Vector6};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::physics::Physics;
+use m4d_env::physics::Physics;
 
 /// An arm configuration.
 pub type ArmQ = [f64; 7];

@@ -3,14 +3,14 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::action::{Action, ActionMode, EeGoalAction, EeTwistAction, JointVelocityAction};
-use crate::error::{EnvError, Result};
+use crate::error::{AgentError, Result};
 use crate::expert::ScriptedExpert;
-use crate::objects::ObjectKind;
-use crate::observation::Observation;
-use crate::physics::Physics;
 use crate::planner::DecoupledPlanner;
-use crate::task::TaskId;
+use m4d_env::action::{Action, ActionMode, EeGoalAction, EeTwistAction, JointVelocityAction};
+use m4d_env::objects::ObjectKind;
+use m4d_env::observation::Observation;
+use m4d_env::physics::Physics;
+use m4d_env::task::TaskId;
 
 /// Maps observations to actions. `physics` is the privileged simulator state: scripted
 /// experts read it, learned policies must not.
@@ -40,9 +40,8 @@ pub fn builtin(name: &str, task: TaskId, object: ObjectKind) -> Result<Box<dyn A
         "expert" => Box::new(ScriptedExpert::new(task, object)),
         "planner" => Box::new(DecoupledPlanner::new(task, object)),
         _ => {
-            return Err(EnvError::UnknownName {
-                kind: "agent",
-                value: name.to_owned(),
+            return Err(AgentError::UnknownAgent {
+                name: name.to_owned(),
                 valid: BUILTIN_AGENTS.iter().map(|n| n.to_string()).collect(),
             });
         }
@@ -98,8 +97,8 @@ impl RandomAgent {
     /// A random agent for `mode`; `scale` in (0, 1] shrinks the bounds.
     pub fn new(mode: ActionMode, scale: f64) -> Result<Self> {
         if !(scale > 0.0 && scale <= 1.0) {
-            return Err(EnvError::InvalidConfig {
-                field: "scale",
+            return Err(AgentError::InvalidOption {
+                option: "scale",
                 value: scale.to_string(),
                 expected: "expected (0, 1]".into(),
             });
@@ -139,6 +138,6 @@ impl Agent for RandomAgent {
                 *value = centre + 0.3 * self.scale * self.rng.random_range(-1.0..=1.0);
             }
         }
-        Action::from_flat(self.mode, &values)
+        Ok(Action::from_flat(self.mode, &values)?)
     }
 }

@@ -4,8 +4,9 @@
 mod common;
 
 use common::headless_config;
-use m4d_env::episode::run_episode;
-use m4d_env::{ActionMode, Agent, Env, EnvConfig, ObjectKind, ScriptedExpert, TaskId};
+use m4d_agents::{Agent, ScriptedExpert};
+use m4d_agents::{no_hook, run_episode};
+use m4d_env::{ActionMode, Env, EnvConfig, ObjectKind, TaskId};
 
 fn expert_env(task: TaskId) -> Env {
     Env::new(EnvConfig { task: Some(task), action_mode: ActionMode::EeGoal, ..headless_config() }).unwrap()
@@ -17,7 +18,7 @@ fn the_expert_solves_each_task_for_a_fixed_seed() {
         let mut env = expert_env(task);
         let mut expert = ScriptedExpert::new(task, ObjectKind::Banana);
         let mut phases = Vec::new();
-        let outcome = run_episode(&mut env, &mut expert, 3, |t| {
+        let outcome = run_episode(&mut env, &mut expert, 3, |t| -> m4d_agents::Result<()> {
             if phases.last().map(String::as_str) != Some(t.phase) {
                 phases.push(t.phase.to_owned());
             }
@@ -45,7 +46,7 @@ fn the_expert_handles_unseen_objects_and_shifted_placements() {
         let mut expert = ScriptedExpert::new(task, object);
         // the first evaluation seed; the heavy eggplant stalls the expert's navigation in 2 of
         // 20 reach-easy episodes (seeds 0-19, README), so this is one example, not a rate
-        let outcome = run_episode(&mut env, &mut expert, 100_000, |_| Ok(())).unwrap();
+        let outcome = run_episode(&mut env, &mut expert, 100_000, no_hook).unwrap();
         assert!(outcome.success, "{object:?} {placement:?}: {outcome:?}");
     }
 }
@@ -57,7 +58,7 @@ fn expert_episodes_are_deterministic() {
         let mut env = expert_env(task);
         let mut expert = ScriptedExpert::new(task, ObjectKind::Banana);
         let mut digests = Vec::new();
-        let outcome = run_episode(&mut env, &mut expert, 11, |t| {
+        let outcome = run_episode(&mut env, &mut expert, 11, |t| -> m4d_agents::Result<()> {
             digests.push(t.step.obs.digest());
             Ok(())
         })
@@ -76,7 +77,7 @@ fn an_agent_of_another_action_mode_is_refused() {
     let mut env = Env::new(EnvConfig { task: Some(task), ..headless_config() }).unwrap();
     let mut expert = ScriptedExpert::new(task, ObjectKind::Banana);
     assert_eq!(expert.action_mode(), ActionMode::EeGoal);
-    let error = run_episode(&mut env, &mut expert, 0, |_| Ok(())).unwrap_err().to_string();
+    let error = run_episode(&mut env, &mut expert, 0, no_hook).unwrap_err().to_string();
     assert!(error.contains("ee_goal") && error.contains("joint_velocity"), "{error}");
 }
 

@@ -7,7 +7,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
-use crate::physics::Physics;
+use m4d_env::physics::Physics;
 
 /// The cameras that can read markers.
 pub const MARKER_CAMERAS: [&str; 2] = ["wrist", "front"];

@@ -1,13 +1,12 @@
 //! The scripted TCP goal sequence of the benchmark, from privileged state: pre-grasp above the
 //! object, descend, close, lift, carry above the container, lower, open, retreat.
 
-use mujoco_rs::prelude::MjtObjBase;
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
-use crate::action::EeGoalAction;
 use crate::error::Result;
-use crate::objects::ObjectKind;
-use crate::physics::{Physics, Pose};
+use m4d_env::action::EeGoalAction;
+use m4d_env::objects::ObjectKind;
+use m4d_env::physics::{Physics, Pose};
 
 use super::Phase;
 
@@ -102,14 +101,13 @@ impl WbcScript {
     /// Plans the episode from the state after reset: the object's grasp point and the
     /// container's centre. `arrival` is the position and angle tolerance of each goal.
     pub fn new(physics: &Physics, object: ObjectKind, arrival: (f64, f64)) -> Result<Self> {
-        let joint = physics.id_of("free joint", MjtObjBase::mjOBJ_JOINT, object.name())?;
-        let object_pose = physics.free_body_pose(joint).to_isometry();
+        let object_pose = physics.free_body_pose(physics.scene().object(object).joint).to_isometry();
         let grasp_point = object_pose * nalgebra::Point3::from(Vector3::from(object.grasp_point()));
         let orientation =
             top_down_across(object_pose.rotation * Vector3::x(), &physics.ee_pose().to_isometry().rotation);
         let grasp_height = grasp_point.z - object.rest_height() + FINGERTIP_CLEARANCE;
         let grasp = Isometry3::from_parts(Translation3::new(grasp_point.x, grasp_point.y, grasp_height), orientation);
-        let container = physics.id_of("body", MjtObjBase::mjOBJ_BODY, "container")?;
+        let container = physics.scene().body("container")?;
         let centre = physics.data().xpos()[container];
         // release just above the floor, with the hand clear of the walls
         let place_height = centre[2] + 0.01 + object.rest_height() + 0.025;

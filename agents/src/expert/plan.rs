@@ -1,13 +1,12 @@
 //! The expert's plan of one episode, from privileged state after reset: base paths on the
 //! known map and the TCP goals of grasping, carrying, placing and door opening.
 
-use mujoco_rs::prelude::MjtObjBase;
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 use crate::error::Result;
-use crate::objects::ObjectKind;
-use crate::physics::Physics;
-use crate::task::{DOOR_OPEN_ANGLE, TaskId};
+use m4d_env::objects::ObjectKind;
+use m4d_env::physics::Physics;
+use m4d_env::task::{DOOR_OPEN_ANGLE, TaskId};
 
 use super::map::ClearanceMap;
 use super::navigation::{BaseFootprint, plan_path};
@@ -197,19 +196,18 @@ impl<'a> Planner<'a> {
         self.push(name, seconds + 1.0, StepKind::Hold { goal, gripper, seconds });
     }
 
-    fn site(&self, name: &str) -> Result<[f64; 3]> {
-        Ok(self.physics.data().site_xpos()[self.physics.id_of("site", MjtObjBase::mjOBJ_SITE, name)?])
+    fn surface_height(&self, name: &str) -> Result<f64> {
+        Ok(self.physics.scene().surface(name)?.height)
     }
 
     fn body(&self, name: &str) -> Result<[f64; 3]> {
-        Ok(self.physics.data().xpos()[self.physics.id_of("body", MjtObjBase::mjOBJ_BODY, name)?])
+        Ok(self.physics.data().xpos()[self.physics.scene().body(name)?])
     }
 
     /// Grasp the object from its support: navigate, pre-grasp, descend, close, lift.
     /// Returns the grasp orientation.
     fn pick(&mut self, object: ObjectKind, facing: [f64; 2], carry_height: f64) -> Result<UnitQuaternion<f64>> {
-        let joint = self.physics.id_of("free joint", MjtObjBase::mjOBJ_JOINT, object.name())?;
-        let pose = self.physics.free_body_pose(joint).to_isometry();
+        let pose = self.physics.free_body_pose(self.physics.scene().object(object).joint).to_isometry();
         let point = pose * Point3::from(Vector3::from(object.grasp_point()));
         let orientation = top_down_across(pose.rotation * Vector3::x(), &self.physics.ee_pose().to_isometry().rotation);
         let grasp_z = point.z - object.rest_height() + FINGERTIP_CLEARANCE;
@@ -245,7 +243,7 @@ pub fn plan(task: TaskId, physics: &Physics, object: ObjectKind) -> Result<std::
     const PLUS_Y: [f64; 2] = [0.0, 1.0];
     match task {
         TaskId::WbcTwoTable | TaskId::PickPlaceEasy => {
-            let support = planner.site("table_a_surface")?[2];
+            let support = planner.surface_height("table_a_surface")?;
             let carry = support + CARRY_HEIGHT;
             let orientation = planner.pick(object, PLUS_X, carry)?;
             let container = planner.body("container")?;
@@ -273,20 +271,21 @@ pub fn plan(task: TaskId, physics: &Physics, object: ObjectKind) -> Result<std::
         }
         TaskId::PickPlaceKitchen => {
             let mark = planner.body("target_mark")?;
-            let carry = mark[2].max(planner.site("table_surface")?[2]) + CARRY_HEIGHT;
+            let carry = mark[2].max(planner.surface_height("table_surface")?) + CARRY_HEIGHT;
             let grasped = planner.pick(object, PLUS_X, carry)?;
             let orientation = planner.turned(grasped, PLUS_Y);
             planner.navigate(Approach { target: [mark[0], mark[1]], facing: PLUS_Y }, carry, orientation, 0.0)?;
             planner.place(object, mark, carry, orientation);
         }
         TaskId::OpenDoorKitchen => {
-            let door_body = physics.id_of("body", MjtObjBase::mjOBJ_BODY, "microwave_door")?;
+            let door_ids = physics.scene().door()?;
+            let door_body = door_ids.body;
             let [w, i, j, k] = physics.data().xquat()[door_body];
             let door = Isometry3::from_parts(
                 Translation3::from(Vector3::from(physics.data().xpos()[door_body])),
                 UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, i, j, k)),
             );
-            let handle_site = physics.id_of("site", MjtObjBase::mjOBJ_SITE, "handle_grasp")?;
+            let handle_site = door_ids.handle_site;
             let handle_local = door.inverse() * Point3::from(Vector3::from(physics.data().site_xpos()[handle_site]));
             let rotation = handle_grasp_rotation(&door.rotation, &current);
             let grasp =

@@ -1,12 +1,12 @@
 //! Runs one episode of an agent in an env and sums it up; a hook sees every transition (for
 //! recording and video frames).
 
-use crate::action::Action;
 use crate::agent::Agent;
-use crate::env::Env;
-use crate::error::{EnvError, Result};
-use crate::observation::{Observation, Step};
-use crate::physics::{ContactPair, Physics};
+use crate::error::{AgentError, Result};
+use m4d_env::action::Action;
+use m4d_env::env::Env;
+use m4d_env::observation::{Observation, Step};
+use m4d_env::physics::{ContactPair, Physics};
 
 /// One transition: the observation the agent saw, its action, and the step that followed.
 pub struct Transition<'a> {
@@ -48,14 +48,20 @@ pub struct EpisodeOutcome {
     pub qp_failures: usize,
 }
 
+/// A hook that does nothing, for episodes that need only their outcome.
+pub fn no_hook(_: &Transition) -> Result<()> {
+    Ok(())
+}
+
 /// Runs episode `seed` of `agent` in `env` (configured for the agent's action mode) until it
-/// terminates or is truncated, calling `hook` after every step.
-pub fn run_episode(
+/// terminates or is truncated, calling `hook` after every step. The hook's error type is the
+/// runner's (the agents' own errors convert into it), so a caller's hook keeps its errors.
+pub fn run_episode<E: From<AgentError>>(
     env: &mut Env,
     agent: &mut dyn Agent,
     seed: u64,
-    hook: impl FnMut(&Transition) -> Result<()>,
-) -> Result<EpisodeOutcome> {
+    hook: impl FnMut(&Transition) -> Result<(), E>,
+) -> Result<EpisodeOutcome, E> {
     run_relabelled_episode(env, agent, seed, |action, _, _| Ok(*action), hook)
 }
 
@@ -63,23 +69,23 @@ pub fn run_episode(
 /// each of the agent's actions, while the hook sees the agent's own: demonstrations whose
 /// states stray from the agent's (noise injection) or are another agent's (DAgger), labelled
 /// by the agent.
-pub fn run_relabelled_episode(
+pub fn run_relabelled_episode<E: From<AgentError>>(
     env: &mut Env,
     agent: &mut dyn Agent,
     seed: u64,
-    mut execute: impl FnMut(&Action, &Observation, &Physics) -> Result<Action>,
-    mut hook: impl FnMut(&Transition) -> Result<()>,
-) -> Result<EpisodeOutcome> {
+    mut execute: impl FnMut(&Action, &Observation, &Physics) -> Result<Action, E>,
+    mut hook: impl FnMut(&Transition) -> Result<(), E>,
+) -> Result<EpisodeOutcome, E> {
     if agent.action_mode() != env.config().action_mode {
-        return Err(EnvError::InvalidState(format!(
-            "agent '{}' sends '{}' actions but the env expects '{}'",
-            agent.name(),
-            agent.action_mode().name(),
-            env.config().action_mode.name()
-        )));
+        return Err(AgentError::ActionModeMismatch {
+            agent: agent.name().to_owned(),
+            sends: agent.action_mode().name(),
+            expects: env.config().action_mode.name(),
+        }
+        .into());
     }
     agent.reset(seed);
-    let (mut obs, info) = env.reset(seed)?;
+    let (mut obs, info) = env.reset(seed).map_err(AgentError::from)?;
     let mut phase = info.phase.unwrap_or_default();
     let mut outcome = EpisodeOutcome {
         seed,
@@ -97,7 +103,7 @@ pub fn run_relabelled_episode(
     loop {
         let action = agent.act(&obs, env.physics())?;
         let executed = execute(&action, &obs, env.physics())?;
-        let step = env.step(&executed)?;
+        let step = env.step(&executed).map_err(AgentError::from)?;
         hook(&Transition { env, obs: &obs, phase: &phase, action: &action, step: &step })?;
         let now = env.physics().base_pose();
         outcome.base_path += (now[0] - base[0]).hypot(now[1] - base[1]);

@@ -1,0 +1,25 @@
+//! Agents and runners over the m4diffuser environments: the [`Agent`] trait and the agents
+//! that `m4d` and Python run by name (the scripted expert, the decoupled planner, trained
+//! diffusion policies), the shared manipulation geometry, the controller benchmark's script
+//! and runner, the episode runner with noise injection and DAgger relabelling, and resumable
+//! evaluation sweeps.
+
+pub mod agent;
+pub mod episode;
+pub mod error;
+pub mod expert;
+pub mod goal_noise;
+pub mod planner;
+pub mod policy_agent;
+pub mod registry;
+pub mod sweep;
+pub mod wbc;
+
+pub use agent::{Agent, BUILTIN_AGENTS, RandomAgent, ZeroAgent};
+pub use episode::{EpisodeOutcome, Transition, no_hook, run_episode, run_relabelled_episode};
+pub use error::{AgentError, Result};
+pub use expert::ScriptedExpert;
+pub use planner::DecoupledPlanner;
+pub use policy_agent::PolicyAgent;
+pub use registry::{POLICY_AGENTS, checkpoint_dir, checkpoint_for};
+pub use sweep::{EpisodeRecord, Sweep, SweepSpec};

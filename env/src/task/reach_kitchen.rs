@@ -1,0 +1,50 @@
+//! Reaching (kitchen): start holding the object, navigate around obstacles, place it into the
+//! pot on the stove.
+
+use std::f64::consts::FRAC_PI_2;
+
+use crate::assets::SceneId;
+use crate::error::Result;
+use crate::objects::ObjectKind;
+use crate::physics::Physics;
+
+use super::object_task::ObjectState;
+use super::{ResetLayout, Task, TaskStatus};
+
+/// The site the object must end in.
+const GOAL_SITE: &str = "pot_inside";
+
+/// The rules of `reach-kitchen`.
+pub struct ReachKitchen;
+
+impl Task for ReachKitchen {
+    fn scene(&self) -> SceneId {
+        SceneId::Kitchen
+    }
+
+    fn time_limit(&self) -> f64 {
+        60.0
+    }
+
+    fn layout(&self) -> ResetLayout {
+        ResetLayout {
+            robot: [2.0, 0.6, FRAC_PI_2],
+            object: None,
+            goal: Some(("pot", [0.45, 2.85, 0.92], [0.3, 0.0])),
+            obstacles: &[[1.2, 1.3]],
+            obstacle_jitter: 0.15,
+        }
+    }
+
+    fn starts_holding(&self) -> bool {
+        true
+    }
+
+    fn goal_site(&self) -> Option<&'static str> {
+        Some(GOAL_SITE)
+    }
+
+    fn status(&self, physics: &Physics, object: ObjectKind) -> Result<TaskStatus> {
+        Ok(ObjectState::measure(physics, object, GOAL_SITE)?.delivery_status(true))
+    }
+}
