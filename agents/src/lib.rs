@@ -9,6 +9,7 @@ pub mod episode;
 pub mod error;
 pub mod expert;
 pub mod goal_noise;
+pub mod manip;
 pub mod planner;
 pub mod policy_agent;
 pub mod registry;

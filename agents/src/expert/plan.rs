@@ -1,12 +1,14 @@
 //! The expert's plan of one episode, from privileged state after reset: base paths on the
 //! known map and the TCP goals of grasping, carrying, placing and door opening.
 
-use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 use crate::error::Result;
 use m4d_env::objects::ObjectKind;
 use m4d_env::physics::Physics;
-use m4d_env::task::{DOOR_OPEN_ANGLE, TaskId};
+use m4d_env::task::TaskId;
+
+use crate::manip::{DOOR_TARGET, HANDLE_DEPTH, handle_grasp_rotation, top_down_across};
 
 use super::map::ClearanceMap;
 use super::navigation::{BaseFootprint, plan_path};
@@ -27,11 +29,6 @@ const STAND_OFF: f64 = 0.8;
 const FINAL_LEG: f64 = 1.2;
 /// How far in front of the handle the hand lines up before closing in on it (m).
 const HANDLE_APPROACH: f64 = 0.12;
-/// How far past the handle's axis the TCP (the fingertips) goes, so that the handle sits up
-/// the finger pads rather than at their tips (m).
-const HANDLE_DEPTH: f64 = 0.022;
-/// Door angle the expert pulls to: past the success angle (rad).
-const DOOR_TARGET: f64 = DOOR_OPEN_ANGLE + 0.2;
 
 /// What one step of the plan does.
 #[derive(Debug, Clone)]
@@ -75,37 +72,6 @@ impl Approach {
     fn behind(&self, distance: f64) -> [f64; 2] {
         [self.target[0] - distance * self.facing[0], self.target[1] - distance * self.facing[1]]
     }
-}
-
-/// Tool orientation for a top-down grasp across a horizontal axis `along`, the one of the two
-/// symmetric choices closest to `current`.
-pub fn top_down_across(along: Vector3<f64>, current: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
-    let along = Vector3::new(along.x, along.y, 0.0).normalize();
-    let z = -Vector3::z();
-    closest_of(
-        [1.0, -1.0].map(|sign| {
-            let y = Vector3::new(-along.y, along.x, 0.0) * sign;
-            frame(y.cross(&z), y, z)
-        }),
-        current,
-    )
-}
-
-fn frame(x: Vector3<f64>, y: Vector3<f64>, z: Vector3<f64>) -> UnitQuaternion<f64> {
-    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])))
-}
-
-/// The tool orientation, in the frame of a door turned by `door` (world), that grasps its
-/// upright handle: the tool points into the door (door y), its fingers close along the door
-/// (door x); of the two such orientations, the one closest to `current` (world).
-pub fn handle_grasp_rotation(door: &UnitQuaternion<f64>, current: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
-    let (x, y) = (Vector3::x(), Vector3::y());
-    closest_of([1.0, -1.0].map(|s| frame((x * s).cross(&y), x * s, y)), &(door.inverse() * current))
-}
-
-fn closest_of(candidates: [UnitQuaternion<f64>; 2], current: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
-    let [a, b] = candidates;
-    if a.angle_to(current) <= b.angle_to(current) { a } else { b }
 }
 
 fn at(x: f64, y: f64, z: f64, rotation: UnitQuaternion<f64>) -> Isometry3<f64> {

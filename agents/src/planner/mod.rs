@@ -22,12 +22,12 @@ use crate::agent::Agent;
 use crate::error::Result;
 use crate::expert::map::ClearanceMap;
 use crate::expert::navigation::{BaseFootprint, plan_path, point_at, progress_of};
-use crate::expert::plan::{handle_grasp_rotation, top_down_across};
+use crate::manip::{DOOR_TARGET, HANDLE_DEPTH, handle_grasp_rotation, top_down_across};
 use m4d_env::action::{Action, ActionMode, JointVelocityAction};
 use m4d_env::objects::ObjectKind;
 use m4d_env::observation::Observation;
 use m4d_env::physics::Physics;
-use m4d_env::task::{DOOR_OPEN_ANGLE, TaskId};
+use m4d_env::task::TaskId;
 
 /// The arm pose while the base drives: the TCP 0.26 m ahead of the base centre (behind the
 /// chassis front) and 1.15 m high, above every counter and container rim, tool down.
@@ -241,7 +241,7 @@ impl DecoupledPlanner {
                     Goal::Survey { height: 1.1, pitch: 0.3, yaw: 0.0 },
                     look(Target::Handle),
                     Goal::Reach { pose: PoseSpec::InFrontOfHandle(0.12), gripper: 1.0 },
-                    Goal::Reach { pose: PoseSpec::InFrontOfHandle(-0.022), gripper: 1.0 },
+                    Goal::Reach { pose: PoseSpec::InFrontOfHandle(-HANDLE_DEPTH), gripper: 1.0 },
                     Goal::Grip { gripper: 0.0, seconds: 1.0 },
                     Goal::PullDoor,
                 ]);
@@ -350,8 +350,8 @@ impl DecoupledPlanner {
                 let current = physics.ee_pose().to_isometry().rotation;
                 let mut waypoints = vec![q];
                 let mut angle = DOOR_STEP;
-                while angle <= DOOR_OPEN_ANGLE + 0.2 {
-                    let pose = handle_grasp(&handle, angle, -0.022, &current);
+                while angle <= DOOR_TARGET {
+                    let pose = handle_grasp(&handle, angle, -HANDLE_DEPTH, &current);
                     let last = *waypoints.last().expect("starts with q");
                     let next = inverse_kinematics(base, &last, &pose)
                         .ok_or_else(|| format!("the door arc leaves the arm's reach at {angle:.2} rad"))?;

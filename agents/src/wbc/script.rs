@@ -1,9 +1,10 @@
 //! The scripted TCP goal sequence of the benchmark, from privileged state: pre-grasp above the
 //! object, descend, close, lift, carry above the container, lower, open, retreat.
 
-use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Translation3, Vector3};
 
 use crate::error::Result;
+use crate::manip::top_down_across;
 use m4d_env::action::EeGoalAction;
 use m4d_env::objects::ObjectKind;
 use m4d_env::physics::{Physics, Pose};
@@ -81,20 +82,6 @@ pub struct WbcScript {
     place: Isometry3<f64>,
     arrival_position: f64,
     arrival_angle: f64,
-}
-
-/// Tool orientation for a top-down grasp across a horizontal axis `along`, the one of the two
-/// symmetric choices closest to `current`.
-fn top_down_across(along: Vector3<f64>, current: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
-    let along = Vector3::new(along.x, along.y, 0.0).normalize();
-    let z = -Vector3::z();
-    let candidates = [1.0, -1.0].map(|sign| {
-        let y = Vector3::new(-along.y, along.x, 0.0) * sign;
-        let x = y.cross(&z);
-        UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])))
-    });
-    let [a, b] = candidates;
-    if a.angle_to(current) <= b.angle_to(current) { a } else { b }
 }
 
 impl WbcScript {

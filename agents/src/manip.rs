@@ -1,0 +1,42 @@
+//! Manipulation geometry the expert, the planner and the controller benchmark share: top-down
+//! grasp orientations, the handle grasp and the door's target angle.
+
+use m4d_env::task::DOOR_OPEN_ANGLE;
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+
+/// How far past the handle's axis the TCP (the fingertips) goes, so that the handle sits up
+/// the finger pads rather than at their tips (m).
+pub const HANDLE_DEPTH: f64 = 0.022;
+/// Door angle the agents pull to: past the success angle (rad).
+pub const DOOR_TARGET: f64 = DOOR_OPEN_ANGLE + 0.2;
+
+/// Tool orientation for a top-down grasp across a horizontal axis `along`, the one of the two
+/// symmetric choices closest to `current`.
+pub fn top_down_across(along: Vector3<f64>, current: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+    let along = Vector3::new(along.x, along.y, 0.0).normalize();
+    let z = -Vector3::z();
+    closest_of(
+        [1.0, -1.0].map(|sign| {
+            let y = Vector3::new(-along.y, along.x, 0.0) * sign;
+            frame(y.cross(&z), y, z)
+        }),
+        current,
+    )
+}
+
+fn frame(x: Vector3<f64>, y: Vector3<f64>, z: Vector3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])))
+}
+
+/// The tool orientation, in the frame of a door turned by `door` (world), that grasps its
+/// upright handle: the tool points into the door (door y), its fingers close along the door
+/// (door x); of the two such orientations, the one closest to `current` (world).
+pub fn handle_grasp_rotation(door: &UnitQuaternion<f64>, current: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+    let (x, y) = (Vector3::x(), Vector3::y());
+    closest_of([1.0, -1.0].map(|s| frame((x * s).cross(&y), x * s, y)), &(door.inverse() * current))
+}
+
+fn closest_of(candidates: [UnitQuaternion<f64>; 2], current: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+    let [a, b] = candidates;
+    if a.angle_to(current) <= b.angle_to(current) { a } else { b }
+}
