@@ -51,8 +51,8 @@ where
         .map_err(|e| anyhow::anyhow!("plot legend: {e}"))
 }
 
-/// Axis-aligned rectangles to draw as furniture (x0, y0, x1, y1) with a label.
-pub type Furniture = [(f64, f64, f64, f64, &'static str)];
+/// Axis-aligned rectangles to draw as furniture: (x0, y0, x1, y1) and a label.
+pub type Furniture = [([f64; 4], String)];
 
 /// Colour of each phase.
 fn phase_colour(phase: Phase) -> RGBColor {
@@ -80,12 +80,17 @@ pub fn trajectories(panels: &[(String, Vec<TrajectorySample>)], furniture: &Furn
                 .y_label_area_size(44)
                 .build_cartesian_2d(-0.8f64..3.8f64, -0.9f64..3.7f64)?;
             chart.configure_mesh().x_desc("x (m)").y_desc("y (m)").light_line_style(WHITE.mix(0.0)).draw()?;
-            for &(x0, y0, x1, y1, label) in furniture {
+            for ([x0, y0, x1, y1], label) in furniture {
+                let (x0, y0, x1, y1) = (*x0, *y0, *x1, *y1);
                 chart.draw_series(std::iter::once(Rectangle::new(
                     [(x0, y0), (x1, y1)],
                     RGBColor(140, 100, 60).stroke_width(2),
                 )))?;
-                chart.draw_series(std::iter::once(Text::new(label, (x0 + 0.03, y1 + 0.12), ("sans-serif", 14))))?;
+                chart.draw_series(std::iter::once(Text::new(
+                    label.clone(),
+                    (x0 + 0.03, y1 + 0.12),
+                    ("sans-serif", 14),
+                )))?;
             }
             chart.draw_series(LineSeries::new(
                 samples.iter().map(|s| (s.base[0], s.base[1])),

@@ -116,7 +116,7 @@ pub fn run_relabelled_episode<E: From<AgentError>>(
                 outcome.collision_pairs.push(pair.clone());
             }
         }
-        outcome.qp_failures += step.info.controller.as_ref().map_or(0, |c| c.failures);
+        outcome.qp_failures += step.info.controller.as_ref().map_or(0, |c| c.solves.failures);
         if let Some(p) = &step.info.phase {
             phase.clone_from(p);
         }

@@ -308,6 +308,44 @@ pub struct ControllerStats {
     pub max_solve_seconds: f64,
 }
 
+impl ControllerStats {
+    /// Counts one tick: the one place solves are counted (the controller keeps a running
+    /// account; the env one per step; the benchmark merges those of an episode).
+    pub fn record(&mut self, out: &ControlOutput) {
+        self.ticks += 1;
+        self.failures += usize::from(!out.status.is_solved());
+        self.acceleration_widened += usize::from(out.relaxation == Relaxation::Widened);
+        self.acceleration_dropped += usize::from(out.relaxation == Relaxation::Dropped);
+        self.solve_seconds += out.solve_seconds;
+        self.max_solve_seconds = self.max_solve_seconds.max(out.solve_seconds);
+    }
+
+    /// Adds the counts of `other`.
+    pub fn merge(&mut self, other: &ControllerStats) {
+        self.ticks += other.ticks;
+        self.failures += other.failures;
+        self.acceleration_widened += other.acceleration_widened;
+        self.acceleration_dropped += other.acceleration_dropped;
+        self.solve_seconds += other.solve_seconds;
+        self.max_solve_seconds = self.max_solve_seconds.max(other.max_solve_seconds);
+    }
+
+    /// Ticks whose QP was solved only with the acceleration bounds widened or dropped.
+    pub fn acceleration_relaxed(&self) -> usize {
+        self.acceleration_widened + self.acceleration_dropped
+    }
+
+    /// Mean solve time (microseconds; 0 without ticks).
+    pub fn solve_us_mean(&self) -> f64 {
+        1e6 * self.solve_seconds / self.ticks.max(1) as f64
+    }
+
+    /// Longest solve time (microseconds).
+    pub fn solve_us_max(&self) -> f64 {
+        1e6 * self.max_solve_seconds
+    }
+}
+
 /// The whole-body controller of DARKO.
 pub struct WholeBodyController {
     config: ControllerConfig,
@@ -508,13 +546,7 @@ impl WholeBodyController {
             None => (JointVector::zeros(), Relaxation::None),
         });
         self.previous = qdot;
-        self.stats.ticks += 1;
-        self.stats.failures += usize::from(!status.is_solved());
-        self.stats.acceleration_widened += usize::from(relaxation == Relaxation::Widened);
-        self.stats.acceleration_dropped += usize::from(relaxation == Relaxation::Dropped);
-        self.stats.solve_seconds += solve_seconds;
-        self.stats.max_solve_seconds = self.stats.max_solve_seconds.max(solve_seconds);
-        ControlOutput {
+        let output = ControlOutput {
             qdot,
             status,
             relaxation,
@@ -522,6 +554,8 @@ impl WholeBodyController {
             icn: icn(&state.jacobian),
             build_seconds: build_seconds.unwrap_or(0.0),
             solve_seconds,
-        }
+        };
+        self.stats.record(&output);
+        output
     }
 }

@@ -216,12 +216,12 @@ impl EnvConfig {
 
     /// Reads a config from a TOML (`.toml`) or JSON file.
     pub fn from_file(path: &std::path::Path) -> Result<Self> {
-        let text =
-            std::fs::read_to_string(path).map_err(|e| EnvError::Io { path: path.to_owned(), reason: e.to_string() })?;
+        let text = std::fs::read_to_string(path).map_err(|source| EnvError::Io { path: path.to_owned(), source })?;
         let parsed: Self = if path.extension().is_some_and(|e| e == "json") {
-            serde_json::from_str(&text).map_err(|e| EnvError::Io { path: path.to_owned(), reason: e.to_string() })?
+            serde_json::from_str(&text)
+                .map_err(|e| EnvError::ConfigFile { path: path.to_owned(), reason: e.to_string() })?
         } else {
-            toml_from_str(&text).map_err(|reason| EnvError::Io { path: path.to_owned(), reason })?
+            toml_from_str(&text).map_err(|reason| EnvError::ConfigFile { path: path.to_owned(), reason })?
         };
         parsed.validate()?;
         Ok(parsed)

@@ -3,7 +3,6 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use m4d_controllers::acceleration::Relaxation;
 use m4d_controllers::{ControlOutput, JointVector, WholeBodyController, darko, panda};
 
 use crate::action::{Action, JointVelocityAction};
@@ -158,18 +157,15 @@ impl Env {
     /// out-of-range one is clipped and reported in `info.action_clipped`.
     pub fn step(&mut self, action: &Action) -> Result<Step> {
         match &self.episode {
-            None => return Err(EnvError::InvalidState("step called before reset".into())),
-            Some(e) if e.ended => {
-                return Err(EnvError::InvalidState("the episode has ended; call reset".into()));
-            }
+            None => return Err(EnvError::StepBeforeReset),
+            Some(e) if e.ended => return Err(EnvError::EpisodeEnded),
             Some(_) => {}
         }
         if action.mode() != self.config.action_mode {
-            return Err(EnvError::InvalidState(format!(
-                "action of mode '{}' sent to an env in mode '{}'",
-                action.mode().name(),
-                self.config.action_mode.name()
-            )));
+            return Err(EnvError::ActionModeMismatch {
+                sent: action.mode().name(),
+                expects: self.config.action_mode.name(),
+            });
         }
         action.check()?;
         let (action, action_clipped) = action.clipped();
@@ -245,10 +241,7 @@ impl Env {
             phase: status.map(|s| s.phase.name().to_owned()),
             action_clipped,
             truncation,
-            controller: controller_info.map(|mut c| {
-                c.solve_us_mean /= c.ticks.max(1) as f64;
-                c
-            }),
+            controller: controller_info,
         };
         let obs = self.observe()?;
         let reward = if success { 1.0 } else { 0.0 };
@@ -259,7 +252,7 @@ impl Env {
     pub fn render(&mut self) -> Result<Vec<CameraImage>> {
         match &mut self.renderer {
             Some(renderer) => renderer.render(self.physics.data_mut()),
-            None => Err(EnvError::InvalidState("rendering is off in this env (config.render = false)".into())),
+            None => Err(EnvError::RenderingOff),
         }
     }
 
@@ -342,22 +335,16 @@ impl Env {
     }
 }
 
-/// Adds one control tick to the step's controller account (the mean is divided at the end).
+/// Adds one control tick to the step's controller account.
 fn record_tick(info: &mut ControllerInfo, out: &ControlOutput) {
-    info.ticks += 1;
+    info.solves.record(out);
     if !out.status.is_solved() {
-        info.failures += 1;
         info.last_failure = Some(format!("{:?}", out.status));
     }
-    info.acceleration_widened += usize::from(out.relaxation == Relaxation::Widened);
-    info.acceleration_dropped += usize::from(out.relaxation == Relaxation::Dropped);
     info.position_error = out.servo.position_error;
     info.angle_error = out.servo.angle_error;
     info.arrived = out.servo.arrived;
     info.icn = out.icn;
-    let us = out.solve_seconds * 1e6;
-    info.solve_us_mean += us;
-    info.solve_us_max = info.solve_us_max.max(us);
 }
 
 /// Adds `command` to a running sum of commands.

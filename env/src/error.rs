@@ -46,18 +46,52 @@ pub enum EnvError {
     /// The OpenGL context could not be created or made current.
     #[error("{backend} rendering is not available: {reason}")]
     GlUnavailable { backend: &'static str, reason: String },
-    /// `step` was called before `reset`, or after the episode ended.
-    #[error("{0}")]
-    InvalidState(String),
+    /// `step` was called before the first `reset`.
+    #[error("step called before reset")]
+    StepBeforeReset,
+    /// `step` was called after the episode ended.
+    #[error("the episode has ended; call reset")]
+    EpisodeEnded,
+    /// An action of another mode than the env's.
+    #[error("action of mode '{sent}' sent to an env in mode '{expects}'")]
+    ActionModeMismatch {
+        /// The action's mode.
+        sent: &'static str,
+        /// The env's mode.
+        expects: &'static str,
+    },
+    /// Camera images were asked of an env that does not render.
+    #[error("rendering is off in this env (config.render = false)")]
+    RenderingOff,
+    /// A physics snapshot could not be restored.
+    #[error("cannot restore physics state: {reason}")]
+    Restore {
+        /// What MuJoCo reported.
+        reason: String,
+    },
+    /// The thread that owned an env (in a vector env) is gone.
+    #[error("the env's worker thread ended")]
+    WorkerEnded,
     /// MuJoCo reported a fatal error (instead of exiting the process).
     #[error("MuJoCo error while {what}: {message}")]
     Mujoco { what: &'static str, message: String },
-    /// An I/O error while reading or writing files.
-    #[error("{path}: {reason}")]
-    Io { path: PathBuf, reason: String },
-    /// A recorded file is truncated, corrupt or not of the expected layout.
-    #[error("{path}: {reason}")]
-    BadFile { path: PathBuf, reason: String },
+    /// A file could not be read.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A config file does not parse.
+    #[error("{}: {reason}", path.display())]
+    ConfigFile {
+        /// The file.
+        path: PathBuf,
+        /// The parser's message (line and column included).
+        reason: String,
+    },
 }
 
 /// Shorthand for results of this crate.

@@ -2,17 +2,15 @@
 //! place on its support, taken from the tasks set in the scene.
 
 use crate::assets::SceneId;
-use crate::task::TaskId;
+use crate::task::{OnSupport, TaskId};
 
 /// Nominal placements of a scene.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SceneLayout {
     /// Robot base start pose (x, y, yaw).
     pub robot_start: [f64; 3],
-    /// Object start position on its support (x, y) and the support's surface height.
-    pub object_start: [f64; 3],
-    /// Nominal object yaw (rad).
-    pub object_yaw: f64,
+    /// The object's place on its support.
+    pub object: OnSupport,
 }
 
 impl SceneLayout {
@@ -20,21 +18,19 @@ impl SceneLayout {
     /// jitter, obstacles and goals.
     pub fn of(scene: SceneId) -> Self {
         let layout = |task: TaskId| task.rules().layout();
-        let (robot_start, [x, y, surface, object_yaw]) = match scene {
+        let on_table = "the task starts with the object on a table";
+        match scene {
             // robot at the origin facing Table A, object near its robot-side edge (the benchmark's start)
             SceneId::TwoTable => {
                 let start = layout(TaskId::WbcTwoTable);
-                (start.robot, start.object.expect("the benchmark starts with the object on Table A"))
+                SceneLayout { robot_start: start.robot, object: start.object.expect(on_table) }
             }
             // robot in the middle of the room facing the counter (the door task's start), object on
             // the dining table (where the kitchen pick-and-place finds it)
-            SceneId::Kitchen => (
-                layout(TaskId::OpenDoorKitchen).robot,
-                layout(TaskId::PickPlaceKitchen)
-                    .object
-                    .expect("the kitchen pick-and-place starts with the object on the table"),
-            ),
-        };
-        SceneLayout { robot_start, object_start: [x, y, surface], object_yaw }
+            SceneId::Kitchen => SceneLayout {
+                robot_start: layout(TaskId::OpenDoorKitchen).robot,
+                object: layout(TaskId::PickPlaceKitchen).object.expect(on_table),
+            },
+        }
     }
 }

@@ -1,6 +1,7 @@
 //! Observations (the paper's eq. 1: three RGB views, EE pose, camera angle, base pose, plus
 //! arm joints and gripper) and the per-step `Info`.
 
+use m4d_controllers::controller::ControllerStats;
 use sha2::{Digest, Sha256};
 
 use crate::physics::{ContactPair, Pose};
@@ -107,16 +108,12 @@ pub struct Info {
 /// What the whole-body controller did during one env step.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
 pub struct ControllerInfo {
-    /// Control ticks run.
-    pub ticks: usize,
-    /// Ticks whose QP solve failed; the safe command (the previous command braked at the
-    /// acceleration limits) was sent on those.
-    pub failures: usize,
-    /// Ticks whose QP was solved only with the acceleration bounds widened (infeasible as
-    /// configured, e.g. a joint-limit damper demanding a faster stop than the limits allow).
-    pub acceleration_widened: usize,
-    /// Ticks whose QP was solved only without acceleration bounds.
-    pub acceleration_dropped: usize,
+    /// The step's solves: ticks run; ticks whose QP failed (the safe command, the previous
+    /// command braked at the acceleration limits, was sent on those); ticks solved only with
+    /// the acceleration bounds widened (infeasible as configured, e.g. a joint-limit damper
+    /// demanding a faster stop than the limits allow) or dropped; solve times.
+    #[serde(flatten)]
+    pub solves: ControllerStats,
     /// Status of the last failed solve, if any.
     pub last_failure: Option<String>,
     /// Distance of the TCP to the goal at the last tick (m; 0 for twists).
@@ -127,10 +124,6 @@ pub struct ControllerInfo {
     pub arrived: bool,
     /// ICN of the whole-body Jacobian at the last tick.
     pub icn: f64,
-    /// Mean and longest QP solve time of the step (microseconds).
-    pub solve_us_mean: f64,
-    /// Longest QP solve time of the step (microseconds).
-    pub solve_us_max: f64,
 }
 
 /// The result of `Env::step`.

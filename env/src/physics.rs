@@ -405,12 +405,12 @@ impl Physics {
     pub fn restore(&mut self, state: &PhysicsState) -> Result<()> {
         self.data
             .set_state(&state.values, MjtState::mjSTATE_INTEGRATION as u32)
-            .map_err(|e| EnvError::InvalidState(format!("cannot restore physics state: {e}")))?;
+            .map_err(|e| EnvError::Restore { reason: e.to_string() })?;
         // a restored state replaces whatever a MuJoCo error left behind
         self.fatal = None;
         self.forward();
         match &self.fatal {
-            Some(fatal) => Err(EnvError::InvalidState(format!("cannot restore physics state: {fatal}"))),
+            Some(fatal) => Err(EnvError::Restore { reason: fatal.clone() }),
             None => Ok(()),
         }
     }

@@ -10,6 +10,7 @@ use crate::error::Result;
 use crate::layout::SceneLayout;
 use crate::objects::ObjectKind;
 use crate::physics::{Physics, Pose};
+use crate::task::OnSupport;
 
 /// A uniform draw in [-range, range] (no draw for a zero range).
 pub(crate) fn jitter(rng: &mut ChaCha8Rng, range: f64) -> f64 {
@@ -39,6 +40,21 @@ pub(crate) fn place_robot(physics: &mut Physics, start: [f64; 3], noise: &ResetN
     physics.set_cam_angle(0.0);
 }
 
+/// The pose of `object` resting at `start`, jittered by `noise`.
+pub(crate) fn object_on_support(
+    physics: &Physics,
+    start: &OnSupport,
+    object: ObjectKind,
+    noise: &ResetNoise,
+    rng: &mut ChaCha8Rng,
+) -> Result<Pose> {
+    let [x, y, surface] = start.position(physics)?;
+    Ok(Pose {
+        pos: [x + jitter(rng, noise.object_xy), y + jitter(rng, noise.object_xy), surface + object.rest_height()],
+        quat: yaw_quat(start.yaw + jitter(rng, noise.object_yaw)),
+    })
+}
+
 /// Puts the robot and the objects at a random start drawn from `rng`, then recomputes poses.
 pub fn randomize(physics: &mut Physics, config: &EnvConfig, layout: &SceneLayout, rng: &mut ChaCha8Rng) -> Result<()> {
     let noise = &config.reset_noise;
@@ -46,15 +62,7 @@ pub fn randomize(physics: &mut Physics, config: &EnvConfig, layout: &SceneLayout
     for object in ObjectKind::ALL {
         let ids = physics.scene().object(object);
         let pose = if object == config.object {
-            let [ox, oy, surface] = layout.object_start;
-            Pose {
-                pos: [
-                    ox + jitter(rng, noise.object_xy),
-                    oy + jitter(rng, noise.object_xy),
-                    surface + object.rest_height(),
-                ],
-                quat: yaw_quat(layout.object_yaw + jitter(rng, noise.object_yaw)),
-            }
+            object_on_support(physics, &layout.object, object, noise, rng)?
         } else {
             Pose { pos: object.parking_spot(), quat: [1.0, 0.0, 0.0, 0.0] }
         };

@@ -30,7 +30,7 @@ fn an_ee_goal_is_reached_by_the_whole_body() {
     assert!(env.physics().base_pose()[0] > 0.5, "the base moved forward: {:?}", env.physics().base_pose());
     assert!((env.physics().cam_angle() - 0.5).abs() < 0.02, "camera pan {}", env.physics().cam_angle());
     let controller = step.info.controller.expect("controller info");
-    assert_eq!((controller.ticks, controller.failures), (10, 0));
+    assert_eq!((controller.solves.ticks, controller.solves.failures), (10, 0));
     assert!(controller.arrived);
 }
 

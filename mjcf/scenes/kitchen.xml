@@ -27,6 +27,7 @@
     <!-- stove on the counter, with a pot as the container -->
     <body name="stove" pos="0.6 2.95 0.9">
       <geom name="stove_top" type="box" size="0.3 0.25 0.01" pos="0 0 0.01" material="stove_black"/>
+      <site name="stove_surface" pos="0 0 0.02" size="0.3 0.25 0.001" type="box" rgba="0 0 0 0" group="4"/>
       <geom name="burner_0" type="cylinder" size="0.08 0.002" pos="-0.15 -0.1 0.021" material="burner" contype="0" conaffinity="0"/>
       <geom name="burner_1" type="cylinder" size="0.08 0.002" pos="0.15 -0.1 0.021" material="burner" contype="0" conaffinity="0"/>
       <geom name="burner_2" type="cylinder" size="0.06 0.002" pos="-0.15 0.12 0.021" material="burner" contype="0" conaffinity="0"/>

@@ -16,7 +16,10 @@ pub enum PolicyError {
     File { path: PathBuf, reason: String },
     /// A tensor operation failed.
     #[error("tensor: {0}")]
-    Tensor(String),
+    Tensor(#[from] candle_core::Error),
+    /// Sampling produced an empty action chunk (a config with a zero-length horizon).
+    #[error("the policy produced no actions")]
+    NoActions,
     /// Training stopped: the loss is not finite.
     #[error("the training loss became {loss} at step {step}; the last good checkpoint is kept")]
     NonFiniteLoss { step: u64, loss: f32 },

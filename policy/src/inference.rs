@@ -133,7 +133,7 @@ impl DiffusionPolicy {
         if self.actions.is_empty() {
             self.plan()?;
         }
-        self.actions.pop_front().ok_or_else(|| PolicyError::Tensor("the policy produced no actions".into()))
+        self.actions.pop_front().ok_or(PolicyError::NoActions)
     }
 
     /// Samples a chunk from the history and queues its first `action_steps` actions.

@@ -66,11 +66,11 @@ pub fn info<'py>(py: Python<'py>, info: &Info) -> PyResult<Bound<'py, PyDict>> {
     dict.set_item("truncation", info.truncation.as_deref())?;
     if let Some(c) = &info.controller {
         let controller = PyDict::new(py);
-        controller.set_item("ticks", c.ticks)?;
-        controller.set_item("failures", c.failures)?;
+        controller.set_item("ticks", c.solves.ticks)?;
+        controller.set_item("failures", c.solves.failures)?;
         controller.set_item("last_failure", c.last_failure.as_deref())?;
-        controller.set_item("acceleration_widened", c.acceleration_widened)?;
-        controller.set_item("acceleration_dropped", c.acceleration_dropped)?;
+        controller.set_item("acceleration_widened", c.solves.acceleration_widened)?;
+        controller.set_item("acceleration_dropped", c.solves.acceleration_dropped)?;
         controller.set_item("position_error", c.position_error)?;
         controller.set_item("angle_error", c.angle_error)?;
         controller.set_item("arrived", c.arrived)?;

@@ -43,7 +43,13 @@ fn kind_of(error: &EnvError) -> Kind {
         EnvError::GlUnavailable { .. } | EnvError::ImageTooLarge { .. } | EnvError::UnknownGlBackend { .. } => {
             Kind::Render
         }
-        EnvError::InvalidState(_) | EnvError::Mujoco { .. } => Kind::Episode,
+        EnvError::StepBeforeReset
+        | EnvError::EpisodeEnded
+        | EnvError::ActionModeMismatch { .. }
+        | EnvError::RenderingOff
+        | EnvError::Restore { .. }
+        | EnvError::WorkerEnded
+        | EnvError::Mujoco { .. } => Kind::Episode,
         EnvError::MjcfUnreadable { .. }
         | EnvError::MjcfInvalid { .. }
         | EnvError::MissingElement { .. }
@@ -51,7 +57,7 @@ fn kind_of(error: &EnvError) -> Kind {
         | EnvError::InvalidConfig { .. }
         | EnvError::Controller(_)
         | EnvError::Io { .. }
-        | EnvError::BadFile { .. } => Kind::Config,
+        | EnvError::ConfigFile { .. } => Kind::Config,
     }
 }
 

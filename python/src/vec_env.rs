@@ -33,7 +33,7 @@ struct Worker {
 
 impl Worker {
     fn receive(&self) -> Result<Reply, m4d_env::EnvError> {
-        let ended = || m4d_env::EnvError::InvalidState("the env's worker thread ended".into());
+        let ended = || m4d_env::EnvError::WorkerEnded;
         match self.replies.lock() {
             Ok(replies) => replies.recv().unwrap_or_else(|_| Err(ended())),
             Err(_) => Err(ended()),

@@ -9,7 +9,7 @@ use anyhow::{Result, anyhow, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use m4d_agents::wbc::{MOTION_FILTER, Phase, WbcEpisode, WbcOptions, run_with_controller};
 use m4d_controllers::{ControllerConfig, Preset};
-use m4d_env::ObjectKind;
+use m4d_env::{ModelSource, ObjectKind, Physics, SceneId};
 use serde::Serialize;
 
 use crate::{output, plots};
@@ -227,9 +227,25 @@ fn table2(summaries: &[Summary], seeds: u64) -> String {
     md
 }
 
-/// The two-table furniture for the plots (x0, y0, x1, y1), from `mjcf/scenes/two_table.xml`.
-const TWO_TABLE_FURNITURE: [(f64, f64, f64, f64, &str); 3] =
-    [(2.6, -0.6, 3.4, 0.6, "Table A"), (-0.1, 2.6, 1.1, 3.4, "Table B"), (0.38, 2.73, 0.62, 2.97, "")];
+/// The two-table scene's furniture for the plots, read from its model: the table tops
+/// (`table_a_surface` is labelled "Table A") and the container where the model stands it.
+fn two_table_furniture() -> Result<Vec<([f64; 4], String)>> {
+    let source = ModelSource::Embedded(SceneId::TwoTable);
+    let physics = Physics::new(source.load()?, &source.display_name())?;
+    let mut furniture: Vec<_> = physics
+        .scene()
+        .surfaces
+        .iter()
+        .map(|s| {
+            let table = s.name.trim_end_matches("_surface").trim_start_matches("table_").to_uppercase();
+            (s.extent, format!("Table {table}"))
+        })
+        .collect();
+    let container = physics.scene().site("container_inside")?;
+    let ([x, y, _], [hx, hy, _]) = (physics.data().site_xpos()[container], physics.model().site_size()[container]);
+    furniture.push(([x - hx, y - hy, x + hx, y + hy], String::new()));
+    Ok(furniture)
+}
 
 #[derive(Serialize)]
 struct Results<'a> {
@@ -393,7 +409,7 @@ pub fn run(args: Args) -> Result<()> {
         })
         .map(|(v, e)| (format!("{} (seed 0)", v.label(sweep)), e.trajectory.clone()))
         .collect();
-    output::write_png(&args.out.join("trajectories.png"), &plots::trajectories(&panels, &TWO_TABLE_FURNITURE)?)?;
+    output::write_png(&args.out.join("trajectories.png"), &plots::trajectories(&panels, &two_table_furniture()?)?)?;
     let mut written = "results.json, table1.md, table2.md, trajectories.png".to_owned();
     if sweep {
         output::write_png(&args.out.join("pareto.png"), &pareto_plot(&presets, &summaries)?)?;

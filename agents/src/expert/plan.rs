@@ -79,7 +79,7 @@ fn at(x: f64, y: f64, z: f64, rotation: UnitQuaternion<f64>) -> Isometry3<f64> {
 }
 
 /// Builds plans on one map.
-struct Planner<'a> {
+struct PlanBuilder<'a> {
     physics: &'a Physics,
     map: ClearanceMap,
     footprint: BaseFootprint,
@@ -92,7 +92,7 @@ struct Planner<'a> {
     failure: Option<String>,
 }
 
-impl<'a> Planner<'a> {
+impl<'a> PlanBuilder<'a> {
     fn new(physics: &'a Physics) -> Self {
         let [x, y, yaw] = physics.base_pose();
         Self {
@@ -203,19 +203,19 @@ impl<'a> Planner<'a> {
 /// The plan of `task` from the current (just reset) state, or why there is none (no base path
 /// around the obstacles).
 pub fn plan(task: TaskId, physics: &Physics, object: ObjectKind) -> Result<std::result::Result<Vec<PlanStep>, String>> {
-    let mut planner = Planner::new(physics);
+    let mut builder = PlanBuilder::new(physics);
     let current = physics.ee_pose().to_isometry().rotation;
     const PLUS_X: [f64; 2] = [1.0, 0.0];
     const PLUS_Y: [f64; 2] = [0.0, 1.0];
     match task {
         TaskId::WbcTwoTable | TaskId::PickPlaceEasy => {
-            let support = planner.surface_height("table_a_surface")?;
+            let support = builder.surface_height("table_a_surface")?;
             let carry = support + CARRY_HEIGHT;
-            let orientation = planner.pick(object, PLUS_X, carry)?;
-            let container = planner.body("container")?;
+            let orientation = builder.pick(object, PLUS_X, carry)?;
+            let container = builder.body("container")?;
             let orientation = if task == TaskId::WbcTwoTable {
-                let carried = planner.turned(orientation, PLUS_Y);
-                planner.navigate(
+                let carried = builder.turned(orientation, PLUS_Y);
+                builder.navigate(
                     Approach { target: [container[0], container[1]], facing: PLUS_Y },
                     carry,
                     carried,
@@ -225,23 +225,23 @@ pub fn plan(task: TaskId, physics: &Physics, object: ObjectKind) -> Result<std::
             } else {
                 orientation
             };
-            planner.place(object, [container[0], container[1], container[2] + 0.01], carry, orientation);
+            builder.place(object, [container[0], container[1], container[2] + 0.01], carry, orientation);
         }
         TaskId::ReachEasy | TaskId::ReachKitchen => {
             let (body, surface) = if task == TaskId::ReachEasy { ("container", 0.01) } else { ("pot", 0.01) };
-            let goal = planner.body(body)?;
+            let goal = builder.body(body)?;
             let carry = goal[2] + CARRY_HEIGHT;
-            let orientation = planner.turned(top_down_across(current * Vector3::x(), &current), PLUS_Y);
-            planner.navigate(Approach { target: [goal[0], goal[1]], facing: PLUS_Y }, carry, orientation, 0.0)?;
-            planner.place(object, [goal[0], goal[1], goal[2] + surface], carry, orientation);
+            let orientation = builder.turned(top_down_across(current * Vector3::x(), &current), PLUS_Y);
+            builder.navigate(Approach { target: [goal[0], goal[1]], facing: PLUS_Y }, carry, orientation, 0.0)?;
+            builder.place(object, [goal[0], goal[1], goal[2] + surface], carry, orientation);
         }
         TaskId::PickPlaceKitchen => {
-            let mark = planner.body("target_mark")?;
-            let carry = mark[2].max(planner.surface_height("table_surface")?) + CARRY_HEIGHT;
-            let grasped = planner.pick(object, PLUS_X, carry)?;
-            let orientation = planner.turned(grasped, PLUS_Y);
-            planner.navigate(Approach { target: [mark[0], mark[1]], facing: PLUS_Y }, carry, orientation, 0.0)?;
-            planner.place(object, mark, carry, orientation);
+            let mark = builder.body("target_mark")?;
+            let carry = mark[2].max(builder.surface_height("table_surface")?) + CARRY_HEIGHT;
+            let grasped = builder.pick(object, PLUS_X, carry)?;
+            let orientation = builder.turned(grasped, PLUS_Y);
+            builder.navigate(Approach { target: [mark[0], mark[1]], facing: PLUS_Y }, carry, orientation, 0.0)?;
+            builder.place(object, mark, carry, orientation);
         }
         TaskId::OpenDoorKitchen => {
             let door_ids = physics.scene().door()?;
@@ -263,20 +263,20 @@ pub fn plan(task: TaskId, physics: &Physics, object: ObjectKind) -> Result<std::
             let facing = [facing[0] / norm, facing[1] / norm];
             let target = world_grasp.translation.vector;
             let height = target.z;
-            planner.navigate(Approach { target: [target.x, target.y], facing }, height, world_grasp.rotation, 1.0)?;
+            builder.navigate(Approach { target: [target.x, target.y], facing }, height, world_grasp.rotation, 1.0)?;
             let pre = Isometry3::from_parts(
                 Translation3::from(target - approach_dir * HANDLE_APPROACH),
                 world_grasp.rotation,
             );
-            planner.reach("pre_handle", pre, 1.0);
-            planner.close_in("grasp_handle", world_grasp, 1.0);
-            planner.hold("close", world_grasp, 0.0, 1.0);
-            planner.push("pull_door", 30.0, StepKind::PullDoor { door, grasp });
+            builder.reach("pre_handle", pre, 1.0);
+            builder.close_in("grasp_handle", world_grasp, 1.0);
+            builder.hold("close", world_grasp, 0.0, 1.0);
+            builder.push("pull_door", 30.0, StepKind::PullDoor { door, grasp });
         }
     }
-    Ok(match planner.failure {
+    Ok(match builder.failure {
         Some(reason) => Err(reason),
-        None => Ok(planner.steps),
+        None => Ok(builder.steps),
     })
 }
 

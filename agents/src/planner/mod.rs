@@ -179,6 +179,7 @@ impl DecoupledPlanner {
         };
         const PLUS_X: [f64; 2] = [1.0, 0.0];
         const PLUS_Y: [f64; 2] = [0.0, 1.0];
+        let top = |support: &str| -> Result<f64> { Ok(physics.scene().surface(support)?.height) };
         let survey = |surface: f64| Goal::Survey { height: (surface + 0.45).min(1.3), pitch: 1.3, yaw: 0.0 };
         let look = |target| Goal::Look { target, attempt: 0 };
         let grasp = [
@@ -207,26 +208,29 @@ impl DecoupledPlanner {
         let mut goals = VecDeque::from([Goal::Tuck]);
         match self.task {
             TaskId::PickPlaceEasy | TaskId::WbcTwoTable => {
-                goals.extend([drive(body("table_a")?, PLUS_X, 0.4, None), survey(0.75)]);
+                goals.extend([drive(body("table_a")?, PLUS_X, 0.4, None), survey(top("table_a_surface")?)]);
                 goals.extend(grasp);
                 if self.task == TaskId::WbcTwoTable {
                     goals.extend([Goal::Tuck, drive(body("table_b")?, PLUS_Y, 0.4, None)]);
+                    goals.extend(place(top("table_b_surface")?));
+                } else {
+                    goals.extend(place(top("table_a_surface")?));
                 }
-                goals.extend(place(0.75));
             }
             TaskId::ReachEasy => {
                 goals.push_back(drive(body("table_b")?, PLUS_Y, 0.4, None));
-                goals.extend(place(0.75));
+                goals.extend(place(top("table_b_surface")?));
             }
             TaskId::ReachKitchen => {
+                // the pot stands on the stove, which stands on the counter: survey from the counter
                 goals.push_back(drive(body("stove")?, PLUS_Y, 0.25, None));
-                goals.extend(place(0.9));
+                goals.extend(place(top("counter_surface")?));
             }
             TaskId::PickPlaceKitchen => {
-                goals.extend([drive(body("table")?, PLUS_X, 0.45, None), survey(0.75)]);
+                goals.extend([drive(body("table")?, PLUS_X, 0.45, None), survey(top("table_surface")?)]);
                 goals.extend(grasp);
                 goals.extend([Goal::Tuck, drive(body("counter")?, PLUS_Y, 0.3, Some(Target::Goal))]);
-                goals.extend(place(0.9));
+                goals.extend(place(top("counter_surface")?));
             }
             TaskId::OpenDoorKitchen => {
                 // the handle of the known microwave model, at the door's closed pose

@@ -1,5 +1,6 @@
 //! Runs one benchmark episode with one controller preset and measures it.
 
+use m4d_controllers::controller::ControllerStats;
 use m4d_controllers::{ControllerConfig, Preset};
 
 use crate::error::Result;
@@ -120,14 +121,13 @@ pub fn run_with_controller(
     let mut positions = Vec::new();
     let mut phases = Vec::new();
     let mut trajectory = Vec::new();
-    let (mut icn_sum, mut icn_min, mut solve_sum, mut solve_max, mut failures, mut ticks) =
-        (0.0, f64::INFINITY, 0.0, 0.0_f64, 0, 0);
-    let mut acceleration_relaxed = 0;
+    let (mut icn_sum, mut icn_min) = (0.0, f64::INFINITY);
+    let mut solves = ControllerStats::default();
     let mut collided = false;
     let mut failure = None;
     let mut frames = Vec::new();
     loop {
-        if options.frame_every.is_some_and(|every| ticks % every.max(1) == 0) {
+        if options.frame_every.is_some_and(|every| solves.ticks % every.max(1) == 0) {
             frames.push(env.render()?);
         }
         let goal = script.act(env.physics());
@@ -149,17 +149,13 @@ pub fn run_with_controller(
         let ee = env.physics().ee_pose().pos;
         positions.push(ee);
         phases.push(phase);
-        if ticks % options.trajectory_stride.max(1) == 0 {
+        if solves.ticks % options.trajectory_stride.max(1) == 0 {
             trajectory.push(TrajectorySample { time: step.info.time, ee, base: env.physics().base_pose(), phase });
         }
         if let Some(c) = &step.info.controller {
             icn_sum += c.icn;
             icn_min = icn_min.min(c.icn);
-            solve_sum += c.solve_us_mean * c.ticks as f64;
-            solve_max = solve_max.max(c.solve_us_max);
-            failures += c.failures;
-            acceleration_relaxed += c.acceleration_widened + c.acceleration_dropped;
-            ticks += c.ticks;
+            solves.merge(&c.solves);
         }
         collided |= step.info.collision;
         if let Some(reason) = step.info.truncation {
@@ -177,13 +173,13 @@ pub fn run_with_controller(
         phase_times,
         total_time: phase_times.iter().sum(),
         motion: MotionAnalysis::of(&positions, &phases, dt),
-        icn_mean: icn_sum / ticks.max(1) as f64,
-        icn_min: if ticks > 0 { icn_min } else { 0.0 },
-        solve_us_mean: solve_sum / ticks.max(1) as f64,
-        solve_us_max: solve_max,
-        qp_failures: failures,
-        acceleration_relaxed,
-        ticks,
+        icn_mean: icn_sum / solves.ticks.max(1) as f64,
+        icn_min: if solves.ticks > 0 { icn_min } else { 0.0 },
+        solve_us_mean: solves.solve_us_mean(),
+        solve_us_max: solves.solve_us_max(),
+        qp_failures: solves.failures,
+        acceleration_relaxed: solves.acceleration_relaxed(),
+        ticks: solves.ticks,
         collided,
     };
     Ok(WbcEpisode { preset, seed, metrics, trajectory, frames })

@@ -16,8 +16,6 @@ const APPROACH_HEIGHT: f64 = 0.12;
 /// Height above the table surfaces to lift to, carry at and retreat to (m): high enough that a
 /// controller's tracking error while driving does not bring the object down to a table edge.
 const CARRY_HEIGHT: f64 = 0.3;
-/// Table surface height in the two-table scene (m).
-const TABLE_HEIGHT: f64 = 0.75;
 /// Clearance of the fingertips (at the TCP) above the table when grasping (m): the object's
 /// axis then sits well up the finger pads, where the grasp holds.
 const FINGERTIP_CLEARANCE: f64 = 0.005;
@@ -80,6 +78,9 @@ pub struct WbcScript {
     stage_started: f64,
     grasp: Isometry3<f64>,
     place: Isometry3<f64>,
+    /// Heights to carry at over Table A and over Table B (m).
+    carry_over_a: f64,
+    carry_over_b: f64,
     arrival_position: f64,
     arrival_angle: f64,
 }
@@ -104,6 +105,8 @@ impl WbcScript {
             stage_started: 0.0,
             grasp,
             place,
+            carry_over_a: physics.scene().surface("table_a_surface")?.height + CARRY_HEIGHT,
+            carry_over_b: physics.scene().surface("table_b_surface")?.height + CARRY_HEIGHT,
             arrival_position: arrival.0,
             arrival_angle: arrival.1,
         })
@@ -127,11 +130,11 @@ impl WbcScript {
             Stage::PreGrasp => (above(&self.grasp, self.grasp.translation.z + APPROACH_HEIGHT), 1.0),
             Stage::Descend => (self.grasp, 1.0),
             Stage::Close => (self.grasp, 0.0),
-            Stage::Lift => (above(&self.grasp, TABLE_HEIGHT + CARRY_HEIGHT), 0.0),
-            Stage::PrePlace => (above(&self.place, TABLE_HEIGHT + CARRY_HEIGHT), 0.0),
+            Stage::Lift => (above(&self.grasp, self.carry_over_a), 0.0),
+            Stage::PrePlace => (above(&self.place, self.carry_over_b), 0.0),
             Stage::Lower => (self.place, 0.0),
             Stage::Open => (self.place, 1.0),
-            Stage::Retreat | Stage::Done => (above(&self.place, TABLE_HEIGHT + CARRY_HEIGHT), 1.0),
+            Stage::Retreat | Stage::Done => (above(&self.place, self.carry_over_b), 1.0),
         }
     }
 

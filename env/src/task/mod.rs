@@ -16,7 +16,8 @@ mod wbc_two_table;
 
 pub use phase::Phase;
 pub use predicates::{door_angle, object_held, object_in_region, object_position, object_released, object_speed};
-pub use reset::{ResetLayout, reset};
+use reset::on;
+pub use reset::{OnSupport, ResetLayout, reset};
 
 use crate::assets::SceneId;
 use crate::error::{Result, parse_named};

@@ -9,7 +9,7 @@ use crate::objects::ObjectKind;
 use crate::physics::Physics;
 
 use super::object_task::ObjectState;
-use super::{ResetLayout, Task, TaskStatus};
+use super::{OnSupport, ResetLayout, Task, TaskStatus, on};
 
 /// The site the object must end in.
 const GOAL_SITE: &str = "container_inside";
@@ -29,8 +29,8 @@ impl Task for PickPlaceEasy {
     fn layout(&self) -> ResetLayout {
         ResetLayout {
             robot: [0.0, 0.0, 0.0],
-            object: Some([2.78, -0.2, 0.75, FRAC_PI_2]),
-            goal: Some(("container", [2.8, 0.3, 0.75], [0.25, 0.0])),
+            object: Some(OnSupport { xy: [2.78, -0.2], support: "table_a_surface", yaw: FRAC_PI_2 }),
+            goal: Some(("container", on("table_a_surface", [2.8, 0.3]), [0.25, 0.0])),
             obstacles: &[[1.0, -0.6], [1.1, 0.65]],
             obstacle_jitter: 0.15,
         }

@@ -9,7 +9,7 @@ use crate::objects::ObjectKind;
 use crate::physics::Physics;
 
 use super::object_task::ObjectState;
-use super::{ResetLayout, Task, TaskStatus};
+use super::{OnSupport, ResetLayout, Task, TaskStatus, on};
 
 /// The site the object must end in.
 const GOAL_SITE: &str = "target_zone";
@@ -29,8 +29,8 @@ impl Task for PickPlaceKitchen {
     fn layout(&self) -> ResetLayout {
         ResetLayout {
             robot: [0.6, 0.5, 0.0],
-            object: Some([2.72, 0.2, 0.75, FRAC_PI_2]),
-            goal: Some(("target_mark", [1.3, 2.8, 0.9], [0.3, 0.0])),
+            object: Some(OnSupport { xy: [2.72, 0.2], support: "table_surface", yaw: FRAC_PI_2 }),
+            goal: Some(("target_mark", on("counter_surface", [1.3, 2.8]), [0.3, 0.0])),
             obstacles: &[[2.2, 1.3]],
             obstacle_jitter: 0.15,
         }

@@ -9,7 +9,7 @@ use crate::objects::ObjectKind;
 use crate::physics::Physics;
 
 use super::object_task::ObjectState;
-use super::{ResetLayout, Task, TaskStatus};
+use super::{ResetLayout, Task, TaskStatus, on};
 
 /// The site the object must end in.
 const GOAL_SITE: &str = "container_inside";
@@ -30,7 +30,7 @@ impl Task for ReachEasy {
         ResetLayout {
             robot: [0.0, 0.0, FRAC_PI_2],
             object: None,
-            goal: Some(("container", [0.5, 2.85, 0.75], [0.3, 0.0])),
+            goal: Some(("container", on("table_b_surface", [0.5, 2.85]), [0.3, 0.0])),
             obstacles: &[[-0.2, 1.4], [1.2, 1.3]],
             obstacle_jitter: 0.15,
         }

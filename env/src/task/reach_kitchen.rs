@@ -9,7 +9,7 @@ use crate::objects::ObjectKind;
 use crate::physics::Physics;
 
 use super::object_task::ObjectState;
-use super::{ResetLayout, Task, TaskStatus};
+use super::{ResetLayout, Task, TaskStatus, on};
 
 /// The site the object must end in.
 const GOAL_SITE: &str = "pot_inside";
@@ -30,7 +30,7 @@ impl Task for ReachKitchen {
         ResetLayout {
             robot: [2.0, 0.6, FRAC_PI_2],
             object: None,
-            goal: Some(("pot", [0.45, 2.85, 0.92], [0.3, 0.0])),
+            goal: Some(("pot", on("stove_surface", [0.45, 2.85]), [0.3, 0.0])),
             obstacles: &[[1.2, 1.3]],
             obstacle_jitter: 0.15,
         }

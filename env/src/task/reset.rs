@@ -9,22 +9,47 @@ use crate::config::EnvConfig;
 use crate::error::Result;
 use crate::objects::ObjectKind;
 use crate::physics::{Physics, Pose};
-use crate::reset::{jitter, place_robot, yaw_quat};
+use crate::reset::{jitter, object_on_support, place_robot, yaw_quat};
 
 use super::{Placement, TaskId};
 
 /// Physics steps to let the scene settle after placing everything (0.2 s).
 const SETTLE_STEPS: usize = 100;
 
+/// Where something stands on a support: (x, y) on the table top (a `<name>_surface` site of
+/// the MJCF, whose height the reset reads) and its yaw.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OnSupport {
+    /// Position in the plane (m).
+    pub xy: [f64; 2],
+    /// The support's surface site.
+    pub support: &'static str,
+    /// Yaw (rad).
+    pub yaw: f64,
+}
+
+impl OnSupport {
+    /// The position on the support's top in `physics` (m).
+    pub fn position(&self, physics: &Physics) -> Result<[f64; 3]> {
+        Ok([self.xy[0], self.xy[1], physics.scene().surface(self.support)?.height])
+    }
+}
+
+/// A goal standing at `xy` on the surface site `support` (goals stand square: yaw 0).
+pub(super) fn on(support: &'static str, xy: [f64; 2]) -> OnSupport {
+    OnSupport { xy, support, yaw: 0.0 }
+}
+
 /// Nominal placements of one task, which its reset jitters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ResetLayout {
     /// Robot start (x, y, yaw).
     pub robot: [f64; 3],
-    /// Object on its support (x, y, surface height, yaw); None when it starts in the hand.
-    pub object: Option<[f64; 4]>,
-    /// The goal's mocap body, its nominal position and the shift of the shifted placement.
-    pub goal: Option<(&'static str, [f64; 3], [f64; 2])>,
+    /// The object on its support; None when it starts in the hand.
+    pub object: Option<OnSupport>,
+    /// The goal's mocap body, where it stands (its yaw unused: goals stand square), and the
+    /// shift of the shifted placement.
+    pub goal: Option<(&'static str, OnSupport, [f64; 2])>,
     /// Centres of the obstacle slots (x, y).
     pub obstacles: &'static [[f64; 2]],
     /// The jitter of each obstacle's position (m).
@@ -42,7 +67,8 @@ pub fn reset(
     let noise = &config.reset_noise;
     let layout = task.rules().layout();
     place_robot(physics, layout.robot, noise, rng);
-    if let Some((body, nominal, shift)) = layout.goal {
+    if let Some((body, stand, shift)) = layout.goal {
+        let nominal = stand.position(physics)?;
         let id = physics.scene().body(body)?;
         let [sx, sy] = if placement == Placement::Shifted { shift } else { [0.0, 0.0] };
         physics.set_mocap_pose(
@@ -65,14 +91,7 @@ pub fn reset(
         let ids = physics.scene().object(object);
         let in_use = object == config.object;
         let pose = match (in_use, layout.object) {
-            (true, Some([ox, oy, surface, oyaw])) => Pose {
-                pos: [
-                    ox + jitter(rng, noise.object_xy),
-                    oy + jitter(rng, noise.object_xy),
-                    surface + object.rest_height(),
-                ],
-                quat: yaw_quat(oyaw + jitter(rng, noise.object_yaw)),
-            },
+            (true, Some(start)) => object_on_support(physics, &start, object, noise, rng)?,
             (true, None) => Pose { pos: [0.0, 0.0, -1.0], quat: [1.0, 0.0, 0.0, 0.0] },
             (false, _) => Pose { pos: object.parking_spot(), quat: [1.0, 0.0, 0.0, 0.0] },
         };

@@ -10,7 +10,7 @@ use crate::physics::Physics;
 
 use super::object_task::ObjectState;
 use super::predicates::horizontal_distance;
-use super::{Phase, ResetLayout, Task, TaskStatus};
+use super::{OnSupport, Phase, ResetLayout, Task, TaskStatus, on};
 
 /// The site the object must end in.
 const GOAL_SITE: &str = "container_inside";
@@ -33,8 +33,8 @@ impl Task for WbcTwoTable {
     fn layout(&self) -> ResetLayout {
         ResetLayout {
             robot: [0.0, 0.0, 0.0],
-            object: Some([2.78, 0.0, 0.75, FRAC_PI_2]),
-            goal: Some(("container", [0.5, 2.85, 0.75], [0.3, 0.0])),
+            object: Some(OnSupport { xy: [2.78, 0.0], support: "table_a_surface", yaw: FRAC_PI_2 }),
+            goal: Some(("container", on("table_b_surface", [0.5, 2.85]), [0.3, 0.0])),
             obstacles: &[],
             obstacle_jitter: 0.0,
         }

@@ -272,9 +272,3 @@ pub fn crop_chw(image: &[u8], size: usize, crop: usize, oy: usize, ox: usize, ou
         }
     }
 }
-
-impl From<candle_core::Error> for PolicyError {
-    fn from(error: candle_core::Error) -> Self {
-        PolicyError::Tensor(error.to_string())
-    }
-}
