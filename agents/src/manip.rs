@@ -4,6 +4,20 @@
 use m4d_env::task::DOOR_OPEN_ANGLE;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
+/// Height of the pre-grasp and pre-place poses above the grasp and place points (m).
+pub const APPROACH_HEIGHT: f64 = 0.12;
+/// Height above the supports to lift to, carry at and retreat to (m): high enough that a
+/// controller's tracking error while driving does not bring the object down to a table edge.
+pub const CARRY_HEIGHT: f64 = 0.3;
+/// Clearance of the fingertips (the TCP) above the support when grasping (m): the object's
+/// axis then sits up the finger pads, where the grasp holds.
+pub const FINGERTIP_CLEARANCE: f64 = 0.01;
+/// Height of the object's lowest point above the support when it is released (m).
+pub const RELEASE_CLEARANCE: f64 = 0.025;
+/// Thickness of the container's and the pot's floor above their origin (m; the MJCF's
+/// `container_floor` and `pot_floor`).
+pub const GOAL_FLOOR: f64 = 0.01;
+
 /// How far past the handle's axis the TCP (the fingertips) goes, so that the handle sits up
 /// the finger pads rather than at their tips (m).
 pub const HANDLE_DEPTH: f64 = 0.022;

@@ -7,6 +7,11 @@ use sha2::{Digest, Sha256};
 use crate::physics::{ContactPair, Pose};
 use crate::render::CameraImage;
 
+/// The fields of [`Observation::proprio`] in order, with their lengths: what policies read and
+/// Python's observation spaces list.
+pub const PROPRIO_LAYOUT: [(&str, usize); 5] =
+    [("ee_pose", 7), ("cam_angle", 1), ("base_pose", 3), ("arm_qpos", 7), ("gripper", 1)];
+
 /// What the agent sees after a reset or a step.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Observation {
@@ -40,10 +45,9 @@ impl Observation {
         }
     }
 
-    /// The proprioceptive part as one vector: ee_pose (7), cam_angle, base_pose (3), arm_qpos (7),
-    /// gripper.
+    /// The proprioceptive part as one vector, laid out as [`PROPRIO_LAYOUT`].
     pub fn proprio(&self) -> Vec<f64> {
-        let mut v = Vec::with_capacity(19);
+        let mut v = Vec::with_capacity(PROPRIO_LAYOUT.iter().map(|(_, n)| n).sum());
         v.extend_from_slice(&self.ee_pose.to_array());
         v.push(self.cam_angle);
         v.extend_from_slice(&self.base_pose);

@@ -123,29 +123,6 @@ impl DiffusionModel {
         }
         Tensor::from_vec(x, shape.as_slice(), device)
     }
-
-    /// Samples by DDPM ancestral steps over every diffusion step; `noises` yields the standard
-    /// normal noise of each step (same shape as `initial`).
-    pub fn sample_ddpm(
-        &self,
-        obs: &ObsBatch,
-        initial: &Tensor,
-        mut noises: impl FnMut() -> Result<Tensor>,
-    ) -> Result<Tensor> {
-        let condition = self.condition(obs)?;
-        let shape = initial.dims().to_vec();
-        let b = shape[0];
-        let device = initial.device();
-        let mut x: Vec<f32> = initial.flatten_all()?.to_vec1()?;
-        for t in (0..self.schedule.steps()).rev() {
-            let xt = Tensor::from_vec(x.clone(), shape.as_slice(), device)?;
-            let steps = Tensor::full(t as f32, b, device)?;
-            let eps: Vec<f32> = self.predict_noise(&xt, &steps, &condition)?.flatten_all()?.to_vec1()?;
-            let z: Vec<f32> = noises()?.flatten_all()?.to_vec1()?;
-            x = self.schedule.ddpm_step(&x, &eps, t, &z, self.config.clip_sample);
-        }
-        Tensor::from_vec(x, shape.as_slice(), device)
-    }
 }
 
 /// Zeros of an observation batch's shape, for tests and warm-up.

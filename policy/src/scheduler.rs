@@ -72,28 +72,6 @@ impl NoiseSchedule {
             .collect()
     }
 
-    /// Mean and variance of the DDPM posterior q(x_{t-1} | x_t, x_0) with x_0 predicted from
-    /// `eps` (Ho et al. 2020, eq. 7).
-    pub fn posterior(&self, xt: &[f32], eps: &[f32], t: usize, clip: bool) -> (Vec<f64>, f64) {
-        let x0 = self.predicted_x0(xt, eps, t, clip);
-        let ab_t = self.alphas_cumprod[t];
-        let ab_prev = if t > 0 { self.alphas_cumprod[t - 1] } else { 1.0 };
-        let beta = self.betas[t];
-        let alpha = 1.0 - beta;
-        let c0 = ab_prev.sqrt() * beta / (1.0 - ab_t);
-        let ct = alpha.sqrt() * (1.0 - ab_prev) / (1.0 - ab_t);
-        let mean = x0.iter().zip(xt).map(|(&x0, &x)| c0 * x0 + ct * x as f64).collect();
-        let variance = if t > 0 { ((1.0 - ab_prev) / (1.0 - ab_t) * beta).max(1e-20) } else { 0.0 };
-        (mean, variance)
-    }
-
-    /// One DDPM ancestral step from x_t to x_{t-1}, with `z` standard normal noise.
-    pub fn ddpm_step(&self, xt: &[f32], eps: &[f32], t: usize, z: &[f32], clip: bool) -> Vec<f32> {
-        let (mean, variance) = self.posterior(xt, eps, t, clip);
-        let sigma = variance.sqrt();
-        mean.iter().zip(z).map(|(&m, &z)| (m + sigma * z as f64) as f32).collect()
-    }
-
     /// The DDIM timesteps of a `count`-step sampler, from the noisiest down to 0.
     pub fn ddim_timesteps(&self, count: usize) -> Result<Vec<usize>> {
         if count == 0 || count > self.steps() {
@@ -141,7 +119,7 @@ mod tests {
     }
 
     #[test]
-    fn add_noise_and_the_posterior_mean_follow_their_formulas() {
+    fn add_noise_follows_its_formula_and_the_true_noise_recovers_x0() {
         let s = NoiseSchedule::squaredcos_cap_v2(100).unwrap();
         let (x0, noise) = ([0.5f32, -0.25], [1.0f32, -2.0]);
         let t = 40;
@@ -151,17 +129,11 @@ mod tests {
             let expected = ab.sqrt() * x0[k] as f64 + (1.0 - ab).sqrt() * noise[k] as f64;
             assert!((xt[k] as f64 - expected).abs() < 1e-6);
         }
-        // with the true noise, the predicted x0 is x0 and the posterior mean is eq. 7 of DDPM
-        let (mean, variance) = s.posterior(&xt, &noise, t, false);
-        let (beta, ab_prev) = (s.betas[t], s.alphas_cumprod[t - 1]);
+        // with the true noise, the predicted x0 is x0
+        let predicted = s.predicted_x0(&xt, &noise, t, false);
         for k in 0..2 {
-            let expected = ab_prev.sqrt() * beta / (1.0 - ab) * x0[k] as f64
-                + (1.0 - beta).sqrt() * (1.0 - ab_prev) / (1.0 - ab) * xt[k] as f64;
-            assert!((mean[k] - expected).abs() < 1e-6);
+            assert!((predicted[k] - x0[k] as f64).abs() < 1e-6);
         }
-        assert!((variance - (1.0 - ab_prev) / (1.0 - ab) * beta).abs() < 1e-12);
-        // the last step is deterministic
-        assert_eq!(s.posterior(&xt, &noise, 0, false).1, 0.0);
     }
 
     #[test]

@@ -12,6 +12,7 @@ __all__ = [
     "builtin_agents",
     "policy_agents",
     "table_iii_tasks",
+    "proprio_layout",
     "default_config_json",
     "episode_steps",
     "run_wbc_episode",
@@ -48,6 +49,9 @@ def policy_agents() -> list[str]:
 
 def table_iii_tasks() -> list[str]:
     """Names of the five tasks of Table III, in its row order."""
+
+def proprio_layout() -> list[tuple[str, int]]:
+    """The proprioception fields in the order policies read them, with their lengths."""
 
 def default_config_json() -> str:
     """The default env configuration as JSON."""

@@ -13,7 +13,7 @@ from m4diffuser import _core
 from m4diffuser.errors import ActionError, ConfigError
 
 #: Observation fields of the proprioceptive part and their sizes.
-PROPRIO_FIELDS = {"ee_pose": 7, "cam_angle": 1, "base_pose": 3, "arm_qpos": 7, "gripper": 1}
+PROPRIO_FIELDS = dict(_core.proprio_layout())
 
 
 def as_actions(action, shape: tuple[int, ...], layout: str) -> np.ndarray:

@@ -41,6 +41,12 @@ fn table_iii_tasks() -> Vec<&'static str> {
     m4d_env::TaskId::TABLE_III.iter().map(|t| t.name()).collect()
 }
 
+/// The proprioception fields in the order policies read them, with their lengths.
+#[pyfunction]
+fn proprio_layout() -> Vec<(&'static str, usize)> {
+    m4d_env::observation::PROPRIO_LAYOUT.to_vec()
+}
+
 /// The default env configuration as JSON.
 #[pyfunction]
 fn default_config_json() -> String {
@@ -63,6 +69,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(builtin_agents, m)?)?;
     m.add_function(wrap_pyfunction!(policy_agents, m)?)?;
     m.add_function(wrap_pyfunction!(table_iii_tasks, m)?)?;
+    m.add_function(wrap_pyfunction!(proprio_layout, m)?)?;
     m.add_function(wrap_pyfunction!(default_config_json, m)?)?;
     m.add_function(wrap_pyfunction!(episode_steps, m)?)?;
     m.add_function(wrap_pyfunction!(wbc::run_wbc_episode, m)?)?;

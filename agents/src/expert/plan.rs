@@ -8,17 +8,14 @@ use m4d_env::objects::ObjectKind;
 use m4d_env::physics::Physics;
 use m4d_env::task::TaskId;
 
-use crate::manip::{DOOR_TARGET, HANDLE_DEPTH, handle_grasp_rotation, top_down_across};
+use crate::manip::{
+    APPROACH_HEIGHT, CARRY_HEIGHT, DOOR_TARGET, FINGERTIP_CLEARANCE, GOAL_FLOOR, HANDLE_DEPTH, RELEASE_CLEARANCE,
+    handle_grasp_rotation, top_down_across,
+};
 
 use super::map::ClearanceMap;
 use super::navigation::{BaseFootprint, plan_path};
 
-/// Height of the pre-grasp and pre-place poses above the grasp and place points (m).
-const APPROACH_HEIGHT: f64 = 0.12;
-/// Height above the supports to lift to and carry at (m).
-const CARRY_HEIGHT: f64 = 0.3;
-/// Clearance of the fingertips above the support when grasping (m).
-const FINGERTIP_CLEARANCE: f64 = 0.01;
 /// Speed of the goal on the way down to a grasp or release pose and onto the handle (m/s):
 /// slow enough that the arm does not overshoot into the support.
 const CLOSING_SPEED: f64 = 0.12;
@@ -191,7 +188,7 @@ impl<'a> PlanBuilder<'a> {
     fn place(&mut self, object: ObjectKind, spot: [f64; 3], carry_height: f64, orientation: UnitQuaternion<f64>) {
         // the TCP sits at the grasp height above the object's lowest point, released just above
         // the support
-        let release = spot[2] + object.rest_height() + 0.025;
+        let release = spot[2] + object.rest_height() + RELEASE_CLEARANCE;
         self.reach("pre_place", at(spot[0], spot[1], carry_height, orientation), 0.0);
         let goal = at(spot[0], spot[1], release, orientation);
         self.close_in("lower", goal, 0.0);
@@ -225,15 +222,14 @@ pub fn plan(task: TaskId, physics: &Physics, object: ObjectKind) -> Result<std::
             } else {
                 orientation
             };
-            builder.place(object, [container[0], container[1], container[2] + 0.01], carry, orientation);
+            builder.place(object, [container[0], container[1], container[2] + GOAL_FLOOR], carry, orientation);
         }
         TaskId::ReachEasy | TaskId::ReachKitchen => {
-            let (body, surface) = if task == TaskId::ReachEasy { ("container", 0.01) } else { ("pot", 0.01) };
-            let goal = builder.body(body)?;
+            let goal = builder.body(if task == TaskId::ReachEasy { "container" } else { "pot" })?;
             let carry = goal[2] + CARRY_HEIGHT;
             let orientation = builder.turned(top_down_across(current * Vector3::x(), &current), PLUS_Y);
             builder.navigate(Approach { target: [goal[0], goal[1]], facing: PLUS_Y }, carry, orientation, 0.0)?;
-            builder.place(object, [goal[0], goal[1], goal[2] + surface], carry, orientation);
+            builder.place(object, [goal[0], goal[1], goal[2] + GOAL_FLOOR], carry, orientation);
         }
         TaskId::PickPlaceKitchen => {
             let mark = builder.body("target_mark")?;

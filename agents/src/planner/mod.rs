@@ -22,19 +22,27 @@ use crate::agent::Agent;
 use crate::error::Result;
 use crate::expert::map::ClearanceMap;
 use crate::expert::navigation::{BaseFootprint, plan_path, point_at, progress_of};
-use crate::manip::{DOOR_TARGET, HANDLE_DEPTH, handle_grasp_rotation, top_down_across};
+use crate::manip::{
+    DOOR_TARGET, FINGERTIP_CLEARANCE, GOAL_FLOOR, HANDLE_DEPTH, RELEASE_CLEARANCE, handle_grasp_rotation,
+    top_down_across,
+};
 use m4d_env::action::{Action, ActionMode, JointVelocityAction};
 use m4d_env::objects::ObjectKind;
 use m4d_env::observation::Observation;
 use m4d_env::physics::Physics;
 use m4d_env::task::TaskId;
 
+/// Height of the pre-grasp pose above the grasp point, and of the carry above the object and
+/// the goal (m). Lower than the expert's ([`crate::manip::APPROACH_HEIGHT`],
+/// [`crate::manip::CARRY_HEIGHT`]): the planner moves the arm to IK solutions of these poses,
+/// and at the expert's heights the kitchen's are out of reach under the wall cabinets
+/// (reach-kitchen 4 % instead of 100 % over 50 seeds).
+const PLANNER_APPROACH_HEIGHT: f64 = 0.1;
+const PLANNER_CARRY_HEIGHT: f64 = 0.2;
+
 /// The arm pose while the base drives: the TCP 0.26 m ahead of the base centre (behind the
 /// chassis front) and 1.15 m high, above every counter and container rim, tool down.
 const TRANSPORT: ArmQ = [0.0, -1.1, 0.0, -1.9, 0.0, 0.8, 0.785];
-/// Carry and approach heights above the supports (m), as the expert's.
-const CARRY_HEIGHT: f64 = 0.2;
-const APPROACH_HEIGHT: f64 = 0.1;
 /// How long the planner looks from one survey pose (s).
 const LOOK_DWELL: f64 = 0.6;
 /// How far ahead of the base the TCP surveys from (m).
@@ -184,19 +192,19 @@ impl DecoupledPlanner {
         let look = |target| Goal::Look { target, attempt: 0 };
         let grasp = [
             look(Target::Object),
-            Goal::Reach { pose: PoseSpec::AboveObject(APPROACH_HEIGHT), gripper: 1.0 },
+            Goal::Reach { pose: PoseSpec::AboveObject(PLANNER_APPROACH_HEIGHT), gripper: 1.0 },
             Goal::Reach { pose: PoseSpec::Grasp, gripper: 1.0 },
             Goal::Grip { gripper: 0.0, seconds: 1.0 },
-            Goal::Reach { pose: PoseSpec::AboveObject(CARRY_HEIGHT), gripper: 0.0 },
+            Goal::Reach { pose: PoseSpec::AboveObject(PLANNER_CARRY_HEIGHT), gripper: 0.0 },
         ];
         let place = |surface: f64| {
             [
                 survey(surface),
                 look(Target::Goal),
-                Goal::Reach { pose: PoseSpec::AboveGoal(CARRY_HEIGHT), gripper: 0.0 },
+                Goal::Reach { pose: PoseSpec::AboveGoal(PLANNER_CARRY_HEIGHT), gripper: 0.0 },
                 Goal::Reach { pose: PoseSpec::Release, gripper: 0.0 },
                 Goal::Grip { gripper: 1.0, seconds: 0.8 },
-                Goal::Reach { pose: PoseSpec::AboveGoal(CARRY_HEIGHT), gripper: 1.0 },
+                Goal::Reach { pose: PoseSpec::AboveGoal(PLANNER_CARRY_HEIGHT), gripper: 1.0 },
             ]
         };
         let drive = |prior: [f64; 2], facing: [f64; 2], depth: f64, target| Goal::Drive {
@@ -270,7 +278,7 @@ impl DecoupledPlanner {
                 let marker = self.estimate(Target::Object).pose()?;
                 let point = marker * Point3::from(Vector3::from(self.object.grasp_point()));
                 let orientation = top_down_across(marker.rotation * Vector3::x(), &current);
-                let grasp_z = point.z - self.object.rest_height() + 0.01;
+                let grasp_z = point.z - self.object.rest_height() + FINGERTIP_CLEARANCE;
                 let z = match spec {
                     PoseSpec::AboveObject(h) => grasp_z + h,
                     _ => grasp_z,
@@ -281,14 +289,14 @@ impl DecoupledPlanner {
                 let goal = self.estimate(Target::Goal).pose()?;
                 let orientation = top_down_across(current * Vector3::x(), &current);
                 let t = goal.translation.vector;
-                Some(Isometry3::from_parts(Translation3::new(t.x, t.y, t.z + 0.01 + h), orientation))
+                Some(Isometry3::from_parts(Translation3::new(t.x, t.y, t.z + GOAL_FLOOR + h), orientation))
             }
             PoseSpec::Release => {
                 let goal = self.estimate(Target::Goal).pose()?;
                 let orientation = top_down_across(current * Vector3::x(), &current);
                 let t = goal.translation.vector;
                 Some(Isometry3::from_parts(
-                    Translation3::new(t.x, t.y, t.z + 0.01 + self.object.rest_height() + 0.03),
+                    Translation3::new(t.x, t.y, t.z + GOAL_FLOOR + self.object.rest_height() + RELEASE_CLEARANCE),
                     orientation,
                 ))
             }

@@ -4,21 +4,18 @@
 use nalgebra::{Isometry3, Translation3, Vector3};
 
 use crate::error::Result;
-use crate::manip::top_down_across;
+use crate::manip::{APPROACH_HEIGHT, CARRY_HEIGHT, GOAL_FLOOR, RELEASE_CLEARANCE, top_down_across};
 use m4d_env::action::EeGoalAction;
 use m4d_env::objects::ObjectKind;
 use m4d_env::physics::{Physics, Pose};
 
 use super::Phase;
 
-/// Height of the pre-grasp and pre-place poses above the grasp and place points (m).
-const APPROACH_HEIGHT: f64 = 0.12;
-/// Height above the table surfaces to lift to, carry at and retreat to (m): high enough that a
-/// controller's tracking error while driving does not bring the object down to a table edge.
-const CARRY_HEIGHT: f64 = 0.3;
-/// Clearance of the fingertips (at the TCP) above the table when grasping (m): the object's
-/// axis then sits well up the finger pads, where the grasp holds.
-const FINGERTIP_CLEARANCE: f64 = 0.005;
+/// Clearance of the fingertips above the table when grasping (m): lower than the expert's
+/// [`crate::manip::FINGERTIP_CLEARANCE`], so that the object's axis sits well up the finger
+/// pads. The benchmark's slower controllers need that grip: at 0.01 m the baseline moved the
+/// banana into the container in 9 and Baseline+ICN in 7 of 10 episodes (10 of 10 at 0.005 m).
+const BENCHMARK_FINGERTIP_CLEARANCE: f64 = 0.005;
 /// Seconds to hold still while the gripper closes or opens.
 const GRIPPER_WAIT: [f64; 2] = [1.0, 0.8];
 
@@ -93,12 +90,12 @@ impl WbcScript {
         let grasp_point = object_pose * nalgebra::Point3::from(Vector3::from(object.grasp_point()));
         let orientation =
             top_down_across(object_pose.rotation * Vector3::x(), &physics.ee_pose().to_isometry().rotation);
-        let grasp_height = grasp_point.z - object.rest_height() + FINGERTIP_CLEARANCE;
+        let grasp_height = grasp_point.z - object.rest_height() + BENCHMARK_FINGERTIP_CLEARANCE;
         let grasp = Isometry3::from_parts(Translation3::new(grasp_point.x, grasp_point.y, grasp_height), orientation);
         let container = physics.scene().body("container")?;
         let centre = physics.data().xpos()[container];
         // release just above the floor, with the hand clear of the walls
-        let place_height = centre[2] + 0.01 + object.rest_height() + 0.025;
+        let place_height = centre[2] + GOAL_FLOOR + object.rest_height() + RELEASE_CLEARANCE;
         let place = Isometry3::from_parts(Translation3::new(centre[0], centre[1], place_height), orientation);
         Ok(Self {
             stage: Stage::PreGrasp,
