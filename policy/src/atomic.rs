@@ -5,14 +5,10 @@ use std::path::{Path, PathBuf};
 
 use crate::error::{PolicyError, Result};
 
-fn io(path: &Path, what: &str, e: std::io::Error) -> PolicyError {
-    PolicyError::File { path: path.to_owned(), reason: format!("{what}: {e}") }
-}
-
 /// Writes `bytes` to `path` through a temporary file and a rename, so that a reader (or a run
 /// killed half way) never sees a half-written file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    write_atomic_with(path, |temp| std::fs::write(temp, bytes).map_err(|e| io(temp, "cannot write", e)))
+    write_atomic_with(path, |temp| std::fs::write(temp, bytes).map_err(PolicyError::io(temp, "write")))
 }
 
 /// Lets `write` fill a temporary file beside `path`, then renames it over `path`; the
@@ -27,6 +23,6 @@ pub fn write_atomic_with(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -
     })?;
     std::fs::rename(&temp, path).map_err(|e| {
         let _ = std::fs::remove_file(&temp);
-        io(path, "cannot rename into place", e)
+        PolicyError::io(path, "rename into place")(e)
     })
 }

@@ -212,7 +212,7 @@ impl DiffusionConfig {
     /// Reads and validates a config file (JSON or TOML by extension).
     pub fn load(path: &std::path::Path) -> Result<Self> {
         let file = |reason: String| PolicyError::File { path: path.to_owned(), reason };
-        let text = std::fs::read_to_string(path).map_err(|e| file(e.to_string()))?;
+        let text = std::fs::read_to_string(path).map_err(PolicyError::io(path, "read"))?;
         let config: Self = if path.extension().is_some_and(|e| e == "toml") {
             toml::from_str(&text).map_err(|e| file(e.to_string()))?
         } else {

@@ -11,7 +11,18 @@ pub enum PolicyError {
     /// Input data holds a NaN or infinite value.
     #[error("{what}: value {index} is {value}, expected a finite number")]
     NonFinite { what: String, index: usize, value: f64 },
-    /// A file could not be read, written or parsed.
+    /// A file or folder could not be read, written or created.
+    #[error("{}: cannot {action}: {source}", path.display())]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// What was being done (`read`, `write`, `create the folder`, ...).
+        action: &'static str,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A file's content does not parse or is not of the expected layout.
     #[error("{path}: {reason}")]
     File { path: PathBuf, reason: String },
     /// A tensor operation failed.
@@ -23,15 +34,43 @@ pub enum PolicyError {
     /// Training stopped: the loss is not finite.
     #[error("the training loss became {loss} at step {step}; the last good checkpoint is kept")]
     NonFiniteLoss { step: u64, loss: f32 },
-    /// A dataset cannot be written or resumed as asked.
-    #[error("{0}")]
-    Dataset(String),
+    /// A dataset folder cannot be written or resumed as asked.
+    #[error("{}: {problem}", dir.display())]
+    DatasetFolder {
+        /// The folder.
+        dir: PathBuf,
+        /// Why not (not empty, no index, another spec).
+        problem: String,
+    },
+    /// An episode of this seed is already in the dataset.
+    #[error("episode seed {seed} is already in the dataset")]
+    DuplicateEpisode {
+        /// The seed.
+        seed: u64,
+    },
+    /// Training was given no episodes.
+    #[error("the dataset has no episodes")]
+    EmptyDataset,
+    /// An episode has more distinct phases than its file can index.
+    #[error("an episode has more than 256 phases")]
+    TooManyPhases,
+    /// An episode file could not be encoded.
+    #[error("episode file: {0}")]
+    Encode(#[from] safetensors::SafeTensorError),
     /// A configuration value is invalid.
     #[error("config field '{field}': {reason}")]
     Config { field: &'static str, reason: String },
     /// A field of a saved file is invalid.
     #[error("{path}: field '{field}' {reason}")]
     InvalidField { path: PathBuf, field: &'static str, reason: String },
+}
+
+impl PolicyError {
+    /// An [`PolicyError::Io`] error on `path` while doing `action`.
+    pub fn io(path: &std::path::Path, action: &'static str) -> impl FnOnce(std::io::Error) -> Self {
+        let path = path.to_owned();
+        move |source| PolicyError::Io { path, action, source }
+    }
 }
 
 /// Shorthand for results of this crate.

@@ -124,8 +124,7 @@ impl MinMaxNormalizer {
 
     /// Reads a normalizer saved with [`MinMaxNormalizer::save`], validating it.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| PolicyError::File { path: path.to_owned(), reason: e.to_string() })?;
+        let text = std::fs::read_to_string(path).map_err(PolicyError::io(path, "read"))?;
         let normalizer: Self = serde_json::from_str(&text)
             .map_err(|e| PolicyError::File { path: path.to_owned(), reason: e.to_string() })?;
         let invalid = |field, reason: String| PolicyError::InvalidField { path: path.to_owned(), field, reason };
@@ -146,13 +145,10 @@ impl MinMaxNormalizer {
         Ok(normalizer)
     }
 
-    /// Writes the normalizer as JSON through a temporary file and a rename.
+    /// Writes the normalizer as JSON, atomically.
     pub fn save(&self, path: &Path) -> Result<()> {
         let text = serde_json::to_string_pretty(self).expect("plain numbers serialize");
-        let temp = path.with_extension("json.tmp");
-        let io = |e: std::io::Error| PolicyError::File { path: path.to_owned(), reason: e.to_string() };
-        std::fs::write(&temp, text).map_err(io)?;
-        std::fs::rename(&temp, path).map_err(io)
+        crate::atomic::write_atomic(path, text.as_bytes())
     }
 }
 

@@ -15,9 +15,10 @@ use crate::errors::{ConfigError, M4DError};
 fn to_py(error: PolicyError) -> PyErr {
     match error {
         PolicyError::Shape { .. } | PolicyError::NonFinite { .. } => PyValueError::new_err(error.to_string()),
-        PolicyError::File { .. } | PolicyError::InvalidField { .. } | PolicyError::Config { .. } => {
-            ConfigError::new_err(error.to_string())
-        }
+        PolicyError::Io { .. }
+        | PolicyError::File { .. }
+        | PolicyError::InvalidField { .. }
+        | PolicyError::Config { .. } => ConfigError::new_err(error.to_string()),
         _ => M4DError::new_err(error.to_string()),
     }
 }

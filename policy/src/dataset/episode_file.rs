@@ -147,7 +147,7 @@ impl EpisodeData {
                 self.meta.phases.len() - 1
             }
         };
-        self.phase.push(u8::try_from(index).map_err(|_| PolicyError::Dataset("more than 256 phases".into()))?);
+        self.phase.push(u8::try_from(index).map_err(|_| PolicyError::TooManyPhases)?);
         self.meta.steps += 1;
         Ok(())
     }
@@ -161,7 +161,7 @@ impl EpisodeData {
             (f32_bytes(&self.proprio), f32_bytes(&self.ee_goal), f32_bytes(&self.joint_velocity));
         let mut tensors: Vec<(String, TensorView)> = Vec::new();
         fn view(dtype: Dtype, shape: Vec<usize>, data: &[u8]) -> Result<TensorView<'_>> {
-            TensorView::new(dtype, shape, data).map_err(|e| PolicyError::Dataset(format!("episode tensor: {e}")))
+            Ok(TensorView::new(dtype, shape, data)?)
         }
         for (camera, rgb) in self.meta.cameras.iter().zip(&self.rgb) {
             tensors.push((format!("rgb.{camera}"), view(Dtype::U8, vec![t, height, width, 3], rgb)?));
@@ -171,16 +171,15 @@ impl EpisodeData {
         let jv = JOINT_VELOCITY_LEN;
         tensors.push(("action.joint_velocity".into(), view(Dtype::F32, vec![t, jv], &joint_velocity)?));
         tensors.push(("phase".into(), view(Dtype::U8, vec![t], &self.phase)?));
-        let meta = serde_json::to_string(&self.meta).map_err(|e| PolicyError::Dataset(e.to_string()))?;
+        let meta = serde_json::to_string(&self.meta).expect("episode metadata serializes");
         let metadata = HashMap::from([("episode".to_owned(), meta)]);
-        safetensors::serialize(tensors, Some(metadata)).map_err(|e| PolicyError::Dataset(format!("episode file: {e}")))
+        Ok(safetensors::serialize(tensors, Some(metadata))?)
     }
 
     /// Reads and validates an episode file: every tensor present with the shape and type the
     /// metadata implies.
     pub fn read(path: &Path) -> Result<Self> {
-        let bytes =
-            std::fs::read(path).map_err(|e| PolicyError::File { path: path.to_owned(), reason: e.to_string() })?;
+        let bytes = std::fs::read(path).map_err(PolicyError::io(path, "read"))?;
         Self::from_bytes(&bytes).map_err(|reason| PolicyError::File { path: path.to_owned(), reason })
     }
 

@@ -117,8 +117,7 @@ fn bad(path: &Path, reason: impl Into<String>) -> PolicyError {
 
 fn read_index(dir: &Path) -> Result<DatasetIndex> {
     let path = dir.join(INDEX_FILE);
-    let text =
-        std::fs::read_to_string(&path).map_err(|e| PolicyError::File { path: path.clone(), reason: e.to_string() })?;
+    let text = std::fs::read_to_string(&path).map_err(PolicyError::io(&path, "read"))?;
     let index: DatasetIndex = serde_json::from_str(&text).map_err(|e| bad(&path, e.to_string()))?;
     if index.format != INDEX_FORMAT {
         return Err(bad(&path, format!("format '{}', expected '{INDEX_FORMAT}'", index.format)));
@@ -160,20 +159,21 @@ impl DatasetWriter {
     /// index are validated and indexed, index entries whose file is gone are dropped, and
     /// leftover temporary files are removed.
     pub fn open(dir: &Path, spec: DatasetSpec, resume: bool) -> Result<Self> {
-        let io = |e: std::io::Error| PolicyError::File { path: dir.to_owned(), reason: e.to_string() };
-        std::fs::create_dir_all(dir).map_err(io)?;
+        std::fs::create_dir_all(dir).map_err(PolicyError::io(dir, "create the folder"))?;
         let names: Vec<String> = std::fs::read_dir(dir)
-            .map_err(io)?
+            .map_err(PolicyError::io(dir, "list the folder"))?
             .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
             .collect();
         let has_index = names.iter().any(|n| n == INDEX_FILE);
         if !resume {
             if !names.is_empty() {
-                return Err(PolicyError::Dataset(format!(
-                    "{} is not empty ({} entries); pass --resume to carry on the dataset there, or choose another folder",
-                    dir.display(),
-                    names.len()
-                )));
+                return Err(PolicyError::DatasetFolder {
+                    dir: dir.to_owned(),
+                    problem: format!(
+                        "is not empty ({} entries); pass --resume to carry on the dataset there, or choose another folder",
+                        names.len()
+                    ),
+                });
             }
             let index = DatasetIndex { format: INDEX_FORMAT.into(), spec, episodes: Vec::new() };
             let writer = Self { dir: dir.to_owned(), index };
@@ -182,21 +182,19 @@ impl DatasetWriter {
         }
         if !has_index {
             if names.iter().any(|n| !n.starts_with('.')) {
-                return Err(PolicyError::Dataset(format!(
-                    "{} holds files but no {INDEX_FILE}: it is not a dataset to resume",
-                    dir.display()
-                )));
+                return Err(PolicyError::DatasetFolder {
+                    dir: dir.to_owned(),
+                    problem: format!("holds files but no {INDEX_FILE}: it is not a dataset to resume"),
+                });
             }
             return Self::open(dir, spec, false);
         }
         let mut index = read_index(dir)?;
         if index.spec != spec {
-            return Err(PolicyError::Dataset(format!(
-                "{} was collected with {:?}; this run asks for {:?}",
-                dir.display(),
-                index.spec,
-                spec
-            )));
+            return Err(PolicyError::DatasetFolder {
+                dir: dir.to_owned(),
+                problem: format!("was collected with {:?}; this run asks for {:?}", index.spec, spec),
+            });
         }
         // reconcile the index with the files: an indexed episode whose file is missing or no
         // longer whole is dropped from the index (and so collected again); a corrupt file is
@@ -227,8 +225,7 @@ impl DatasetWriter {
                 continue;
             }
             // finished but not indexed: keep it if it is whole and belongs to this dataset
-            let bytes =
-                std::fs::read(&path).map_err(|e| PolicyError::File { path: path.clone(), reason: e.to_string() })?;
+            let bytes = std::fs::read(&path).map_err(PolicyError::io(&path, "read"))?;
             match EpisodeData::from_bytes(&bytes) {
                 Ok(data) if name == &episode_file_name(data.meta.seed) => {
                     index.episodes.push(entry(name, &data, &bytes));
@@ -258,7 +255,7 @@ impl DatasetWriter {
     /// Writes one episode file (atomically) and then the updated index (atomically).
     pub fn add(&mut self, data: &EpisodeData) -> Result<()> {
         if self.has(data.meta.seed) {
-            return Err(PolicyError::Dataset(format!("episode seed {} is already in the dataset", data.meta.seed)));
+            return Err(PolicyError::DuplicateEpisode { seed: data.meta.seed });
         }
         let bytes = data.to_bytes()?;
         let name = episode_file_name(data.meta.seed);
@@ -269,7 +266,7 @@ impl DatasetWriter {
     }
 
     fn write_index(&self) -> Result<()> {
-        let text = serde_json::to_string_pretty(&self.index).map_err(|e| PolicyError::Dataset(e.to_string()))?;
+        let text = serde_json::to_string_pretty(&self.index).expect("a dataset index serializes");
         write_atomic(&self.dir.join(INDEX_FILE), text.as_bytes())
     }
 }

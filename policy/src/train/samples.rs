@@ -156,7 +156,7 @@ impl TrainingData {
             sources.extend(episodes.iter().map(|e| (e, view_index.clone())));
         }
         if sources.is_empty() {
-            return Err(PolicyError::Dataset("the dataset has no episodes".into()));
+            return Err(PolicyError::EmptyDataset);
         }
         let proprio_normalizer = match normalizers {
             Some(n) => n.proprio.clone(),

@@ -137,7 +137,7 @@ impl Trainer {
     /// Writes the checkpoint (EMA weights, config, normalisers) and the state to resume from,
     /// every file atomically.
     pub fn save(&self, dir: &Path, normalizers: &Normalizers, loss: f32) -> Result<()> {
-        std::fs::create_dir_all(dir).map_err(|e| PolicyError::File { path: dir.to_owned(), reason: e.to_string() })?;
+        std::fs::create_dir_all(dir).map_err(PolicyError::io(dir, "create the folder"))?;
         checkpoint::save_meta(dir, &self.config, normalizers)?;
         checkpoint::save_tensors(&dir.join(MODEL_FILE), &self.ema)?;
         checkpoint::save_tensors(&dir.join(STATE_FILE), &snapshot(&self.varmap)?)?;
