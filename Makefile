@@ -6,7 +6,7 @@ DEMO_OUT := out/demo
 # the first evaluation seed of Table III's sweeps
 DEMO_SEED := 100000
 
-.PHONY: setup demo test test-rust test-python lint bench fmt clean
+.PHONY: setup demo test test-rust test-python lint bench bench-train fmt clean
 
 setup:
 	bash scripts/setup.sh
@@ -36,6 +36,12 @@ bench: setup
 	$(M4D) bench --out out/bench.json
 	.venv/bin/python python/bench/step_overhead.py --out out/python_bench.json
 	cargo bench -p m4d-env -p m4d-controllers
+
+# candle's training throughput against a PyTorch reference of the same networks (installs torch
+# into .venv-bench on first use; a large download)
+bench-train: setup
+	scripts/setup_bench.sh
+	.venv-bench/bin/python python/bench/train_vs_torch.py
 
 fmt:
 	cargo fmt --all

@@ -26,6 +26,8 @@ enum Command {
     Rollout(commands::rollout::Args),
     /// Measure stepping, rendering and controller speed and write a JSON report.
     Bench(commands::bench::Args),
+    /// Training throughput of one policy config at a batch size, as a JSON line.
+    BenchTrain(commands::bench_policy::TrainArgs),
     /// The four-phase whole-body control benchmark (Tables I and II).
     WbcBench(commands::wbc_bench::Args),
     /// Record demonstrations of a task (one file per episode, resumable).
@@ -50,6 +52,7 @@ fn main() -> std::process::ExitCode {
         Command::Render(args) => commands::render::run(args),
         Command::Rollout(args) => commands::rollout::run(args),
         Command::Bench(args) => commands::bench::run(args),
+        Command::BenchTrain(args) => commands::bench_policy::run_train(args),
         Command::WbcBench(args) => commands::wbc_bench::run(args),
         Command::Collect(args) => commands::collect::run(args),
         Command::Dataset(command) => commands::dataset::run(command),

@@ -158,6 +158,17 @@ fn osmesa_rendering_works_from_the_command_line() {
 }
 
 #[test]
+fn bench_train_prints_the_throughput_of_a_config_at_a_batch_size() {
+    let output = m4d(&["bench-train", "--config", "configs/dp-single.json", "--batch", "4", "--steps", "1"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let line: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!((line["config"].as_str(), line["batch"].as_u64()), (Some("dp-single.json"), Some(4)));
+    assert!(line["samples_per_second"].as_f64().is_some_and(|r| r.is_finite() && r > 0.0), "{line}");
+    let refused = m4d(&["bench-train", "--config", "configs/dp-single.json", "--batch", "0"]);
+    assert!(!refused.status.success() && stderr(&refused).contains("--batch"), "{}", stderr(&refused));
+}
+
+#[test]
 fn bench_quick_writes_a_report_with_ratios() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("bench.json");

@@ -74,20 +74,28 @@ fn synthetic_data(config: &DiffusionConfig) -> Result<TrainingData> {
     Ok(TrainingData::new(config, &spec, &episodes)?)
 }
 
-/// Times the config in `path`.
-pub fn bench_config(path: &Path, quick: bool) -> Result<PolicyReport> {
-    let config = DiffusionConfig::load(path)?;
+/// Training samples per second of `config` at its batch size: `steps` timed optimiser steps
+/// (crops, forward, loss, backward, AdamW, EMA) after one warm-up step.
+pub fn train_samples_per_second(config: &DiffusionConfig, steps: usize) -> Result<f64> {
     let device = Device::Cpu;
-    let data = synthetic_data(&config).with_context(|| format!("synthetic data for {}", path.display()))?;
-    let mut trainer = Trainer::new(&config, &device)?;
+    let data = synthetic_data(config).context("synthetic training data")?;
+    let mut trainer = Trainer::new(config, &device)?;
     trainer.train_step(&data)?;
-    let steps = if quick { 2 } else { 15 };
     let start = Instant::now();
     for _ in 0..steps {
         trainer.train_step(&data)?;
     }
-    let train_samples_per_second = (steps * config.batch_size) as f64 / start.elapsed().as_secs_f64();
+    Ok((steps * config.batch_size) as f64 / start.elapsed().as_secs_f64())
+}
 
+/// Times the config in `path`.
+pub fn bench_config(path: &Path, quick: bool) -> Result<PolicyReport> {
+    let config = DiffusionConfig::load(path)?;
+    let device = Device::Cpu;
+    let train_samples_per_second = train_samples_per_second(&config, if quick { 2 } else { 15 })
+        .with_context(|| format!("training {}", path.display()))?;
+
+    let trainer = Trainer::new(&config, &device)?;
     let model = trainer.model();
     let obs = blank_obs(&config, 1, &device)?;
     let noise = Tensor::randn(0f32, 1.0, (1, config.horizon, config.action_dim()), &device)?;
@@ -111,4 +119,36 @@ pub fn bench_config(path: &Path, quick: bool) -> Result<PolicyReport> {
         train_samples_per_second,
         threads: candle_core::utils::get_num_threads(),
     })
+}
+
+/// Arguments of `m4d bench-train`.
+#[derive(clap::Args, Debug)]
+pub struct TrainArgs {
+    /// The policy config to time.
+    #[arg(long)]
+    pub config: std::path::PathBuf,
+    /// Batch size (default: the config's).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=4096))]
+    pub batch: Option<u64>,
+    /// Timed optimiser steps after one warm-up step.
+    #[arg(long, default_value_t = 15, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    pub steps: u64,
+}
+
+/// Runs `m4d bench-train`: one JSON line with the training throughput of a config (threads as
+/// `RAYON_NUM_THREADS` sets them), for comparing the trainer with other engines.
+pub fn run_train(args: TrainArgs) -> Result<()> {
+    let mut config = DiffusionConfig::load(&args.config)?;
+    if let Some(batch) = args.batch {
+        config.batch_size = batch as usize;
+    }
+    let rate = train_samples_per_second(&config, args.steps as usize)?;
+    let line = serde_json::json!({
+        "config": args.config.file_name().map(|n| n.to_string_lossy().into_owned()),
+        "batch": config.batch_size,
+        "threads": candle_core::utils::get_num_threads(),
+        "samples_per_second": rate,
+    });
+    println!("{line}");
+    Ok(())
 }
