@@ -30,7 +30,7 @@ impl PolicyAgent {
 }
 
 /// The env action mode of a policy's action space.
-pub fn action_mode_of(space: ActionSpace) -> ActionMode {
+fn action_mode_of(space: ActionSpace) -> ActionMode {
     match space {
         ActionSpace::EeGoal => ActionMode::EeGoal,
         ActionSpace::JointVelocity => ActionMode::JointVelocity,

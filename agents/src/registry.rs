@@ -9,7 +9,7 @@ use m4d_env::{ActionMode, ObjectKind, TaskId};
 
 use crate::agent::{Agent, BUILTIN_AGENTS, builtin};
 use crate::error::{AgentError, Result};
-use crate::policy_agent::{PolicyAgent, action_mode_of};
+use crate::policy_agent::PolicyAgent;
 
 /// The trained policies, each loaded from `checkpoints/<name>`.
 pub const POLICY_AGENTS: [&str; 4] = ["m4diffuser", "dp-multi-remqp", "dp-multi", "dp-single"];
@@ -92,19 +92,6 @@ pub fn make(name: &str, task: TaskId, object: ObjectKind) -> Result<Box<dyn Agen
     }
     let dir = checkpoint_dir(name).ok_or_else(|| unknown(name))?;
     Ok(Box::new(PolicyAgent::load(name, &checkpoint_for(&dir, Some(task))?)?))
-}
-
-/// What agent `name` needs of an env of `task`: the action mode it sends and the side of the
-/// square camera images it reads (None for the privileged built-in agents). A policy's needs
-/// are read from its checkpoint's config alone, without loading its weights.
-pub fn requirements(name: &str, task: TaskId) -> Result<(ActionMode, Option<usize>)> {
-    if BUILTIN_AGENTS.contains(&name) {
-        return Ok((builtin(name, task, ObjectKind::default())?.action_mode(), None));
-    }
-    let dir = checkpoint_for(&checkpoint_dir(name).ok_or_else(|| unknown(name))?, Some(task))?;
-    let config = m4d_policy::DiffusionConfig::load(&dir.join(CONFIG_FILE))
-        .map_err(|source| AgentError::Policy { name: name.to_owned(), source })?;
-    Ok((action_mode_of(config.action_space), Some(config.image_size)))
 }
 
 /// The env config an agent of `mode` reading images of side `images` (if any) needs, from
