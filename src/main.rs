@@ -3,7 +3,6 @@
 mod commands;
 mod output;
 mod plots;
-mod report;
 mod sweep_progress;
 
 use clap::{Parser, Subcommand};

@@ -3,33 +3,8 @@
 use anyhow::Result;
 use image::RgbImage;
 use m4d_agents::wbc::{Phase, TrajectorySample};
+use m4d_report::canvas::{PALETTE, render};
 use plotters::prelude::*;
-
-/// The colours of the plots' series, in order (the first six of matplotlib's tab10).
-pub const PALETTE: [RGBColor; 6] = [
-    RGBColor(31, 119, 180),
-    RGBColor(255, 127, 14),
-    RGBColor(44, 160, 44),
-    RGBColor(214, 39, 40),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-];
-
-/// A white `width x height` image with what `draw` puts on it.
-pub fn render(
-    width: u32,
-    height: u32,
-    draw: impl for<'a> FnOnce(&DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>) -> Result<()>,
-) -> Result<RgbImage> {
-    let mut pixels = vec![0u8; (width * height * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area();
-        root.fill(&WHITE)?;
-        draw(&root)?;
-        root.present()?;
-    }
-    RgbImage::from_raw(width, height, pixels).ok_or_else(|| anyhow::anyhow!("plot buffer of {width}x{height}"))
-}
 
 /// The series legend every plot draws: upper right, on a translucent white box.
 fn draw_legend<'a, DB: DrawingBackend + 'a>(
@@ -38,7 +13,7 @@ fn draw_legend<'a, DB: DrawingBackend + 'a>(
         DB,
         Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
     >,
-) -> Result<()>
+) -> m4d_report::Result<()>
 where
     DB::ErrorType: 'static,
 {
@@ -48,7 +23,7 @@ where
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .draw()
-        .map_err(|e| anyhow::anyhow!("plot legend: {e}"))
+        .map_err(|e| m4d_report::ReportError::Plot(format!("plot legend: {e}")))
 }
 
 /// Axis-aligned rectangles to draw as furniture: (x0, y0, x1, y1) and a label.
@@ -70,7 +45,7 @@ pub fn trajectories(panels: &[(String, Vec<TrajectorySample>)], furniture: &Furn
     let columns = panels.len().clamp(1, 2) as u32;
     let rows = panels.len().div_ceil(columns as usize).max(1) as u32;
     let (width, height) = (560 * columns, 540 * rows);
-    render(width, height, |root| {
+    Ok(render(width, height, |root| {
         let areas = root.split_evenly((rows as usize, columns as usize));
         for ((title, samples), area) in panels.iter().zip(areas) {
             let mut chart = ChartBuilder::on(&area)
@@ -117,7 +92,7 @@ pub fn trajectories(panels: &[(String, Vec<TrajectorySample>)], furniture: &Furn
             draw_legend(&mut chart)?;
         }
         Ok(())
-    })
+    })?)
 }
 
 /// One step of an episode for [`paths`]: base pose, TCP position and task phase.
@@ -158,7 +133,7 @@ pub fn paths(title: &str, samples: &[PathSample]) -> Result<RgbImage> {
             phases.push(p);
         }
     }
-    render(width, height, |root| {
+    Ok(render(width, height, |root| {
         let mut chart = ChartBuilder::on(root)
             .caption(title, ("sans-serif", 20))
             .margin(12)
@@ -195,7 +170,7 @@ pub fn paths(title: &str, samples: &[PathSample]) -> Result<RgbImage> {
         }
         draw_legend(&mut chart)?;
         Ok(())
-    })
+    })?)
 }
 
 /// One controller's points of a trade-off plot: (x, y, the label of the point).
@@ -213,7 +188,7 @@ pub fn pareto(title: &str, x_desc: &str, y_desc: &str, curves: &[ParetoCurve]) -
         (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
     }
     let (mx, my) = (0.08 * (x1 - x0).max(1e-3), 0.08 * (y1 - y0).max(1e-3));
-    render(900, 640, |root| {
+    Ok(render(900, 640, |root| {
         let mut chart = ChartBuilder::on(root)
             .caption(title, ("sans-serif", 22))
             .margin(16)
@@ -235,5 +210,5 @@ pub fn pareto(title: &str, x_desc: &str, y_desc: &str, curves: &[ParetoCurve]) -
         }
         draw_legend(&mut chart)?;
         Ok(())
-    })
+    })?)
 }

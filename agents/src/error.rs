@@ -109,6 +109,9 @@ pub enum AgentError {
         #[source]
         source: Box<AgentError>,
     },
+    /// A demonstration could not be recorded as the dataset keeps it.
+    #[error("recording the episode: {0}")]
+    Recording(String),
     /// A worker thread of a sweep could not start or panicked.
     #[error("sweep worker: {0}")]
     Worker(String),

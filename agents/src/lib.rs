@@ -2,9 +2,11 @@
 //! that `m4d` and Python run by name (the scripted expert, the decoupled planner, trained
 //! diffusion policies), the shared manipulation geometry, the controller benchmark's script
 //! and runner, the episode runner with noise injection and DAgger relabelling, and resumable
+//! demonstration collection and
 //! evaluation sweeps.
 
 pub mod agent;
+pub mod collection;
 pub mod episode;
 pub mod error;
 pub mod expert;
@@ -17,6 +19,7 @@ pub mod sweep;
 pub mod wbc;
 
 pub use agent::{Agent, BUILTIN_AGENTS, RandomAgent, ZeroAgent};
+pub use collection::{CollectionSpec, Collector, RecordedEpisode};
 pub use episode::{EpisodeOutcome, Transition, no_hook, run_episode, run_relabelled_episode};
 pub use error::{AgentError, Result};
 pub use expert::ScriptedExpert;

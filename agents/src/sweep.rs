@@ -5,9 +5,9 @@
 
 use std::collections::{HashMap, HashSet};
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use m4d_controllers::{ControllerConfig, Preset};
 use m4d_env::{ActionMode, CameraImage, Env, EnvConfig, EnvError, ObjectKind, Placement, TaskId};
@@ -50,13 +50,15 @@ pub struct EpisodeRecord {
     pub wall_s: f64,
 }
 
-/// One unit of work.
-#[derive(Debug, Clone, Copy)]
-struct Job {
-    task: TaskId,
+/// One episode of a sweep: a task, an agent (its index in the sweep's agents) and a trial.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EpisodeJob {
+    /// The task.
+    pub task: TaskId,
     /// Index into the sweep's agents.
-    agent: usize,
-    trial: u64,
+    pub agent: usize,
+    /// The trial (seed `seed_base + trial`).
+    pub trial: u64,
 }
 
 /// A sweep to run.
@@ -177,25 +179,26 @@ impl Sweep {
         self.tasks.iter().any(|t| t.name() == task) && self.agents.iter().any(|a| a == agent) && trial < self.trials
     }
 
-    /// The `index`-th job of the sweep (task-major, then agent, then trial).
-    fn job(&self, index: u64) -> Job {
+    /// The `index`-th episode of the sweep (task-major, then agent, then trial).
+    fn job(&self, index: u64) -> EpisodeJob {
         let per_task = self.agents.len() as u64 * self.trials;
-        Job {
+        EpisodeJob {
             task: self.tasks[(index / per_task) as usize],
             agent: ((index % per_task) / self.trials) as usize,
             trial: index % self.trials,
         }
     }
 
-    /// Runs the sweep into `out` (refused if it holds another run, unless `resume`), returning
-    /// every record of the sweep (earlier ones included), sorted. A folder whose earlier sweep
-    /// finished no episode (it failed before its first) holds no run and is reused.
-    pub fn run(&self, out: &Path, resume: bool, observer: &dyn SweepObserver) -> Result<Vec<EpisodeRecord>> {
+    /// Opens `out` for this sweep: refused if it holds another run (unless `resume`) or a run
+    /// with other settings; writes the spec, cuts a torn last record off the log and reads the
+    /// records of earlier runs. A folder whose earlier sweep finished no episode (it failed
+    /// before its first) holds no run and is reused.
+    pub fn open(&self, out: &Path, resume: bool) -> Result<SweepLog> {
         self.validate()?;
         std::fs::create_dir_all(out).map_err(AgentError::io(out))?;
         let spec_path = out.join(SPEC_FILE);
         let log_path = out.join(LOG_FILE);
-        let mut records: Vec<EpisodeRecord> = read_log(&log_path)?;
+        let earlier: Vec<EpisodeRecord> = read_log(&log_path)?;
         let other_files = std::fs::read_dir(out)
             .map_err(AgentError::io(out))?
             .filter_map(|entry| entry.ok())
@@ -206,17 +209,17 @@ impl Sweep {
                 !(name == SPEC_FILE || name == LOG_FILE || empty_videos)
             })
             .count();
-        let holds_run = !records.is_empty() || other_files > 0;
+        let holds_run = !earlier.is_empty() || other_files > 0;
         let folder = |problem: String| Err(AgentError::SweepFolder { path: out.to_owned(), problem });
         if holds_run && !resume {
             return folder("is not empty; pass --resume to carry on the sweep there, or choose another folder".into());
         }
-        if spec_path.exists() && !records.is_empty() {
+        if spec_path.exists() && !earlier.is_empty() {
             let text = std::fs::read_to_string(&spec_path).map_err(AgentError::io(&spec_path))?;
-            let earlier: SweepSpec =
+            let before: SweepSpec =
                 serde_json::from_str(&text).map_err(|source| AgentError::Json { path: spec_path.clone(), source })?;
-            if earlier != self.spec {
-                return folder(format!("was run with {earlier:?}; this run asks for {:?}", self.spec));
+            if before != self.spec {
+                return folder(format!("was run with {before:?}; this run asks for {:?}", self.spec));
             }
         } else if holds_run && !spec_path.exists() {
             return folder(format!("holds files but no {SPEC_FILE}: it is not a sweep to resume"));
@@ -224,48 +227,60 @@ impl Sweep {
         let spec_text = serde_json::to_string_pretty(&self.spec).expect("a sweep spec serializes");
         m4d_policy::atomic::write_atomic(&spec_path, spec_text.as_bytes()).map_err(AgentError::Write)?;
         repair_log_tail(&log_path)?;
-        let done: HashSet<(String, String, u64)> =
-            records.iter().map(|r| (r.task.clone(), r.agent.clone(), r.trial)).collect();
+        let file =
+            std::fs::OpenOptions::new().create(true).append(true).open(&log_path).map_err(AgentError::io(&log_path))?;
+        Ok(SweepLog { path: log_path, file, records: earlier })
+    }
+
+    /// The episodes of the sweep that `log` does not hold yet, in sweep order.
+    pub fn pending(&self, log: &SweepLog) -> Vec<EpisodeJob> {
+        let done: HashSet<(&str, &str, u64)> =
+            log.records.iter().map(|r| (r.task.as_str(), r.agent.as_str(), r.trial)).collect();
         let total = self.episode_count().expect("validated");
-        let is_done =
-            |job: &Job| done.contains(&(job.task.name().to_owned(), self.agents[job.agent].clone(), job.trial));
-        let finished = done.iter().filter(|(task, agent, trial)| self.includes(task, agent, *trial)).count() as u64;
-        observer.started(finished, total);
-        // jobs are handed out lazily by index, skipping the finished ones
-        let next = AtomicU64::new(0);
-        let take = || loop {
-            let index = next.fetch_add(1, Ordering::Relaxed);
-            if index >= total {
-                return None;
-            }
-            let job = self.job(index);
-            if !is_done(&job) {
-                return Some(job);
-            }
-        };
-        let log = Mutex::new(
-            std::fs::OpenOptions::new().create(true).append(true).open(&log_path).map_err(AgentError::io(&log_path))?,
-        );
-        let fresh = Mutex::new(Vec::new());
-        let workers = (self.jobs as u64).min(total - finished).max(1) as usize;
+        (0..total)
+            .map(|index| self.job(index))
+            .filter(|job| !done.contains(&(job.task.name(), self.agents[job.agent].as_str(), job.trial)))
+            .collect()
+    }
+
+    /// The number of episodes in the sweep ([`Sweep::validate`] checked that it fits).
+    pub fn total(&self) -> u64 {
+        self.episode_count().expect("validated")
+    }
+
+    /// The sweep's records among `records` (a resumed folder may hold others), sorted by task,
+    /// agent and trial, one per episode.
+    pub fn select(&self, mut records: Vec<EpisodeRecord>) -> Vec<EpisodeRecord> {
+        records.retain(|r| self.includes(&r.task, &r.agent, r.trial));
+        records.sort_by(|a, b| (&a.task, &a.agent, a.trial).cmp(&(&b.task, &b.agent, b.trial)));
+        records.dedup_by(|a, b| a.task == b.task && a.agent == b.agent && a.trial == b.trial);
+        records
+    }
+
+    /// Runs the sweep into `out` (refused if it holds another run, unless `resume`) on
+    /// [`Sweep::jobs`] threads, returning every record of the sweep (earlier ones included),
+    /// sorted.
+    pub fn run(&self, out: &Path, resume: bool, observer: &dyn SweepObserver) -> Result<Vec<EpisodeRecord>> {
+        let log = self.open(out, resume)?;
+        let pending = self.pending(&log);
+        let total = self.total();
+        observer.started(total - pending.len() as u64, total);
+        // episodes are handed out in order to whichever worker is free
+        let next = AtomicUsize::new(0);
+        let take = || pending.get(next.fetch_add(1, Ordering::Relaxed)).copied();
+        let log = Mutex::new(log);
+        let workers = self.jobs.min(pending.len()).max(1);
         std::thread::scope(|scope| -> Result<()> {
             let workers: Vec<_> = (0..workers)
                 .map(|k| {
                     std::thread::Builder::new().name(format!("sweep-{k}")).spawn_scoped(scope, || -> Result<()> {
-                        let mut envs: HashMap<(TaskId, ActionMode, Option<usize>), Env> = HashMap::new();
-                        loop {
-                            let Some(job) = take() else { return Ok(()) };
-                            let (record, frames) = self.run_job(job, &mut envs)?;
-                            let line = serde_json::to_string(&record).expect("a record serializes");
-                            {
-                                let mut file = log.lock().expect("log lock");
-                                writeln!(file, "{line}")
-                                    .and_then(|_| file.flush())
-                                    .map_err(AgentError::io(&log_path))?;
-                            }
+                        let mut runner = EpisodeRunner::default();
+                        while let Some(job) = take() {
+                            let (record, frames) = runner.run(self, job)?;
+                            log.lock().expect("log lock").append(record.clone())?;
                             observer.finished(&record, &frames)?;
-                            fresh.lock().expect("records lock").push(record);
                         }
+                        Ok(())
                     })
                 })
                 .collect::<std::io::Result<_>>()
@@ -275,49 +290,7 @@ impl Sweep {
             }
             Ok(())
         })?;
-        records.extend(fresh.into_inner().expect("records lock"));
-        records.retain(|r| self.includes(&r.task, &r.agent, r.trial));
-        records.sort_by(|a, b| (&a.task, &a.agent, a.trial).cmp(&(&b.task, &b.agent, b.trial)));
-        records.dedup_by(|a, b| a.task == b.task && a.agent == b.agent && a.trial == b.trial);
-        Ok(records)
-    }
-
-    /// Runs one episode, with frames for the video when asked.
-    fn run_job(
-        &self,
-        job: Job,
-        envs: &mut HashMap<(TaskId, ActionMode, Option<usize>), Env>,
-    ) -> Result<(EpisodeRecord, Vec<Vec<CameraImage>>)> {
-        let object = ObjectKind::parse(&self.spec.object)?;
-        let name = &self.agents[job.agent];
-        let seed = self.spec.seed_base + job.trial;
-        let in_episode =
-            |source| AgentError::Episode { task: job.task.name(), agent: name.clone(), seed, source: Box::new(source) };
-        let mut agent = registry::make(name, job.task, object).map_err(in_episode)?;
-        let (mode, images) = (agent.action_mode(), agent.image_size());
-        let env = match envs.entry((job.task, mode, images)) {
-            std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
-            std::collections::hash_map::Entry::Vacant(e) => {
-                e.insert(Env::new(self.env_config(job.task, mode, images)?)?)
-            }
-        };
-        let started = std::time::Instant::now();
-        let mut frames = Vec::new();
-        let outcome = run_episode(env, agent.as_mut(), seed, |t| -> Result<()> {
-            if self.video && t.step.info.step % VIDEO_STRIDE == 1 {
-                frames.push(t.step.obs.images.clone());
-            }
-            Ok(())
-        })
-        .map_err(in_episode)?;
-        let record = EpisodeRecord {
-            task: job.task.name().into(),
-            agent: name.clone(),
-            trial: job.trial,
-            outcome,
-            wall_s: started.elapsed().as_secs_f64(),
-        };
-        Ok((record, frames))
+        Ok(self.select(log.into_inner().expect("log lock").records))
     }
 
     /// The env of `task` for an agent of `mode` that needs images of side `images`, if any.
@@ -336,6 +309,77 @@ impl Sweep {
             ..EnvConfig::default()
         };
         Ok(registry::config_for(config, mode, images))
+    }
+}
+
+/// A sweep folder's log opened for appending, with the records it holds.
+#[derive(Debug)]
+pub struct SweepLog {
+    path: PathBuf,
+    file: std::fs::File,
+    records: Vec<EpisodeRecord>,
+}
+
+impl SweepLog {
+    /// The records of earlier runs and those appended since.
+    pub fn records(&self) -> &[EpisodeRecord] {
+        &self.records
+    }
+
+    /// Appends one finished episode as a line of its own, flushed before this returns.
+    pub fn append(&mut self, record: EpisodeRecord) -> Result<()> {
+        // one write of the whole line, so that a kill leaves at most a torn last line
+        let line = serde_json::to_string(&record).expect("a record serializes") + "\n";
+        self.file.write_all(line.as_bytes()).map_err(AgentError::io(&self.path))?;
+        self.records.push(record);
+        Ok(())
+    }
+}
+
+/// Runs a sweep's episodes one after another, keeping an env (and its GL context) per task,
+/// action mode and image size for the episodes after the first.
+#[derive(Default)]
+pub struct EpisodeRunner {
+    envs: HashMap<(TaskId, ActionMode, Option<usize>), Env>,
+}
+
+impl EpisodeRunner {
+    /// Runs episode `job` of `sweep`, with its video frames when the sweep records videos.
+    pub fn run(&mut self, sweep: &Sweep, job: EpisodeJob) -> Result<(EpisodeRecord, Vec<Vec<CameraImage>>)> {
+        let object = ObjectKind::parse(&sweep.spec.object)?;
+        let name = sweep.agents.get(job.agent).ok_or_else(|| AgentError::InvalidOption {
+            option: "agent",
+            value: job.agent.to_string(),
+            expected: format!("an index below the sweep's {} agents", sweep.agents.len()),
+        })?;
+        let seed = sweep.spec.seed_base + job.trial;
+        let in_episode =
+            |source| AgentError::Episode { task: job.task.name(), agent: name.clone(), seed, source: Box::new(source) };
+        let mut agent = registry::make(name, job.task, object).map_err(in_episode)?;
+        let (mode, images) = (agent.action_mode(), agent.image_size());
+        let env = match self.envs.entry((job.task, mode, images)) {
+            std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
+            std::collections::hash_map::Entry::Vacant(e) => {
+                e.insert(Env::new(sweep.env_config(job.task, mode, images)?)?)
+            }
+        };
+        let started = std::time::Instant::now();
+        let mut frames = Vec::new();
+        let outcome = run_episode(env, agent.as_mut(), seed, |t| -> Result<()> {
+            if sweep.video && t.step.info.step % VIDEO_STRIDE == 1 {
+                frames.push(t.step.obs.images.clone());
+            }
+            Ok(())
+        })
+        .map_err(in_episode)?;
+        let record = EpisodeRecord {
+            task: job.task.name().into(),
+            agent: name.clone(),
+            trial: job.trial,
+            outcome,
+            wall_s: started.elapsed().as_secs_f64(),
+        };
+        Ok((record, frames))
     }
 }
 

@@ -1,5 +1,6 @@
 """Type stubs of the Rust extension module ``m4diffuser._core``."""
 
+import os
 from typing import Any, Self, TypeAlias, final
 
 import numpy as np
@@ -17,8 +18,13 @@ __all__ = [
     "episode_steps",
     "run_wbc_episode",
     "run_sweep",
+    "write_sweep_report",
     "checkpoint_dir",
     "Agent",
+    "SweepLog",
+    "SweepWorker",
+    "DatasetLog",
+    "Collector",
     "Policy",
     "Env",
     "VecEnv",
@@ -147,3 +153,42 @@ class Agent:
     def action_mode(self) -> str: ...
     def reset(self, seed: int) -> None: ...
     def act(self, env: Env) -> npt.NDArray[np.float64]: ...
+
+def write_sweep_report(out: str | os.PathLike[str], records_json: str, tasks: list[str], agents: list[str]) -> str:
+    """Writes ``results.json``, ``table.md`` and ``success.png`` of the records into ``out``
+    as ``m4d eval`` does; returns the table."""
+
+@final
+class SweepLog:
+    """A sweep folder opened by a cluster driver: the episodes left and the log records are
+    appended to."""
+
+    def __new__(cls, settings_json: str, out: str | os.PathLike[str], resume: bool) -> Self: ...
+    def pending(self) -> list[tuple[str, int, int]]: ...
+    @property
+    def total(self) -> int: ...
+    def append(self, record_json: str) -> None: ...
+    def records_json(self) -> str: ...
+
+@final
+class SweepWorker:
+    """A cluster worker's side of a sweep: runs episodes, returns their records as JSON."""
+
+    def __new__(cls, settings_json: str) -> Self: ...
+    def run(self, task: str, agent: int, trial: int) -> str: ...
+
+@final
+class DatasetLog:
+    """A dataset folder opened by a cluster driver, the one writer of its index."""
+
+    def __new__(cls, spec_json: str, out: str | os.PathLike[str], resume: bool) -> Self: ...
+    def has(self, seed: int) -> bool: ...
+    def seeds(self) -> list[int]: ...
+    def add(self, episode: bytes) -> int: ...
+
+@final
+class Collector:
+    """A cluster worker's side of a collection: records episodes, returns their files' bytes."""
+
+    def __new__(cls, spec_json: str) -> Self: ...
+    def record(self, seed: int) -> tuple[bytes | None, bool, bool, int]: ...

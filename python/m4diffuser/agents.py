@@ -166,6 +166,27 @@ def make_agent(name: str, env: gymnasium.Env) -> Agent | PolicyAgent:
     return PolicyAgent(name, env)
 
 
+def _agent_paths(agents: Iterable[str]) -> dict[str, str]:
+    """The name the Rust sweep gets for each agent: policy names as the path of their shipped
+    checkpoints unless ``M4D_CHECKPOINTS`` is set, every other name as it is."""
+    shipped = "M4D_CHECKPOINTS" not in os.environ
+    return {agent: str(_SHIPPED_CHECKPOINTS / agent) if shipped and agent in POLICY_AGENTS else agent for agent in agents}
+
+
+def _finish_sweep(
+    folder: str, records: list[dict[str, Any]], tasks: list[str], agents: list[str], paths: dict[str, str]
+) -> list[dict[str, Any]]:
+    """The sweep's records under the agents' own names, in task, agent, trial order; writes
+    the folder's ``results.json``, ``table.md`` and ``success.png`` from them."""
+    names = {path: agent for agent, path in paths.items()}
+    for record in records:
+        record["agent"] = names[record["agent"]]
+    order = {(task, agent): k for k, (task, agent) in enumerate((t, a) for t in tasks for a in agents)}
+    records.sort(key=lambda r: (order[r["task"], r["agent"]], r["trial"]))
+    _core.write_sweep_report(folder, json.dumps(records), tasks, agents)
+    return records
+
+
 def evaluate(
     tasks: Iterable[str] | None = None,
     agents: Iterable[str] = ("expert",),
@@ -177,6 +198,7 @@ def evaluate(
     jobs: int = 2,
     out: str | os.PathLike[str] | None = None,
     resume: bool = False,
+    cluster: str | None = None,
 ) -> list[dict[str, Any]]:
     """Runs tasks x agents x trials (trial ``k`` with seed ``seed + k``) on ``jobs`` threads:
     the sweep of ``m4d eval``, in Rust with the GIL released. Returns one record per episode,
@@ -185,27 +207,28 @@ def evaluate(
     qp_failures, and the episode's wall-clock ``wall_s``), in the order of ``tasks``, then
     ``agents``, then trials. Agents are built-in names, trained policy names or checkpoint
     paths; policies get camera images at their size. Given ``out``, the sweep's log is kept
-    there and ``resume=True`` carries on an interrupted sweep; without it, a temporary folder
-    is used."""
+    there, ``resume=True`` carries on an interrupted sweep, and the folder ends with
+    ``results.json``, ``table.md`` and ``success.png`` as ``m4d eval`` writes them; without
+    it, a temporary folder is used. Given ``cluster`` (a Ray address, see
+    :func:`m4diffuser.cluster.connect`), the episodes run on that cluster's workers, one per
+    CPU, instead of ``jobs`` threads here (``out`` is then needed)."""
     tasks = list(TABLE_III_TASKS if tasks is None else tasks)
     agents = list(agents)
     if trials < 1 or not 1 <= jobs <= 256:
         raise ValueError(f"trials must be at least 1 and jobs 1 to 256, got trials={trials}, jobs={jobs}")
     if not 0 <= seed <= 2**64 - trials:
         raise ValueError(f"seed={seed} with trials={trials}: trial seeds must lie in 0 to 2**64 - 1")
-    # policy names run from the checkpoints shipped with the source tree unless M4D_CHECKPOINTS is set
-    shipped = "M4D_CHECKPOINTS" not in os.environ
-    paths = {agent: str(_SHIPPED_CHECKPOINTS / agent) if shipped and agent in POLICY_AGENTS else agent for agent in agents}
-    names = {path: agent for agent, path in paths.items()}
+    if cluster is not None:
+        from m4diffuser import cluster as ray_cluster
+
+        return ray_cluster.evaluate(tasks, agents, trials, seed, controller, object, placement, out, resume, address=cluster)
+    paths = _agent_paths(agents)
 
     def sweep(folder: str) -> list[dict[str, Any]]:
         records = json.loads(
             _core.run_sweep(tasks, list(paths.values()), trials, seed, controller, object, placement, jobs, folder, resume)
         )
-        for record in records:
-            record["agent"] = names[record["agent"]]
-        order = {(task, agent): k for k, (task, agent) in enumerate((t, a) for t in tasks for a in agents)}
-        return sorted(records, key=lambda r: (order[r["task"], r["agent"]], r["trial"]))
+        return _finish_sweep(folder, records, tasks, agents, paths)
 
     if out is not None:
         return sweep(os.fspath(out))

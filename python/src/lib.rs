@@ -2,6 +2,7 @@
 //! `m4diffuser` wraps them as Gymnasium environments.
 
 mod agents;
+mod cluster;
 mod convert;
 mod env;
 mod errors;
@@ -74,8 +75,13 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(episode_steps, m)?)?;
     m.add_function(wrap_pyfunction!(wbc::run_wbc_episode, m)?)?;
     m.add_function(wrap_pyfunction!(agents::run_sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(cluster::write_sweep_report, m)?)?;
     m.add_function(wrap_pyfunction!(policy::checkpoint_dir, m)?)?;
     m.add_class::<agents::PyAgent>()?;
+    m.add_class::<cluster::PySweepLog>()?;
+    m.add_class::<cluster::PySweepWorker>()?;
+    m.add_class::<cluster::PyDatasetLog>()?;
+    m.add_class::<cluster::PyCollector>()?;
     m.add_class::<policy::PyPolicy>()?;
     m.add_class::<env::PyEnv>()?;
     m.add_class::<vec_env::PyVecEnv>()?;

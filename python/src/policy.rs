@@ -12,13 +12,14 @@ use crate::errors::{ConfigError, M4DError};
 
 /// A policy error as a Python exception: a wrong input shape is a `ValueError`, a bad
 /// checkpoint a `ConfigError`.
-fn to_py(error: PolicyError) -> PyErr {
+pub(crate) fn to_py(error: PolicyError) -> PyErr {
     match error {
         PolicyError::Shape { .. } | PolicyError::NonFinite { .. } => PyValueError::new_err(error.to_string()),
         PolicyError::Io { .. }
         | PolicyError::File { .. }
         | PolicyError::InvalidField { .. }
-        | PolicyError::Config { .. } => ConfigError::new_err(error.to_string()),
+        | PolicyError::Config { .. }
+        | PolicyError::DatasetFolder { .. } => ConfigError::new_err(error.to_string()),
         _ => M4DError::new_err(error.to_string()),
     }
 }

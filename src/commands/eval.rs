@@ -6,8 +6,6 @@ use std::path::PathBuf;
 use anyhow::Result;
 use m4d_env::TaskId;
 
-use crate::output;
-use crate::report;
 use crate::sweep_progress::SweepProgress;
 use m4d_agents::registry as agents;
 use m4d_agents::sweep::{Sweep, SweepSpec};
@@ -82,11 +80,7 @@ pub fn run(args: Args) -> Result<()> {
     let records = sweep.run(&args.out, args.resume, &progress)?;
     progress.finish();
     let wall = started.elapsed().as_secs_f64();
-    output::write_json(&args.out.join("results.json"), &records)?;
-    let table = report::table(&records, &tasks, &agent_names);
-    output::write_atomic(&args.out.join("table.md"), table.as_bytes())?;
-    let plot = report::bar_plot(&records, &tasks, &agent_names)?;
-    output::write_png(&args.out.join("success.png"), &plot)?;
+    let table = m4d_report::write_sweep_report(&args.out, &records, &tasks, &agent_names)?;
     println!("{table}");
     let episode_seconds: f64 = records.iter().map(|r| r.wall_s).sum();
     println!(

@@ -11,7 +11,6 @@ use m4d_policy::dataset::DatasetSpec;
 use m4d_policy::dataset::load_episodes;
 use m4d_policy::train::{Checkpoint, Normalizers, Trainer, TrainingData, checkpoint};
 
-use crate::report;
 use crate::sweep_progress::SweepProgress;
 use m4d_agents::sweep::{Sweep, SweepSpec};
 
@@ -106,7 +105,10 @@ fn evaluate(run: &std::path::Path, spec: &DatasetSpec, step: u64, trials: u64, j
     let progress = SweepProgress::new(&out, false)?;
     let records = sweep.run(&out, false, &progress)?;
     progress.finish();
-    crate::output::write_atomic(&out.join("table.md"), report::table(&records, &[task], &[agent.as_str()]).as_bytes())?;
+    crate::output::write_atomic(
+        &out.join("table.md"),
+        m4d_report::table(&records, &[task], &[agent.as_str()]).as_bytes(),
+    )?;
     let share = |f: fn(&m4d_agents::EpisodeRecord) -> bool| {
         100.0 * records.iter().filter(|r| f(r)).count() as f64 / records.len().max(1) as f64
     };

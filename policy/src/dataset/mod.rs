@@ -257,12 +257,50 @@ impl DatasetWriter {
         if self.has(data.meta.seed) {
             return Err(PolicyError::DuplicateEpisode { seed: data.meta.seed });
         }
-        let bytes = data.to_bytes()?;
+        self.write_episode(data, &data.to_bytes()?)
+    }
+
+    /// Writes episode `data` encoded as `bytes`, then the index.
+    fn write_episode(&mut self, data: &EpisodeData, bytes: &[u8]) -> Result<()> {
         let name = episode_file_name(data.meta.seed);
-        write_atomic(&self.dir.join(&name), &bytes)?;
-        self.index.episodes.push(entry(&name, data, &bytes));
+        write_atomic(&self.dir.join(&name), bytes)?;
+        self.index.episodes.push(entry(&name, data, bytes));
         self.index.episodes.sort_by_key(|e| e.seed);
         self.write_index()
+    }
+
+    /// Adds an episode given as the bytes of its file (as a worker elsewhere sends it): it
+    /// must be a whole episode of this dataset (task, agent, cameras, image size), not yet in
+    /// it; then it is written as [`DatasetWriter::add`] writes. Returns its seed.
+    pub fn add_encoded(&mut self, bytes: &[u8]) -> Result<u64> {
+        let data = EpisodeData::from_bytes(bytes).map_err(|reason| PolicyError::DatasetFolder {
+            dir: self.dir.clone(),
+            problem: format!("was sent an episode that does not decode: {reason}"),
+        })?;
+        let (m, spec) = (&data.meta, &self.index.spec);
+        if m.task != spec.task || m.cameras != spec.cameras || m.image_size != spec.image_size || m.agent != spec.agent
+        {
+            return Err(PolicyError::DatasetFolder {
+                dir: self.dir.clone(),
+                problem: format!(
+                    "was sent episode seed {} of task '{}' by '{}' with cameras {:?} at {:?} px; the dataset holds '{}' by '{}' with {:?} at {:?} px",
+                    m.seed,
+                    m.task,
+                    m.agent,
+                    m.cameras,
+                    m.image_size,
+                    spec.task,
+                    spec.agent,
+                    spec.cameras,
+                    spec.image_size
+                ),
+            });
+        }
+        if self.has(m.seed) {
+            return Err(PolicyError::DuplicateEpisode { seed: m.seed });
+        }
+        self.write_episode(&data, bytes)?;
+        Ok(data.meta.seed)
     }
 
     fn write_index(&self) -> Result<()> {

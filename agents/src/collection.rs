@@ -1,0 +1,213 @@
+//! Demonstration collection: what `m4d collect` (and Python's cluster collection) records,
+//! one episode at a time, as the dataset's episode data.
+
+use m4d_controllers::{ControllerConfig, Preset};
+use m4d_env::{Action, ActionMode, Env, EnvConfig, EnvError, ObjectKind, Placement, TaskId};
+use m4d_policy::dataset::{DatasetSpec, EpisodeData};
+
+use crate::agent::Agent;
+use crate::episode::{EpisodeOutcome, run_relabelled_episode};
+use crate::error::{AgentError, Result};
+use crate::expert::ScriptedExpert;
+use crate::goal_noise::GoalNoise;
+use crate::registry;
+
+/// The settings of a collection, as `m4d collect` takes them.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CollectionSpec {
+    /// Task to demonstrate.
+    pub task: String,
+    /// The demonstrating (labelling) agent.
+    pub agent: String,
+    /// Controller preset executing `ee_goal` actions.
+    pub controller: String,
+    /// Object name.
+    pub object: String,
+    /// Placement name.
+    pub placement: String,
+    /// Side of the recorded square camera images (px).
+    pub size: usize,
+    /// Cameras to record.
+    pub cameras: Vec<String>,
+    /// Standard deviation (m) of the noise injected into the demonstrator's TCP goals.
+    pub goal_noise: f64,
+    /// The agent that drives the robot while `agent` labels (DAgger), if any.
+    pub driver: Option<String>,
+    /// Keep failed episodes too.
+    pub keep_failures: bool,
+}
+
+/// One recorded episode.
+pub struct RecordedEpisode {
+    /// What was recorded, with its outcome in the metadata.
+    pub data: EpisodeData,
+    /// What happened.
+    pub outcome: EpisodeOutcome,
+    /// Whether it belongs in the dataset: a success, or any episode when failures are kept or
+    /// another agent drove.
+    pub keep: bool,
+}
+
+/// Records the episodes of one collection, reusing its env across them.
+pub struct Collector {
+    spec: CollectionSpec,
+    task: TaskId,
+    object: ObjectKind,
+    dataset: DatasetSpec,
+    env: Env,
+    driver: Option<Box<dyn Agent + Send>>,
+}
+
+/// The parsed names of a [`CollectionSpec`].
+struct Parsed {
+    task: TaskId,
+    preset: Preset,
+    object: ObjectKind,
+    placement: Placement,
+}
+
+impl CollectionSpec {
+    /// Checks the names and ranges (not the driver's action mode, which needs the driver).
+    fn parse(&self) -> Result<Parsed> {
+        let task = TaskId::parse(&self.task)?;
+        let parsed = Parsed {
+            task,
+            preset: Preset::parse(&self.controller).map_err(EnvError::from)?,
+            object: ObjectKind::parse(&self.object)?,
+            placement: Placement::parse(&self.placement)?,
+        };
+        registry::check(&self.agent, &[task])?;
+        if self.size == 0 {
+            return Err(AgentError::InvalidOption {
+                option: "--size",
+                value: "0".into(),
+                expected: "a positive image size in pixels".into(),
+            });
+        }
+        GoalNoise::new(self.goal_noise, 0)?;
+        if let Some(name) = &self.driver {
+            registry::check(name, &[task])?;
+            if self.goal_noise > 0.0 {
+                return Err(AgentError::InvalidOption {
+                    option: "--goal-noise",
+                    value: self.goal_noise.to_string(),
+                    expected: "0 with --driver: the driver's actions are executed as they are".into(),
+                });
+            }
+        }
+        Ok(parsed)
+    }
+
+    /// The env the episodes are recorded in.
+    fn env_config(&self, parsed: &Parsed) -> EnvConfig {
+        EnvConfig {
+            task: Some(parsed.task),
+            object: parsed.object,
+            placement: parsed.placement,
+            action_mode: ActionMode::EeGoal,
+            controller: ControllerConfig::preset(parsed.preset),
+            cameras: self.cameras.clone(),
+            image_width: self.size,
+            image_height: self.size,
+            ..EnvConfig::default()
+        }
+    }
+
+    /// What every episode of the dataset shares (checked as [`Collector::new`] checks it, but
+    /// without building an env: for the writer of a dataset that others record).
+    pub fn dataset_spec(&self) -> Result<DatasetSpec> {
+        let parsed = self.parse()?;
+        Ok(self.dataset_spec_of(&parsed))
+    }
+
+    fn dataset_spec_of(&self, parsed: &Parsed) -> DatasetSpec {
+        DatasetSpec {
+            task: parsed.task.name().into(),
+            object: parsed.object.name().into(),
+            placement: parsed.placement.name().into(),
+            agent: self.agent.clone(),
+            controller: parsed.preset.name().into(),
+            cameras: self.cameras.clone(),
+            image_size: [self.size, self.size],
+            env_dt: self.env_config(parsed).env_dt,
+            goal_noise: self.goal_noise,
+            driver: self.driver.clone(),
+        }
+    }
+}
+
+impl Collector {
+    /// Checks `spec` (names, ranges, the driver's action mode) and builds the env.
+    pub fn new(spec: CollectionSpec) -> Result<Self> {
+        let parsed = spec.parse()?;
+        let driver = match &spec.driver {
+            None => None,
+            Some(name) => {
+                let driver = registry::make(name, parsed.task, parsed.object)?;
+                if driver.action_mode() != ActionMode::EeGoal {
+                    return Err(AgentError::InvalidOption {
+                        option: "--driver",
+                        value: name.clone(),
+                        expected: format!(
+                            "a driver must send ee_goal actions; it sends '{}' actions",
+                            driver.action_mode().name()
+                        ),
+                    });
+                }
+                Some(driver)
+            }
+        };
+        let dataset = spec.dataset_spec_of(&parsed);
+        let env = Env::new(spec.env_config(&parsed))?;
+        Ok(Self { task: parsed.task, object: parsed.object, spec, dataset, env, driver })
+    }
+
+    /// What every episode of the dataset shares.
+    pub fn dataset_spec(&self) -> &DatasetSpec {
+        &self.dataset
+    }
+
+    /// Records episode `seed`: the labelling agent's `ee_goal` labels, the joint velocities the
+    /// controller commanded, the camera images, proprioception and phases.
+    pub fn record(&mut self, seed: u64) -> Result<RecordedEpisode> {
+        let mut agent = match (&self.driver, self.spec.agent.as_str()) {
+            (Some(_), "expert") => Box::new(ScriptedExpert::labeller(self.task, self.object)),
+            _ => registry::make(&self.spec.agent, self.task, self.object)?,
+        };
+        let mut data = EpisodeData::new(self.dataset.episode_meta(seed));
+        let cameras = &self.spec.cameras;
+        let mut noise = GoalNoise::new(self.spec.goal_noise, seed)?;
+        let driver = &mut self.driver;
+        if let Some(driver) = driver.as_mut() {
+            driver.reset(seed);
+        }
+        let outcome = run_relabelled_episode(
+            &mut self.env,
+            agent.as_mut(),
+            seed,
+            |label, obs, physics| -> Result<_> {
+                Ok(match driver.as_mut() {
+                    Some(driver) => driver.act(obs, physics)?,
+                    None => noise.perturb(label),
+                })
+            },
+            |t| -> Result<()> {
+                let joint = Action::JointVelocity(t.env.last_joint_command()).to_flat();
+                let rgb = cameras
+                    .iter()
+                    .map(|c| t.obs.image(c).map(|i| i.rgb.as_slice()))
+                    .collect::<Option<Vec<&[u8]>>>()
+                    .ok_or_else(|| {
+                        AgentError::Recording(format!("a camera of {cameras:?} is missing from the observation"))
+                    })?;
+                data.push(&rgb, &t.obs.proprio(), &t.action.to_flat(), &joint, t.phase)
+                    .map_err(|e| AgentError::Recording(e.to_string()))
+            },
+        )?;
+        data.meta.success = outcome.success;
+        data.meta.collided = outcome.collided;
+        let keep = outcome.success || self.spec.keep_failures || self.driver.is_some();
+        Ok(RecordedEpisode { data, outcome, keep })
+    }
+}

@@ -1,0 +1,14 @@
+//! Reports of evaluation sweeps, shared by `m4d eval`, `m4d train` and the Python package:
+//! the success and collision rates in the layout of the paper's Table III, a bar plot of them,
+//! and the files a sweep folder ends with (`results.json`, `table.md`, `success.png`).
+
+pub mod bar_plot;
+pub mod canvas;
+pub mod error;
+pub mod rates;
+pub mod sweep_files;
+
+pub use bar_plot::bar_plot;
+pub use error::{ReportError, Result};
+pub use rates::{Rates, average, rates, table};
+pub use sweep_files::write_sweep_report;
