@@ -19,6 +19,9 @@ __all__ = [
     "run_wbc_episode",
     "run_sweep",
     "write_sweep_report",
+    "dataset_index",
+    "read_episode",
+    "proprio_value_names",
     "checkpoint_dir",
     "Agent",
     "SweepLog",
@@ -192,3 +195,13 @@ class Collector:
 
     def __new__(cls, spec_json: str) -> Self: ...
     def record(self, seed: int) -> tuple[bytes | None, bool, bool, int]: ...
+
+def dataset_index(dir: str | os.PathLike[str]) -> str:
+    """The checked ``index.json`` of a recorded dataset, as JSON."""
+
+def read_episode(dir: str | os.PathLike[str], seed: int) -> dict[str, Any]:
+    """Episode ``seed`` of a recorded dataset, checked against its checksum: ``meta`` (JSON),
+    ``rgb`` (camera -> steps x H x W x 3), ``proprio``, ``ee_goal``, ``joint_velocity``, ``phase``."""
+
+def proprio_value_names() -> list[str]:
+    """The names of the 19 proprioception values of a recorded step."""

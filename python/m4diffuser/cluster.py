@@ -67,7 +67,10 @@ def connect(address: str = "local", num_cpus: int | None = None) -> None:
     except ConnectionError as error:
         hint = ""
         if "auth" in str(error).lower():
-            hint = " (a cluster started with `ray start` checks a token: set RAY_AUTH_MODE=token here, with the head's token in ~/.ray/auth_token or RAY_AUTH_TOKEN)"
+            hint = (
+                " (a cluster started with `ray start` checks a token: set RAY_AUTH_MODE=token here,"
+                " with the head's token in ~/.ray/auth_token or RAY_AUTH_TOKEN)"
+            )
         raise ConfigError(f"cannot reach the Ray cluster at {address!r}{hint}: {error}") from None
 
 

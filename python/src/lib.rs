@@ -4,6 +4,7 @@
 mod agents;
 mod cluster;
 mod convert;
+mod dataset;
 mod env;
 mod errors;
 mod policy;
@@ -76,6 +77,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(wbc::run_wbc_episode, m)?)?;
     m.add_function(wrap_pyfunction!(agents::run_sweep, m)?)?;
     m.add_function(wrap_pyfunction!(cluster::write_sweep_report, m)?)?;
+    m.add_function(wrap_pyfunction!(dataset::dataset_index, m)?)?;
+    m.add_function(wrap_pyfunction!(dataset::read_episode, m)?)?;
+    m.add_function(wrap_pyfunction!(dataset::proprio_value_names, m)?)?;
     m.add_function(wrap_pyfunction!(policy::checkpoint_dir, m)?)?;
     m.add_class::<agents::PyAgent>()?;
     m.add_class::<cluster::PySweepLog>()?;

@@ -1,9 +1,10 @@
 //! `m4d dataset info`: summarise a recorded dataset and validate every file; `m4d dataset
-//! replay`: how closely a checkpoint reproduces a dataset's actions open loop.
+//! replay`: how closely a checkpoint reproduces a dataset's actions open loop; `m4d dataset
+//! export`: the datasets in another format (LeRobotDataset v3.0), through the Python package.
 
 use std::path::PathBuf;
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 
 /// Dataset subcommands.
 #[derive(clap::Subcommand, Debug)]
@@ -28,6 +29,46 @@ pub enum Command {
         #[arg(long, default_value_t = 256)]
         windows: usize,
     },
+    /// Export datasets to another format, into a new folder. `lerobot`: a LeRobotDataset v3.0
+    /// (AV1 videos, parquet tables), several datasets (one per task) into one. The export is
+    /// the Python package's (`python -m m4diffuser.lerobot export`), run with the interpreter in
+    /// `M4D_PYTHON`, else `.venv/bin/python`, else `python3`; it needs `m4diffuser[lerobot]`.
+    Export {
+        /// The dataset folders.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// The format to write.
+        #[arg(long, value_enum)]
+        format: ExportFormat,
+        /// The new dataset folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Video codec: libsvtav1 (LeRobot's default), libaom-av1 or h264.
+        #[arg(long, default_value = "libsvtav1")]
+        codec: String,
+        /// Constant rate factor of the videos (lower is closer to the source).
+        #[arg(long, default_value_t = 30)]
+        crf: u32,
+        /// A keyframe every this many frames.
+        #[arg(long, default_value_t = 2)]
+        g: u32,
+    },
+}
+
+/// Formats `m4d dataset export` writes.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum ExportFormat {
+    /// LeRobotDataset v3.0.
+    Lerobot,
+}
+
+/// The Python interpreter that runs the package's exporters.
+fn python() -> PathBuf {
+    if let Some(python) = std::env::var_os("M4D_PYTHON") {
+        return python.into();
+    }
+    let venv = PathBuf::from(".venv/bin/python");
+    if venv.is_file() { venv } else { PathBuf::from("python3") }
 }
 
 /// Names of the action dimensions of each action space, in the policy's layout.
@@ -109,6 +150,23 @@ pub fn run(command: Command) -> Result<()> {
                 &checkpoint.normalizers,
             )?;
             print_replay(&checkpoint, &data, windows)
+        }
+        Command::Export { dirs, format: ExportFormat::Lerobot, out, codec, crf, g } => {
+            let python = python();
+            let status = std::process::Command::new(&python)
+                .args(["-m", "m4diffuser.lerobot", "export"])
+                .args(&dirs)
+                .arg("--out")
+                .arg(&out)
+                .args(["--codec", &codec, "--crf", &crf.to_string(), "--g", &g.to_string()])
+                .status()
+                .with_context(|| {
+                    format!("cannot run {} (set M4D_PYTHON to a Python with m4diffuser[lerobot])", python.display())
+                })?;
+            if !status.success() {
+                bail!("the LeRobot export by {} failed ({status})", python.display());
+            }
+            Ok(())
         }
     }
 }

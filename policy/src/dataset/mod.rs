@@ -4,7 +4,9 @@
 
 mod episode_file;
 
-pub use episode_file::{EpisodeData, EpisodeMeta, FORMAT as EPISODE_FORMAT, PROPRIO_FIELDS};
+pub use episode_file::{
+    EE_GOAL_LEN, EpisodeData, EpisodeMeta, FORMAT as EPISODE_FORMAT, JOINT_VELOCITY_LEN, PROPRIO_FIELDS,
+};
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -369,6 +371,25 @@ pub fn validate(dir: &Path) -> Result<DatasetSummary> {
         }
     }
     Ok(summary)
+}
+
+/// The index of the dataset in `dir` (checked: format, file names, no seed or file twice).
+pub fn index(dir: &Path) -> Result<DatasetIndex> {
+    read_index(dir)
+}
+
+/// Reads episode `seed` of the dataset in `dir`, checked against the index (checksum, seed,
+/// steps) and the dataset's spec.
+pub fn read_episode(dir: &Path, seed: u64) -> Result<EpisodeData> {
+    let index = read_index(dir)?;
+    let path = dir.join(INDEX_FILE);
+    let entry = index
+        .episodes
+        .iter()
+        .find(|e| e.seed == seed)
+        .ok_or_else(|| bad(&path, format!("lists no episode with seed {seed}")))?;
+    let file = dir.join(&entry.file);
+    check_episode(&file, entry, &index.spec).map(|(data, _)| data).map_err(|reason| bad(&file, reason))
 }
 
 /// Loads every episode of a dataset, refusing it if any file is invalid.
