@@ -12,8 +12,8 @@ setup:
 	bash scripts/setup.sh
 
 demo: setup
-	$(M4D) rollout --task pick-place-easy --agent m4diffuser --seed $(DEMO_SEED) --render --frames-every 20 --out $(DEMO_OUT)
-	@echo "demo: the shipped m4diffuser policy drove ReM-QP in pick-place-easy; see $(DEMO_OUT)/episode.json (metrics), $(DEMO_OUT)/trajectory.png, $(DEMO_OUT)/contact_sheet.png and $(DEMO_OUT)/frames/"
+	$(M4D) rollout --task pick-place-easy --agent m4diffuser --seed $(DEMO_SEED) --render --frames-every 20 --video --out $(DEMO_OUT)
+	@echo "demo: the shipped m4diffuser policy drove ReM-QP in pick-place-easy; see $(DEMO_OUT)/video.mp4, $(DEMO_OUT)/episode.json (metrics), $(DEMO_OUT)/trajectory.png, $(DEMO_OUT)/contact_sheet.png and $(DEMO_OUT)/frames/"
 
 test: setup test-rust test-python
 

@@ -4,6 +4,7 @@ mod commands;
 mod output;
 mod plots;
 mod sweep_progress;
+mod video;
 
 use clap::{Parser, Subcommand};
 

@@ -1,13 +1,14 @@
 //! How `m4d eval` and `m4d train` show a running sweep: a progress bar with the last
-//! episode's outcome, and with `--video` an animated GIF of every episode under `videos/`.
+//! episode's outcome, and with `--video` an MP4 (third-person view, robot cameras, phase and
+//! outcome), an animated GIF (robot cameras) and a top-down plot of every episode under
+//! `videos/`.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use indicatif::{ProgressBar, ProgressStyle};
 use m4d_agents::AgentError;
-use m4d_agents::sweep::{EpisodeRecord, SweepObserver};
-use m4d_env::CameraImage;
+use m4d_agents::sweep::{EpisodeRecord, EpisodeVideo, SweepObserver, VIDEO_STRIDE, VideoFrame};
 
 use crate::output;
 
@@ -18,7 +19,7 @@ pub struct SweepProgress {
 }
 
 impl SweepProgress {
-    /// A progress display; with `video`, GIFs are written to `<out>/videos/`.
+    /// A progress display; with `video`, videos are written to `<out>/videos/`.
     pub fn new(out: &Path, video: bool) -> Result<Self> {
         let videos = video.then(|| out.join("videos"));
         if let Some(dir) = &videos {
@@ -41,16 +42,52 @@ impl SweepObserver for SweepProgress {
         self.bar.set_position(finished);
     }
 
-    fn finished(&self, record: &EpisodeRecord, frames: &[Vec<CameraImage>]) -> m4d_agents::Result<()> {
+    fn finished(&self, record: &EpisodeRecord, video: &EpisodeVideo) -> m4d_agents::Result<()> {
         if let Some(dir) = &self.videos {
             let agent = record.agent.replace(['/', '\\'], "_");
-            let path = dir.join(format!("{}_{agent}_{:03}.gif", record.task, record.trial));
-            output::write_gif(&path, frames)
-                .map_err(|e| AgentError::SweepFolder { path: path.clone(), problem: format!("{e:#}") })?;
+            let stem = dir.join(format!("{}_{agent}_{:03}", record.task, record.trial));
+            let failed = |path: PathBuf, e: anyhow::Error| AgentError::SweepFolder { path, problem: format!("{e:#}") };
+            let gif = stem.with_extension("gif");
+            let cameras: Vec<_> = video.frames.iter().map(|f| f.cameras.clone()).collect();
+            output::write_gif(&gif, &cameras).map_err(|e| failed(gif.clone(), e))?;
+            let mp4 = stem.with_extension("mp4");
+            write_episode_mp4(&mp4, record, &video.frames).map_err(|e| failed(mp4.clone(), e))?;
+            let png = stem.with_extension("png");
+            write_episode_plot(&png, record, video).map_err(|e| failed(png.clone(), e))?;
         }
         let outcome = if record.outcome.success { "success" } else { "failure" };
         self.bar.set_message(format!("{} {} #{}: {outcome}", record.task, record.agent, record.trial));
         self.bar.inc(1);
         Ok(())
     }
+}
+
+/// The top-down plot of a sweep's episode, as `m4d rollout` draws it.
+fn write_episode_plot(path: &Path, record: &EpisodeRecord, video: &EpisodeVideo) -> Result<()> {
+    let samples: Vec<_> = video
+        .path
+        .iter()
+        .map(|(base, tcp, phase)| crate::plots::PathSample { base: *base, tcp: *tcp, phase: phase.clone() })
+        .collect();
+    let title = format!("{} in {}, seed {}", record.agent, record.task, record.outcome.seed);
+    output::write_png(path, &crate::plots::paths(&title, &samples, &video.layout)?)
+}
+
+/// The MP4 of a sweep's episode at [`VIDEO_STRIDE`] steps a frame, played in real time.
+fn write_episode_mp4(path: &Path, record: &EpisodeRecord, frames: &[VideoFrame]) -> Result<()> {
+    let outcome = crate::video::outcome_line(record.outcome.success, record.outcome.collided);
+    let title = format!("{} | {} | seed {}", record.task, record.agent, record.outcome.seed);
+    let composed = frames
+        .iter()
+        .enumerate()
+        .map(|(k, frame)| {
+            let mut caption =
+                vec![title.clone(), format!("step {} | {}", frame.step, frame.phase.as_deref().unwrap_or("-"))];
+            if k + 1 == frames.len() {
+                caption.push(outcome.clone());
+            }
+            crate::video::compose(&crate::video::Moment { view: frame.view.as_ref(), cameras: &frame.cameras, caption })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    crate::video::write_mp4(path, &composed, 10.0 / VIDEO_STRIDE as f64)
 }

@@ -10,8 +10,9 @@ use m4d_env::physics::{ContactPair, Physics};
 
 /// One transition: the observation the agent saw, its action, and the step that followed.
 pub struct Transition<'a> {
-    /// The env after the step.
-    pub env: &'a Env,
+    /// The env after the step (mutable for rendering other views of it, such as videos' third-person
+    /// camera; a hook that changes its state changes the episode).
+    pub env: &'a mut Env,
     /// The observation the action was chosen from.
     pub obs: &'a Observation,
     /// The phase of the task when the action was chosen.
@@ -49,7 +50,7 @@ pub struct EpisodeOutcome {
 }
 
 /// A hook that does nothing, for episodes that need only their outcome.
-pub fn no_hook(_: &Transition) -> Result<()> {
+pub fn no_hook(_: &mut Transition) -> Result<()> {
     Ok(())
 }
 
@@ -60,7 +61,7 @@ pub fn run_episode<E: From<AgentError>>(
     env: &mut Env,
     agent: &mut dyn Agent,
     seed: u64,
-    hook: impl FnMut(&Transition) -> Result<(), E>,
+    hook: impl FnMut(&mut Transition) -> Result<(), E>,
 ) -> Result<EpisodeOutcome, E> {
     run_relabelled_episode(env, agent, seed, |action, _, _| Ok(*action), hook)
 }
@@ -74,7 +75,7 @@ pub fn run_relabelled_episode<E: From<AgentError>>(
     agent: &mut dyn Agent,
     seed: u64,
     mut execute: impl FnMut(&Action, &Observation, &Physics) -> Result<Action, E>,
-    mut hook: impl FnMut(&Transition) -> Result<(), E>,
+    mut hook: impl FnMut(&mut Transition) -> Result<(), E>,
 ) -> Result<EpisodeOutcome, E> {
     if agent.action_mode() != env.config().action_mode {
         return Err(AgentError::ActionModeMismatch {
@@ -104,7 +105,7 @@ pub fn run_relabelled_episode<E: From<AgentError>>(
         let action = agent.act(&obs, env.physics())?;
         let executed = execute(&action, &obs, env.physics())?;
         let step = env.step(&executed).map_err(AgentError::from)?;
-        hook(&Transition { env, obs: &obs, phase: &phase, action: &action, step: &step })?;
+        hook(&mut Transition { env: &mut *env, obs: &obs, phase: &phase, action: &action, step: &step })?;
         let now = env.physics().base_pose();
         outcome.base_path += (now[0] - base[0]).hypot(now[1] - base[1]);
         base = now;

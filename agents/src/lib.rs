@@ -8,6 +8,7 @@
 pub mod agent;
 pub mod collection;
 pub mod episode;
+pub mod episode_layout;
 pub mod error;
 pub mod expert;
 pub mod goal_noise;
@@ -21,6 +22,7 @@ pub mod wbc;
 pub use agent::{Agent, BUILTIN_AGENTS, RandomAgent, ZeroAgent};
 pub use collection::{CollectionSpec, Collector, RecordedEpisode};
 pub use episode::{EpisodeOutcome, Transition, no_hook, run_episode, run_relabelled_episode};
+pub use episode_layout::EpisodeLayout;
 pub use error::{AgentError, Result};
 pub use expert::ScriptedExpert;
 pub use planner::DecoupledPlanner;

@@ -10,9 +10,10 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use m4d_controllers::{ControllerConfig, Preset};
-use m4d_env::{ActionMode, CameraImage, Env, EnvConfig, EnvError, ObjectKind, Placement, TaskId};
+use m4d_env::{ActionMode, CameraImage, Env, EnvConfig, EnvError, ObjectKind, Placement, THIRD_PERSON_CAMERA, TaskId};
 
 use crate::episode::{EpisodeOutcome, run_episode};
+use crate::episode_layout::EpisodeLayout;
 use crate::error::{AgentError, Result};
 use crate::registry;
 
@@ -75,15 +76,43 @@ pub struct Sweep {
     pub jobs: usize,
     /// Render every episode and hand its video frames to the observer.
     pub video: bool,
+    /// Height of the third-person view in video frames (px; 4:3), 0 for none.
+    pub video_height: usize,
+}
+
+/// What a sweep that records videos keeps of an episode: its frames, and for a top-down plot
+/// its layout and the base pose and TCP position after every step, with the phase.
+#[derive(Debug, Clone, Default)]
+pub struct EpisodeVideo {
+    /// Every [`VIDEO_STRIDE`]-th step's frame, and the last.
+    pub frames: Vec<VideoFrame>,
+    /// The tables, obstacles, object start and goal of the episode.
+    pub layout: EpisodeLayout,
+    /// (base x, y, yaw; TCP position; phase) after every step.
+    pub path: Vec<([f64; 3], [f64; 3], Option<String>)>,
+}
+
+/// One video frame of a sweep's episode: the step, the task phase, the scene's third-person
+/// view (when the sweep renders one) and the robot's cameras.
+#[derive(Debug, Clone)]
+pub struct VideoFrame {
+    /// The env step after which it was taken.
+    pub step: usize,
+    /// The task phase then.
+    pub phase: Option<String>,
+    /// The third-person view.
+    pub view: Option<CameraImage>,
+    /// The robot's cameras.
+    pub cameras: Vec<CameraImage>,
 }
 
 /// What a running sweep reports. Its methods are called from the worker threads.
 pub trait SweepObserver: Sync {
     /// The sweep starts with `finished` of its `total` episodes done by an earlier run.
     fn started(&self, _finished: u64, _total: u64) {}
-    /// An episode finished (its record is already in the log); `frames` are its video frames
-    /// (every [`VIDEO_STRIDE`]-th step's camera images) when the sweep records videos.
-    fn finished(&self, _record: &EpisodeRecord, _frames: &[Vec<CameraImage>]) -> Result<()> {
+    /// An episode finished (its record is already in the log); `video` holds its frames and
+    /// path when the sweep records videos (and nothing otherwise).
+    fn finished(&self, _record: &EpisodeRecord, _video: &EpisodeVideo) -> Result<()> {
         Ok(())
     }
 }
@@ -276,9 +305,9 @@ impl Sweep {
                     std::thread::Builder::new().name(format!("sweep-{k}")).spawn_scoped(scope, || -> Result<()> {
                         let mut runner = EpisodeRunner::default();
                         while let Some(job) = take() {
-                            let (record, frames) = runner.run(self, job)?;
+                            let (record, video) = runner.run(self, job)?;
                             log.lock().expect("log lock").append(record.clone())?;
-                            observer.finished(&record, &frames)?;
+                            observer.finished(&record, &video)?;
                         }
                         Ok(())
                     })
@@ -345,7 +374,7 @@ pub struct EpisodeRunner {
 
 impl EpisodeRunner {
     /// Runs episode `job` of `sweep`, with its video frames when the sweep records videos.
-    pub fn run(&mut self, sweep: &Sweep, job: EpisodeJob) -> Result<(EpisodeRecord, Vec<Vec<CameraImage>>)> {
+    pub fn run(&mut self, sweep: &Sweep, job: EpisodeJob) -> Result<(EpisodeRecord, EpisodeVideo)> {
         let object = ObjectKind::parse(&sweep.spec.object)?;
         let name = sweep.agents.get(job.agent).ok_or_else(|| AgentError::InvalidOption {
             option: "agent",
@@ -364,10 +393,24 @@ impl EpisodeRunner {
             }
         };
         let started = std::time::Instant::now();
-        let mut frames = Vec::new();
+        let mut video = EpisodeVideo::default();
+        let height = sweep.video_height;
         let outcome = run_episode(env, agent.as_mut(), seed, |t| -> Result<()> {
-            if sweep.video && t.step.info.step % VIDEO_STRIDE == 1 {
-                frames.push(t.step.obs.images.clone());
+            if !sweep.video {
+                return Ok(());
+            }
+            let (step, obs) = (t.step.info.step, &t.step.obs);
+            if step == 1 {
+                let goal = job.task.goal_site();
+                video.layout = EpisodeLayout::of(t.env.physics(), t.env.config().object, goal);
+            }
+            video.path.push((obs.base_pose, obs.ee_pose.pos, t.step.info.phase.clone()));
+            if step % VIDEO_STRIDE == 1 || t.step.terminated || t.step.truncated {
+                let view = (height > 0)
+                    .then(|| t.env.render_view(THIRD_PERSON_CAMERA, view_width(height), height))
+                    .transpose()?;
+                let (phase, cameras) = (t.step.info.phase.clone(), obs.images.clone());
+                video.frames.push(VideoFrame { step, phase, view, cameras });
             }
             Ok(())
         })
@@ -379,9 +422,14 @@ impl EpisodeRunner {
             outcome,
             wall_s: started.elapsed().as_secs_f64(),
         };
-        Ok((record, frames))
+        Ok((record, video))
     }
 }
 
-/// Every this many env steps a video frame is kept (2 frames a second at 10 Hz).
+/// Every this many env steps a video frame is kept (2 frames a second at 10 Hz), and the last.
 pub const VIDEO_STRIDE: usize = 5;
+
+/// The width of a third-person view `height` px high (4:3, even, as H.264 needs).
+pub fn view_width(height: usize) -> usize {
+    (height * 4 / 3) & !1
+}

@@ -35,6 +35,8 @@ pub struct Env {
     physics_steps_per_tick: usize,
     ticks_per_step: usize,
     renderer: Option<Renderer>,
+    /// The renderer of [`Env::render_view`], made on first use, with its camera's name.
+    view_renderer: Option<(String, Renderer)>,
     controller: WholeBodyController,
     proximity: Option<ProximityWatch>,
     episode: Option<Episode>,
@@ -104,6 +106,7 @@ impl Env {
             physics_steps_per_tick,
             ticks_per_step,
             renderer,
+            view_renderer: None,
             episode: None,
             joint_command: JointVelocityAction::default(),
         })
@@ -254,6 +257,28 @@ impl Env {
             Some(renderer) => renderer.render(self.physics.data_mut()),
             None => Err(EnvError::RenderingOff),
         }
+    }
+
+    /// Renders `camera` (any camera of the model, such as the scenes' third-person `agentview`)
+    /// at `width` x `height` from the current state, apart from the observation's cameras and
+    /// whether or not the env renders those: for videos. Its renderer (and GL context) is made
+    /// on first use and kept while the camera and size stay the same.
+    pub fn render_view(&mut self, camera: &str, width: usize, height: usize) -> Result<CameraImage> {
+        let fits = |(name, r): &(String, Renderer)| name == camera && r.size() == (width, height);
+        if !self.view_renderer.as_ref().is_some_and(fits) {
+            let id = self.physics.robot().camera(camera)?;
+            let backend = match (self.config.gl_backend, self.gl_backend()) {
+                (Some(backend), _) | (None, Some(backend)) => backend,
+                (None, None) => GlBackend::from_env()?,
+            };
+            self.view_renderer = None;
+            let renderer =
+                Renderer::new(self.physics.model(), backend, &[(camera.to_owned(), id)], width, height, false)?;
+            self.view_renderer = Some((camera.to_owned(), renderer));
+        }
+        let (_, renderer) = self.view_renderer.as_mut().expect("made above");
+        let mut images = renderer.render(self.physics.data_mut())?;
+        Ok(images.pop().expect("one camera"))
     }
 
     /// The observation of the current state.

@@ -30,6 +30,6 @@ pub use error::{EnvError, Result};
 pub use objects::ObjectKind;
 pub use observation::{ControllerInfo, Info, Observation, Step};
 pub use physics::{ContactPair, Physics, PhysicsState, Pose};
-pub use render::{CameraImage, GlBackend, Renderer, VisualProfile};
+pub use render::{CameraImage, GlBackend, Renderer, THIRD_PERSON_CAMERA, VisualProfile};
 pub use scene_index::SceneIndex;
 pub use task::{Placement, TaskId};

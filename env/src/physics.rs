@@ -276,6 +276,26 @@ impl Physics {
         Pose { pos, quat: mat_to_quat(&self.data.site_xmat()[site]) }
     }
 
+    /// The footprints of `body`'s geoms in the plane, (x0, y0, x1, y1) each (valid after
+    /// `forward` or a step): half sizes for boxes, the radius both ways for round geoms,
+    /// unrotated (for plots).
+    pub fn body_footprints(&self, body: usize) -> Vec<[f64; 4]> {
+        let model = self.model();
+        (0..model.ffi().ngeom as usize)
+            .filter(|&geom| model.geom_bodyid()[geom] as usize == body)
+            .map(|geom| {
+                let ([x, y, _], [sx, sy, _]) = (self.data.geom_xpos()[geom], model.geom_size()[geom]);
+                let (hx, hy) = if model.geom_type()[geom] == MjtGeomBase::mjGEOM_BOX { (sx, sy) } else { (sx, sx) };
+                [x - hx, y - hy, x + hx, y + hy]
+            })
+            .collect()
+    }
+
+    /// Position of a body's frame in the world (valid after `forward` or a step).
+    pub fn body_position(&self, body: usize) -> [f64; 3] {
+        self.data.xpos()[body]
+    }
+
     /// Tool centre point pose in the world.
     pub fn ee_pose(&self) -> Pose {
         self.site_pose(self.robot.ee_site)

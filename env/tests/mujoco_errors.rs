@@ -58,7 +58,7 @@ fn an_offscreen_buffer_the_driver_refuses_is_an_error() {
     let text = std::fs::read_to_string(&common).unwrap();
     std::fs::write(
         &common,
-        text.replacen(r#"offwidth="640" offheight="640""#, r#"offwidth="100000" offheight="100000""#, 1),
+        text.replacen(r#"offwidth="1280" offheight="960""#, r#"offwidth="100000" offheight="100000""#, 1),
     )
     .unwrap();
     let config =

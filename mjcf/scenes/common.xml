@@ -9,7 +9,7 @@
   <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="5"/>
   <statistic center="1.5 1.5 0.6" extent="5"/>
   <visual>
-    <global offwidth="640" offheight="640" azimuth="-130" elevation="-30"/>
+    <global offwidth="1280" offheight="960" azimuth="-130" elevation="-30"/>
     <quality offsamples="0" numslices="12" numstacks="6" shadowsize="2048"/>
     <headlight ambient="0.35 0.35 0.35" diffuse="0.45 0.45 0.45" specular="0.05 0.05 0.05"/>
     <map znear="0.01" zfar="60"/>

@@ -16,6 +16,8 @@
     <material name="microwave_glass" rgba="0.1 0.12 0.14 0.85"/>
   </asset>
   <worldbody>
+    <!-- third-person view for videos (not an observation): the kitchen from behind the start -->
+    <camera name="agentview" pos="-0.9 -1.6 3.2" xyaxes="0.811 -0.585 0 0.304 0.421 0.854" fovy="50"/>
     <geom name="back_wall" type="box" size="3.0 0.05 1.3" pos="1.5 3.35 1.3" material="wall"/>
     <!-- counter: 0.9 m high, 0.6 m deep, from x = -0.2 to 3.2 -->
     <body name="counter" pos="1.5 3.0 0">

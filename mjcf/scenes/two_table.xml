@@ -7,6 +7,8 @@
 <mujoco model="two_table">
   <include file="common.xml"/>
   <worldbody>
+    <!-- third-person view for videos (not an observation): the whole stage from behind the start -->
+    <camera name="agentview" pos="-1.6 -1.9 3.4" xyaxes="0.728 -0.686 0 0.372 0.394 0.841" fovy="50"/>
     <body name="table_a" pos="3.0 0 0">
       <geom name="table_a_top" type="box" size="0.4 0.6 0.02" pos="0 0 0.73" material="wood"/>
       <geom name="table_a_leg0" type="cylinder" size="0.025 0.355" pos="0.35 0.55 0.355" material="wood_dark"/>

@@ -70,15 +70,27 @@ class M4DEnv(gymnasium.Env):
     ``image_size`` sets both image sides and ``controller`` names a whole-body controller preset
     (``baseline``, ``elim-slacks``, ``baseline-icn``, ``rem-qp``) for the ``ee_goal`` and
     ``ee_twist`` action modes. Unknown names raise :class:`m4diffuser.ConfigError`.
+    ``render()`` (``render_mode="rgb_array"``) returns the scene's third-person camera at
+    ``render_width`` x ``render_height`` px (at most the scene's offscreen buffer, 1280 x 960),
+    with the robot's cameras beside it when ``render_robot_cameras=True``.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(
-        self, render_mode: str | None = None, controller: str | None = None, image_size: int | None = None, **config: Any
+        self,
+        render_mode: str | None = None,
+        controller: str | None = None,
+        image_size: int | None = None,
+        render_width: int = 640,
+        render_height: int = 480,
+        render_robot_cameras: bool = False,
+        **config: Any,
     ):
         if render_mode not in (None, "rgb_array"):
             raise ConfigError(f"render_mode={render_mode!r} is not supported; valid: None, 'rgb_array'")
+        self._render_size = (int(render_width), int(render_height))
+        self._render_robot_cameras = bool(render_robot_cameras)
         if image_size is not None:
             config.setdefault("image_width", image_size)
             config.setdefault("image_height", image_size)
@@ -109,9 +121,21 @@ class M4DEnv(gymnasium.Env):
         return self._env.step(as_actions(action, self.action_space.shape, self._env.action_layout))
 
     def render(self):
+        """The scene's third-person camera at ``render_width`` x ``render_height`` (as
+        Gymnasium's MuJoCo envs render), with the robot's cameras beside it, scaled to its
+        height, when the env was made with ``render_robot_cameras=True`` (and renders them)."""
         if self.render_mode != "rgb_array":
             return None
-        return np.concatenate(self._env.render(), axis=1)
+        frame = self._env.render_view(*self._render_size)
+        if not self._render_robot_cameras:
+            return frame
+        height = frame.shape[0]
+        views = [frame]
+        for image in self._env.render():
+            rows = np.arange(height) * image.shape[0] // height
+            cols = np.arange(height * image.shape[1] // image.shape[0]) * image.shape[0] // height
+            views.append(image[rows][:, cols])
+        return np.concatenate(views, axis=1)
 
     def close(self):
         self._env.close()

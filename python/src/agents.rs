@@ -99,6 +99,7 @@ pub fn run_sweep(
         trials,
         jobs,
         video: false,
+        video_height: 0,
     };
     let records = py
         .detach(|| -> m4d_agents::Result<_> {

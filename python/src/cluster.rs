@@ -35,8 +35,15 @@ fn sweep_from(py: Python<'_>, settings_json: &str) -> PyResult<Sweep> {
         .map(|t| TaskId::parse(t))
         .collect::<m4d_env::Result<Vec<_>>>()
         .map_err(|e| errors::to_py(py, e))?;
-    let sweep =
-        Sweep { spec: settings.spec, tasks, agents: settings.agents, trials: settings.trials, jobs: 1, video: false };
+    let sweep = Sweep {
+        spec: settings.spec,
+        tasks,
+        agents: settings.agents,
+        trials: settings.trials,
+        jobs: 1,
+        video: false,
+        video_height: 0,
+    };
     sweep.validate().map_err(|e| errors::agent_to_py(py, e))?;
     for agent in &sweep.agents {
         registry::check(agent, &sweep.tasks).map_err(|e| errors::agent_to_py(py, e))?;

@@ -93,6 +93,20 @@ impl PyEnv {
         PyList::new(py, arrays)
     }
 
+    /// Renders `camera` (by default the scene's third-person view) at `width` x `height` from
+    /// the current state, apart from the observation's cameras: an `(H, W, 3)` array.
+    #[pyo3(signature = (width, height, camera = m4d_env::THIRD_PERSON_CAMERA))]
+    fn render_view<'py>(
+        &mut self,
+        py: Python<'py>,
+        width: usize,
+        height: usize,
+        camera: &str,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let image = self.env()?.render_view(camera, width, height).map_err(|e| errors::to_py(py, e))?;
+        convert::image(py, image)
+    }
+
     /// Frees the simulation and the GL context; calling it again does nothing.
     fn close(&mut self) {
         self.env = None;

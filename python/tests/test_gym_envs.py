@@ -16,8 +16,32 @@ def test_check_env_passes_for_every_registered_id(env_id, small):
     check_env(env.unwrapped, skip_render_check=False)
     env.reset(seed=0)
     frame = env.render()
-    assert frame.dtype == np.uint8 and frame.shape == (32, 96, 3)
+    assert frame.dtype == np.uint8 and frame.shape == (480, 640, 3)
     env.close()
+
+
+def test_render_is_the_third_person_view_with_the_robot_cameras_as_an_option(small):
+    def make(**extra):
+        env_id = "m4diffuser/PickPlaceEasy-v0"
+        return gym.make(env_id, render_mode="rgb_array", render_width=160, render_height=120, **small, **extra)
+
+    env = make()
+    env.reset(seed=0)
+    view = env.render()
+    assert view.shape == (120, 160, 3) and view.std() > 10, "the view shows the scene"
+    both = make(render_robot_cameras=True)
+    both.reset(seed=0)
+    frame = both.render()
+    assert frame.shape == (120, 160 + 3 * 120, 3)
+    np.testing.assert_array_equal(frame[:, :160], view)
+    # the robot's first camera, 32 px scaled to 120 by whole pixels, beside the view
+    first = both.unwrapped._env.render()[0]
+    index = np.arange(120) * 32 // 120
+    np.testing.assert_array_equal(frame[:, 160:280], first[index][:, index])
+    too_large = gym.make("m4diffuser/ReachEasy-v0", render_mode="rgb_array", render_width=2000, **small)
+    too_large.reset(seed=0)
+    with pytest.raises(M4DError, match="offscreen"):
+        too_large.render()
 
 
 def flatten(obs):

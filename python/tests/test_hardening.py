@@ -30,7 +30,7 @@ def test_an_offscreen_buffer_mujoco_cannot_make_raises_instead_of_killing_python
     tree = tmp_path / "mjcf"
     shutil.copytree(MJCF, tree)
     common = tree / "scenes" / "common.xml"
-    common.write_text(common.read_text().replace('offwidth="640" offheight="640"', 'offwidth="100000" offheight="100000"'))
+    common.write_text(common.read_text().replace('offwidth="1280" offheight="960"', 'offwidth="100000" offheight="100000"'))
     with pytest.raises(m4diffuser.M4DError, match="offwidth"):
         m4diffuser.M4DEnv(mjcf=str(tree / "scenes" / "two_table.xml"), image_size=4096)
 

@@ -36,9 +36,13 @@ pub struct Args {
     /// Image size (px).
     #[arg(long, default_value_t = 96)]
     pub size: usize,
-    /// Write an animated GIF of every episode under videos/.
+    /// Write an MP4 (the scene's third-person view beside the robot cameras, phase and outcome
+    /// on the frames) and an animated GIF (the robot cameras) of every episode under videos/.
     #[arg(long)]
     pub video: bool,
+    /// Height of the third-person view in the videos (px; 4:3, at most the scene's 960).
+    #[arg(long, default_value_t = crate::video::DEFAULT_VIEW_HEIGHT)]
+    pub video_size: usize,
     /// Output folder.
     #[arg(long)]
     pub out: PathBuf,
@@ -73,6 +77,7 @@ pub fn run(args: Args) -> Result<()> {
         trials: args.trials,
         jobs: args.jobs,
         video: args.video,
+        video_height: args.video_size,
     };
     sweep.validate()?;
     let progress = SweepProgress::new(&args.out, args.video)?;

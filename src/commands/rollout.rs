@@ -1,17 +1,19 @@
 //! `m4d rollout`: one episode, recorded as `episode.json` (per-step states and observation
 //! digests, and the outcome), `trajectory.png` (top-down TCP and base paths) and, with
-//! `--render`, PNG frames and a contact sheet. The agent is a simple one (zero, random) or, in a
+//! `--render`, PNG frames and a contact sheet, and with `--video` an MP4 of the episode. The agent is a simple one (zero, random) or, in a
 //! task, any agent of `m4d eval` (expert, planner, a trained policy), whose action mode and
 //! camera images the env then takes.
 
 use std::path::PathBuf;
 
 use anyhow::{Result, bail};
+use m4d_agents::sweep::view_width;
 use m4d_agents::{Agent, RandomAgent, ZeroAgent, registry, run_episode};
-use m4d_env::{Env, EnvConfig, Observation};
+use m4d_env::{Env, EnvConfig, Observation, THIRD_PERSON_CAMERA};
 use serde::Serialize;
 
 use super::SceneArgs;
+use crate::video::Mp4Writer;
 use crate::{output, plots};
 
 /// Simple agents `m4d rollout` runs in any scene.
@@ -42,6 +44,13 @@ pub struct Args {
     /// With --render, keep the frames of every this many steps.
     #[arg(long, default_value_t = 1)]
     pub frames_every: usize,
+    /// Write video.mp4: the scene's third-person view (with --render, the robot cameras beside
+    /// it), the step, phase and outcome on the frames, every step at the env's rate.
+    #[arg(long)]
+    pub video: bool,
+    /// Height of the third-person view in the video (px; 4:3, at most the scene's 960).
+    #[arg(long, default_value_t = crate::video::DEFAULT_VIEW_HEIGHT)]
+    pub video_size: usize,
     /// Output folder.
     #[arg(long)]
     pub out: PathBuf,
@@ -147,11 +156,36 @@ pub fn run(args: Args) -> Result<()> {
         sheet_frames.push(images);
         Ok(())
     };
+    let place = config.task.map_or(config.scene.name(), |t| t.name());
+    let video_path = args.out.join("video.mp4");
+    let title = format!("{place} | {} | seed {}", args.agent, args.seed);
+    let (mut video, mut collided) = (None, false);
+    let mut film = |env: &mut Env, step: &m4d_env::Step, collided: bool| -> Result<()> {
+        let height = args.video_size;
+        let view = env.render_view(THIRD_PERSON_CAMERA, view_width(height), height)?;
+        let mut caption =
+            vec![title.clone(), format!("step {} | {}", step.info.step, step.info.phase.as_deref().unwrap_or("-"))];
+        if step.terminated || step.truncated {
+            caption.push(crate::video::outcome_line(step.info.success, collided));
+        }
+        let frame =
+            crate::video::compose(&crate::video::Moment { view: Some(&view), cameras: &step.obs.images, caption })?;
+        let writer = match &mut video {
+            Some(writer) => writer,
+            None => {
+                video.insert(Mp4Writer::create(&video_path, frame.width(), frame.height(), 1.0 / env.config().env_dt)?)
+            }
+        };
+        writer.push(&frame)
+    };
+    let mut layout = None;
     let mut initial = None;
     let mut steps = Vec::with_capacity(config.episode_steps().min(10_000));
     let mut trajectory = Vec::new();
     let outcome = run_episode(&mut env, agent.as_mut(), args.seed, |t| -> Result<()> {
         if initial.is_none() {
+            let goal = t.env.config().task.and_then(|task| task.goal_site());
+            layout = Some(m4d_agents::EpisodeLayout::of(t.env.physics(), t.env.config().object, goal));
             initial = Some(StateRecord::of(t.obs));
             trajectory.push(plots::PathSample::of(t.obs, None));
             if args.render {
@@ -163,6 +197,10 @@ pub fn run(args: Args) -> Result<()> {
         let ended = step.terminated || step.truncated;
         if args.render && (step.info.step % args.frames_every == 0 || ended) {
             save_frames(&step.obs, step.info.step)?;
+        }
+        collided |= step.info.collision;
+        if args.video {
+            film(t.env, step, collided)?;
         }
         steps.push(StepRecord {
             step: step.info.step,
@@ -179,8 +217,12 @@ pub fn run(args: Args) -> Result<()> {
         });
         Ok(())
     })?;
-    let place = config.task.map_or(config.scene.name(), |t| t.name());
-    let plot = plots::paths(&format!("{} in {place}, seed {}", args.agent, args.seed), &trajectory)?;
+    if let Some(writer) = video {
+        writer.finish()?;
+        println!("{}", video_path.display());
+    }
+    let layout = layout.unwrap_or_default();
+    let plot = plots::paths(&format!("{} in {place}, seed {}", args.agent, args.seed), &trajectory, &layout)?;
     output::write_png(&args.out.join("trajectory.png"), &plot)?;
 
     let record = EpisodeRecord {

@@ -97,6 +97,7 @@ fn evaluate(run: &std::path::Path, spec: &DatasetSpec, step: u64, trials: u64, j
         trials,
         jobs,
         video: false,
+        video_height: 0,
     };
     let out = run.join("evals").join(format!("step-{step}-{}", spec.task));
     if out.exists() {

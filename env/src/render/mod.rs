@@ -10,3 +10,7 @@ mod renderer;
 pub use backend::{GlBackend, GlContext};
 pub use profile::VisualProfile;
 pub use renderer::{CameraImage, Renderer};
+
+/// The third-person camera of every scene (like robosuite's agentview): rendered for videos and
+/// Gymnasium's `render()` by [`crate::Env::render_view`], never part of an observation.
+pub const THIRD_PERSON_CAMERA: &str = "agentview";
