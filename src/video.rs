@@ -10,7 +10,7 @@ use anyhow::{Context, Result};
 use image::{RgbImage, imageops};
 use m4d_env::CameraImage;
 use muxide::api::{Muxer, MuxerBuilder, VideoCodec};
-use openh264::encoder::{BitRate, Encoder, EncoderConfig, FrameRate, FrameType};
+use openh264::encoder::{Encoder, EncoderConfig, FrameRate, FrameType, QpRange, RateControlMode};
 use openh264::formats::{RgbSliceU8, YUVBuffer};
 use plotters::prelude::*;
 
@@ -114,10 +114,13 @@ impl Mp4Writer {
             .video(VideoCodec::H264, width, height, fps)
             .build()
             .with_context(|| format!("cannot start the MP4 {}", path.display()))?;
-        // every frame kept (no rate-control skips), at a rate that keeps small text legible
-        let bits = BitRate::from_bps((width * height * 8).max(500_000));
-        let config =
-            EncoderConfig::new().max_frame_rate(FrameRate::from_hz(fps as f32)).skip_frames(false).bitrate(bits);
+        // every frame kept (no rate control, which would skip frames), at a fixed quantiser
+        // range that keeps small text legible
+        let config = EncoderConfig::new()
+            .max_frame_rate(FrameRate::from_hz(fps as f32))
+            .rate_control_mode(RateControlMode::Off)
+            .skip_frames(false)
+            .qp(QpRange::new(18, 30));
         let encoder = Encoder::with_api_config(openh264::OpenH264API::from_source(), config)
             .context("cannot start the H.264 encoder")?;
         Ok(Self { encoder, muxer, size: (width, height), fps, frames: 0, partial, path: path.to_owned() })
