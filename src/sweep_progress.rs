@@ -45,14 +45,16 @@ impl SweepObserver for SweepProgress {
     fn finished(&self, record: &EpisodeRecord, video: &EpisodeVideo) -> m4d_agents::Result<()> {
         if let Some(dir) = &self.videos {
             let agent = record.agent.replace(['/', '\\'], "_");
-            let stem = dir.join(format!("{}_{agent}_{:03}", record.task, record.trial));
+            let stem = format!("{}_{agent}_{:03}", record.task, record.trial);
+            // names joined by hand: an agent path may hold dots that `with_extension` would cut
+            let file = |extension: &str| dir.join(format!("{stem}.{extension}"));
             let failed = |path: PathBuf, e: anyhow::Error| AgentError::SweepFolder { path, problem: format!("{e:#}") };
-            let gif = stem.with_extension("gif");
+            let gif = file("gif");
             let cameras: Vec<_> = video.frames.iter().map(|f| f.cameras.clone()).collect();
             output::write_gif(&gif, &cameras).map_err(|e| failed(gif.clone(), e))?;
-            let mp4 = stem.with_extension("mp4");
+            let mp4 = file("mp4");
             write_episode_mp4(&mp4, record, &video.frames).map_err(|e| failed(mp4.clone(), e))?;
-            let png = stem.with_extension("png");
+            let png = file("png");
             write_episode_plot(&png, record, video).map_err(|e| failed(png.clone(), e))?;
         }
         let outcome = if record.outcome.success { "success" } else { "failure" };

@@ -96,7 +96,8 @@ fn write_caption(frame: &mut RgbImage, lines: &[String]) -> Result<()> {
 /// An H.264 MP4 being written, a frame at a time at a constant rate.
 pub struct Mp4Writer {
     encoder: Encoder,
-    muxer: Muxer<BufWriter<std::fs::File>>,
+    /// The container; taken by [`Mp4Writer::finish`].
+    muxer: Option<Muxer<BufWriter<std::fs::File>>>,
     size: (u32, u32),
     fps: f64,
     frames: u64,
@@ -123,7 +124,7 @@ impl Mp4Writer {
             .qp(QpRange::new(18, 30));
         let encoder = Encoder::with_api_config(openh264::OpenH264API::from_source(), config)
             .context("cannot start the H.264 encoder")?;
-        Ok(Self { encoder, muxer, size: (width, height), fps, frames: 0, partial, path: path.to_owned() })
+        Ok(Self { encoder, muxer: Some(muxer), size: (width, height), fps, frames: 0, partial, path: path.to_owned() })
     }
 
     /// Appends a frame of the writer's size.
@@ -148,6 +149,8 @@ impl Mp4Writer {
         let data = bitstream.to_vec();
         if !data.is_empty() {
             self.muxer
+                .as_mut()
+                .expect("open until finished")
                 .write_video(self.frames as f64 / self.fps, &data, keyframe)
                 .with_context(|| format!("{}: frame {}", self.path.display(), self.frames))?;
         }
@@ -156,9 +159,19 @@ impl Mp4Writer {
     }
 
     /// Finishes the file and moves it to its path.
-    pub fn finish(self) -> Result<()> {
-        self.muxer.finish().with_context(|| format!("cannot finish {}", self.path.display()))?;
+    pub fn finish(mut self) -> Result<()> {
+        let muxer = self.muxer.take().expect("open until finished");
+        muxer.finish().with_context(|| format!("cannot finish {}", self.path.display()))?;
         std::fs::rename(&self.partial, &self.path).with_context(|| format!("cannot write {}", self.path.display()))
+    }
+}
+
+impl Drop for Mp4Writer {
+    /// A video that was not finished (an error on the way) leaves no partial file behind.
+    fn drop(&mut self) {
+        if self.muxer.is_some() {
+            let _ = std::fs::remove_file(&self.partial);
+        }
     }
 }
 

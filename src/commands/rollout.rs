@@ -1,8 +1,8 @@
 //! `m4d rollout`: one episode, recorded as `episode.json` (per-step states and observation
-//! digests, and the outcome), `trajectory.png` (top-down TCP and base paths) and, with
-//! `--render`, PNG frames and a contact sheet, and with `--video` an MP4 of the episode. The agent is a simple one (zero, random) or, in a
-//! task, any agent of `m4d eval` (expert, planner, a trained policy), whose action mode and
-//! camera images the env then takes.
+//! digests, and the outcome), `trajectory.png` (top-down TCP and base paths over the scene),
+//! with `--render` PNG frames and a contact sheet, and with `--video` an MP4 of the episode.
+//! The agent is a simple one (zero, random) or, in a task, any agent of `m4d eval` (expert,
+//! planner, a trained policy), whose action mode and camera images the env then takes.
 
 use std::path::PathBuf;
 
