@@ -141,6 +141,7 @@ impl PySweepWorker {
 /// as `m4d eval` does, with `agents` as the table's columns; returns the table.
 #[pyfunction]
 pub fn write_sweep_report(
+    py: Python<'_>,
     out: PathBuf,
     records_json: &str,
     tasks: Vec<String>,
@@ -148,8 +149,11 @@ pub fn write_sweep_report(
 ) -> PyResult<String> {
     let records: Vec<EpisodeRecord> =
         serde_json::from_str(records_json).map_err(|e| ConfigError::new_err(format!("episode records: {e}")))?;
-    let tasks = tasks.iter().map(|t| TaskId::parse(t)).collect::<m4d_env::Result<Vec<_>>>();
-    let tasks = Python::attach(|py| tasks.map_err(|e| errors::to_py(py, e)))?;
+    let tasks = tasks
+        .iter()
+        .map(|t| TaskId::parse(t))
+        .collect::<m4d_env::Result<Vec<_>>>()
+        .map_err(|e| errors::to_py(py, e))?;
     let agents: Vec<&str> = agents.iter().map(String::as_str).collect();
     m4d_report::write_sweep_report(&out, &records, &tasks, &agents).map_err(|e| ConfigError::new_err(e.to_string()))
 }
