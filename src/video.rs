@@ -14,7 +14,7 @@ use openh264::encoder::{Encoder, EncoderConfig, FrameRate, FrameType, QpRange, R
 use openh264::formats::{RgbSliceU8, YUVBuffer};
 use plotters::prelude::*;
 
-use crate::output::to_rgb_image;
+use crate::output::{side_by_side, to_rgb_image};
 
 /// The default height of the third-person view in videos (px; its width is 4/3 of it).
 pub const DEFAULT_VIEW_HEIGHT: usize = 480;
@@ -40,9 +40,9 @@ pub struct Moment<'a> {
 /// its height on the right (or in a row when there is no view), the caption on top; both
 /// sides even, as H.264 needs.
 pub fn compose(moment: &Moment) -> Result<RgbImage> {
-    let cameras = moment.cameras.iter().map(to_rgb_image).collect::<Result<Vec<_>>>()?;
     let mut frame = match moment.view {
         Some(view) => {
+            let cameras = moment.cameras.iter().map(to_rgb_image).collect::<Result<Vec<_>>>()?;
             let view = to_rgb_image(view)?;
             let side = if cameras.is_empty() { 0 } else { view.height() / cameras.len() as u32 };
             let mut frame = RgbImage::new(view.width() + side, view.height());
@@ -53,16 +53,7 @@ pub fn compose(moment: &Moment) -> Result<RgbImage> {
             }
             frame
         }
-        None => {
-            let height = cameras.iter().map(RgbImage::height).max().unwrap_or(2);
-            let mut frame = RgbImage::new(cameras.iter().map(RgbImage::width).sum::<u32>().max(2), height);
-            let mut x = 0;
-            for camera in &cameras {
-                imageops::replace(&mut frame, camera, x, 0);
-                x += camera.width() as i64;
-            }
-            frame
-        }
+        None => side_by_side(moment.cameras)?,
     };
     let (width, height) = (frame.width() & !1, frame.height() & !1);
     if (width, height) != frame.dimensions() {
