@@ -81,7 +81,27 @@ pub struct IcnPreference {
     pub gradient: IcnGradient,
 }
 
-/// The paper's four controller variants.
+/// A posture task: `cost * |qdot_arm - gain * (reference - q_arm)|^2` added to the cost, which
+/// pulls the arm towards `reference` where the TCP task leaves it free (mink's PostureTask).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PostureTask {
+    /// Weight against the TCP task (HoMeR: 1e-3).
+    pub cost: f64,
+    /// Rate (1/s) at which the joint error is closed.
+    pub gain: f64,
+    /// Rest configuration of the arm (rad).
+    pub reference: [f64; 7],
+}
+
+/// HoMeR's posture cost and base damping.
+const DIFF_IK_POSTURE_COST: f64 = 1e-3;
+const DIFF_IK_BASE_DAMPING: f64 = 1.5;
+/// The arm's own velocity weight under differential IK: only a Levenberg-Marquardt damping that
+/// keeps the problem well posed; the posture task weighs the arm.
+const DIFF_IK_LM_DAMPING: f64 = 1e-6;
+
+/// The named controller variants: the paper's four and HoMeR's differential IK.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Preset {
@@ -93,11 +113,18 @@ pub enum Preset {
     BaselineIcn,
     /// Reduced QP with the ICN preference: ReM-QP.
     RemQp,
+    /// Differential inverse kinematics as HoMeR's whole-body controller runs it (mink): the TCP
+    /// task at cost 1, an arm posture task at 1e-3, base damping 1.5, velocity and
+    /// configuration limits; no manipulability, heading or ICN preference.
+    DiffIk,
 }
 
 impl Preset {
-    /// Every preset, in the paper's order.
+    /// The paper's four presets, in its order (Tables I and II).
     pub const ALL: [Preset; 4] = [Preset::Baseline, Preset::ElimSlacks, Preset::BaselineIcn, Preset::RemQp];
+    /// Every named preset: the paper's four and HoMeR's differential IK.
+    pub const NAMED: [Preset; 5] =
+        [Preset::Baseline, Preset::ElimSlacks, Preset::BaselineIcn, Preset::RemQp, Preset::DiffIk];
 
     /// The preset's name as `--controllers` spells it.
     pub fn name(self) -> &'static str {
@@ -106,6 +133,7 @@ impl Preset {
             Preset::ElimSlacks => "elim-slacks",
             Preset::BaselineIcn => "baseline-icn",
             Preset::RemQp => "rem-qp",
+            Preset::DiffIk => "diff-ik",
         }
     }
 
@@ -116,12 +144,13 @@ impl Preset {
             Preset::ElimSlacks => "Elim. Slacks",
             Preset::BaselineIcn => "Baseline+ICN",
             Preset::RemQp => "Ours (ReM-QP)",
+            Preset::DiffIk => "Diff. IK (HoMeR)",
         }
     }
 
     /// Whether the preset eliminates the slack (the reduced QP).
     pub fn is_reduced(self) -> bool {
-        matches!(self, Preset::ElimSlacks | Preset::RemQp)
+        matches!(self, Preset::ElimSlacks | Preset::RemQp | Preset::DiffIk)
     }
 
     /// Whether the preset adds the ICN preference.
@@ -131,14 +160,18 @@ impl Preset {
 
     /// The task-weight stiffness the preset uses by default (see [`ControllerConfig::preset`]).
     pub fn default_stiffness(self) -> f64 {
-        if self.is_reduced() { REDUCED_STIFFNESS } else { 1.0 }
+        match self {
+            Preset::DiffIk => 1.0,
+            _ if self.is_reduced() => REDUCED_STIFFNESS,
+            _ => 1.0,
+        }
     }
 
     /// Parses a preset name; the error lists the valid ones.
     pub fn parse(name: &str) -> Result<Self, ControllerError> {
-        Self::ALL.into_iter().find(|p| p.name() == name).ok_or_else(|| ControllerError::UnknownPreset {
+        Self::NAMED.into_iter().find(|p| p.name() == name).ok_or_else(|| ControllerError::UnknownPreset {
             name: name.to_owned(),
-            valid: Self::ALL.map(|p| p.name()).to_vec(),
+            valid: Self::NAMED.map(|p| p.name()).to_vec(),
         })
     }
 }
@@ -163,6 +196,9 @@ pub struct ControllerConfig {
     pub heading_gain: f64,
     /// The ICN preference, if any.
     pub icn: Option<IcnPreference>,
+    /// The arm posture task, if any (differential IK's pull towards a rest configuration).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub posture: Option<PostureTask>,
     /// Limits and dampers.
     pub constraints: ConstraintConfig,
     /// QP solver.
@@ -208,6 +244,9 @@ impl ControllerConfig {
     /// `REDUCED_STIFFNESS` for the reduced ones by default): the knob that trades task time for
     /// smoothness, which `m4d wbc-bench --stiffness` sweeps.
     pub fn preset_with_stiffness(preset: Preset, stiffness: f64) -> Self {
+        if preset == Preset::DiffIk {
+            return Self::diff_ik(stiffness);
+        }
         let (reduced, with_icn) = (preset.is_reduced(), preset.has_icn());
         Self {
             formulation: if reduced { Formulation::Reduced } else { Formulation::Holistic { slack_bound: Some(10.0) } },
@@ -220,6 +259,34 @@ impl ControllerConfig {
             icn: with_icn.then_some(IcnPreference {
                 gain: ICN_GAIN * stiffness,
                 gradient: IcnGradient::FiniteDifference { delta: 1e-4 },
+            }),
+            posture: None,
+            constraints: ConstraintConfig::default(),
+            solver: SolverKind::ActiveSet,
+        }
+    }
+
+    /// HoMeR's whole-body controller (mink's differential IK) in this QP: the reduced form
+    /// with the TCP task at weight `stiffness` (1: mink's frame cost), the arm at the posture
+    /// cost 1e-3 pulling towards the Panda's ready pose at the servo's rate, the base velocities damped at 1.5, no
+    /// preference; the same servo, velocity limits and joint-limit dampers (mink's
+    /// configuration limit) as the other presets. mink solves for a position step `dq` with
+    /// `J dq = e`; the costs are the same in velocity form (every term divided by dt^2), and
+    /// the task is the servo's twist so that goals far away are approached at bounded speed.
+    fn diff_ik(stiffness: f64) -> Self {
+        Self {
+            formulation: Formulation::Reduced,
+            servo: ServoConfig::default(),
+            arm_weight: DIFF_IK_LM_DAMPING,
+            base_weight: WeightSchedule::Constant { value: DIFF_IK_BASE_DAMPING },
+            task_weight: WeightSchedule::Constant { value: stiffness },
+            manipulability_gain: 0.0,
+            heading_gain: 0.0,
+            icn: None,
+            posture: Some(PostureTask {
+                cost: DIFF_IK_POSTURE_COST,
+                gain: ServoConfig::default().gain_linear,
+                reference: crate::panda::READY,
             }),
             constraints: ConstraintConfig::default(),
             solver: SolverKind::ActiveSet,
@@ -246,6 +313,12 @@ impl ControllerConfig {
                 && !(delta > 0.0 && delta < 0.1)
             {
                 return Err(ControllerError::config("icn.gradient.delta", delta, "(0, 0.1) rad"));
+            }
+        }
+        if let Some(posture) = &self.posture {
+            let ok = |v: f64| v >= 0.0 && v.is_finite();
+            if !ok(posture.cost) || !ok(posture.gain) || !posture.reference.iter().all(|v| v.is_finite()) {
+                return Err(ControllerError::config("posture", format!("{posture:?}"), "cost and gain >= 0, a finite reference"));
             }
         }
         if let Formulation::Holistic { slack_bound: Some(b) } = self.formulation
@@ -488,6 +561,14 @@ impl WholeBodyController {
                 (IcnGradient::FiniteDifference { delta }, _) => icn_gradient_fd(&self.kinematics, q, delta),
             };
             linear -= gradient * preference.gain;
+        }
+        if let Some(posture) = &config.posture {
+            // half of cost |v - g (r - q)|^2 (as the task term is half of w |J v - nu|^2):
+            // cost to the arm's velocity weights, -cost g (r - q) to the linear term
+            for i in 0..7 {
+                velocity_weights[ARM_START + i] += posture.cost;
+                linear[ARM_START + i] -= posture.cost * posture.gain * (posture.reference[i] - q[ARM_START + i]);
+            }
         }
         CostTerms { velocity_weights, task_weight: config.task_weight.at(spatial_error), linear }
     }

@@ -7,7 +7,7 @@ import m4diffuser
 
 def test_scenes_presets_and_ids_are_listed():
     assert m4diffuser.scenes() == ["two_table", "kitchen"]
-    assert m4diffuser.controller_presets() == ["baseline", "elim-slacks", "baseline-icn", "rem-qp"]
+    assert m4diffuser.controller_presets() == ["baseline", "elim-slacks", "baseline-icn", "rem-qp", "diff-ik"]
     for env_id in m4diffuser.ENVIRONMENTS:
         assert env_id in gym.registry
 

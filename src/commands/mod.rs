@@ -65,7 +65,8 @@ impl SceneArgs {
 /// The controller and task variant of the commands that run task episodes.
 #[derive(clap::Args, Debug, Clone)]
 pub struct EpisodeVariant {
-    /// Controller preset that executes `ee_goal` actions.
+    /// Controller preset that executes `ee_goal` actions:
+    /// baseline, elim-slacks, baseline-icn, rem-qp, or diff-ik (HoMeR's differential IK).
     #[arg(long, default_value = "rem-qp")]
     pub controller: String,
     /// Object: banana, croissant or eggplant.

@@ -17,7 +17,8 @@ use crate::{output, plots};
 /// Arguments of `m4d wbc-bench`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Controller presets, comma separated: baseline, elim-slacks, baseline-icn, rem-qp.
+    /// Controller presets, comma separated: baseline, elim-slacks, baseline-icn, rem-qp (the
+    /// paper's four, the default) or diff-ik (HoMeR's differential IK).
     #[arg(long, value_delimiter = ',', default_value = "baseline,elim-slacks,baseline-icn,rem-qp")]
     pub controllers: Vec<String>,
     /// Number of seeds (episodes per controller), seeds 0..N.
