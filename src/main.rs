@@ -4,6 +4,7 @@ mod commands;
 mod output;
 mod plots;
 mod sweep_progress;
+mod teleop_window;
 mod video;
 
 use clap::{Parser, Subcommand};
@@ -39,6 +40,8 @@ enum Command {
     Eval(commands::eval::Args),
     /// Train a diffusion policy on a recorded dataset.
     Train(commands::train::Args),
+    /// Drive the robot from a keyboard, SpaceMouse, gamepad or script and record demonstrations.
+    Teleop(commands::teleop::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -58,6 +61,7 @@ fn main() -> std::process::ExitCode {
         Command::Dataset(command) => commands::dataset::run(command),
         Command::Eval(args) => commands::eval::run(args),
         Command::Train(args) => commands::train::run(args),
+        Command::Teleop(args) => commands::teleop::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

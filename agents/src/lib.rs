@@ -17,6 +17,7 @@ pub mod planner;
 pub mod policy_agent;
 pub mod registry;
 pub mod sweep;
+pub mod teleop;
 pub mod wbc;
 
 pub use agent::{Agent, BUILTIN_AGENTS, RandomAgent, ZeroAgent};

@@ -8,6 +8,7 @@ pub mod eval;
 pub mod info;
 pub mod render;
 pub mod rollout;
+pub mod teleop;
 pub mod train;
 pub mod wbc_bench;
 
@@ -65,7 +66,7 @@ impl SceneArgs {
 /// The controller and task variant of the commands that run task episodes.
 #[derive(clap::Args, Debug, Clone)]
 pub struct EpisodeVariant {
-    /// Controller preset that executes `ee_goal` actions:
+    /// Controller preset that executes `ee_goal` (and teleoperation's `ee_twist`) actions:
     /// baseline, elim-slacks, baseline-icn, rem-qp, or diff-ik (HoMeR's differential IK).
     #[arg(long, default_value = "rem-qp")]
     pub controller: String,

@@ -113,4 +113,14 @@ impl GlContext {
             GlContext::Osmesa(context) => context.make_current(),
         }
     }
+
+    /// Leaves the calling thread without this context current, where that matters: libglvnd
+    /// refuses to make another API's context current (a viewer window's GLX context) while an
+    /// EGL one is. OSMesa is not dispatched by libglvnd and stays current.
+    pub fn release(&self) -> Result<()> {
+        match self {
+            GlContext::Egl(context) => context.release(),
+            GlContext::Osmesa(_) => Ok(()),
+        }
+    }
 }

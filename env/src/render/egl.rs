@@ -101,6 +101,13 @@ impl EglContext {
             .make_current(self.display, None, None, Some(self.context))
             .map_err(|e| unavailable(format!("eglMakeCurrent: {e}")))
     }
+
+    /// Leaves the calling thread without a current EGL context.
+    pub fn release(&self) -> Result<()> {
+        instance()?
+            .make_current(self.display, None, None, None)
+            .map_err(|e| unavailable(format!("eglMakeCurrent(none): {e}")))
+    }
 }
 
 impl Drop for EglContext {

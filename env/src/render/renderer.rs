@@ -87,6 +87,7 @@ impl Renderer {
         // the MjrContext (field order) and `Drop` makes it current again before both are freed.
         let mut context = unsafe { MjrContext::new(model) };
         context.offscreen();
+        gl.release()?;
         let map = &model.vis().map;
         let extent = model.stat().extent as f32;
         Ok(Self {
@@ -116,8 +117,15 @@ impl Renderer {
     }
 
     /// Renders every camera from the current state of `data` (no physics happens in between).
+    /// The context is current only while it renders (see [`GlContext::release`]).
     pub fn render<M: ModelType>(&mut self, data: &mut MjData<M>) -> Result<Vec<CameraImage>> {
         self.gl.make_current()?;
+        let images = self.render_cameras(data);
+        self.gl.release()?;
+        images
+    }
+
+    fn render_cameras<M: ModelType>(&mut self, data: &mut MjData<M>) -> Result<Vec<CameraImage>> {
         let viewport = MjrRectangle::new(0, 0, self.width as i32, self.height as i32);
         let mut images = Vec::with_capacity(self.cameras.len());
         for (name, camera) in &mut self.cameras {

@@ -244,6 +244,11 @@ impl DatasetWriter {
         Ok(writer)
     }
 
+    /// The dataset's folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
     /// The index as it stands.
     pub fn index(&self) -> &DatasetIndex {
         &self.index
