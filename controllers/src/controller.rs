@@ -318,7 +318,11 @@ impl ControllerConfig {
         if let Some(posture) = &self.posture {
             let ok = |v: f64| v >= 0.0 && v.is_finite();
             if !ok(posture.cost) || !ok(posture.gain) || !posture.reference.iter().all(|v| v.is_finite()) {
-                return Err(ControllerError::config("posture", format!("{posture:?}"), "cost and gain >= 0, a finite reference"));
+                return Err(ControllerError::config(
+                    "posture",
+                    format!("{posture:?}"),
+                    "cost and gain >= 0, a finite reference",
+                ));
             }
         }
         if let Formulation::Holistic { slack_bound: Some(b) } = self.formulation
