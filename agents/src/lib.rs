@@ -12,6 +12,7 @@ pub mod episode_layout;
 pub mod error;
 pub mod expert;
 pub mod goal_noise;
+pub mod homer;
 pub mod manip;
 pub mod planner;
 pub mod policy_agent;

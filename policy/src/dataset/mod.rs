@@ -3,6 +3,7 @@
 //! keeps every finished episode; `--resume` carries on without redoing or duplicating any.
 
 mod episode_file;
+pub mod keyposes;
 
 pub use episode_file::{
     EE_GOAL_LEN, EpisodeData, EpisodeMeta, FORMAT as EPISODE_FORMAT, JOINT_VELOCITY_LEN, PROPRIO_FIELDS,

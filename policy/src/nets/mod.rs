@@ -5,6 +5,7 @@
 pub mod attention;
 pub mod conv;
 pub mod embedding;
+pub mod keypose;
 pub mod linear;
 pub mod norm;
 pub mod transformer;
