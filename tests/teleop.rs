@@ -208,10 +208,15 @@ impl VirtualDisplay {
         Self { server, display: format!(":{}", number.trim()) }
     }
 
-    fn xdotool(&self, args: &[&str]) -> String {
-        let output = Command::new("xdotool").args(args).env("DISPLAY", &self.display).output().expect("xdotool");
-        assert!(output.status.success(), "xdotool {args:?}: {}", text(&output));
-        String::from_utf8_lossy(&output.stdout).into_owned()
+    /// Runs xdotool on the display, for at most a minute.
+    fn xdotool(&self, args: &[&str]) -> Output {
+        Command::new("timeout")
+            .arg("60")
+            .arg("xdotool")
+            .args(args)
+            .env("DISPLAY", &self.display)
+            .output()
+            .expect("xdotool")
     }
 }
 
@@ -236,19 +241,27 @@ fn the_window_opens_under_xvfb_and_keys_move_the_tcp() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let window = display.xdotool(&["search", "--sync", "--name", "m4d teleop"]);
-    let window = window.lines().next().expect("the window").to_owned();
-    display.xdotool(&["windowfocus", "--sync", &window]);
+    let found = display.xdotool(&["search", "--sync", "--name", "m4d teleop"]);
+    if !found.status.success() {
+        let _ = teleop.kill();
+        panic!("no window appeared: {}", text(&teleop.wait_with_output().unwrap()));
+    }
+    let window = String::from_utf8_lossy(&found.stdout).lines().next().expect("the window").to_owned();
+    let xdotool = |args: &[&str]| {
+        let output = display.xdotool(args);
+        assert!(output.status.success(), "xdotool {args:?}: {}", text(&output));
+    };
+    xdotool(&["windowfocus", "--sync", &window]);
     std::thread::sleep(Duration::from_millis(500));
     for (key, hold) in [("w", 1500), ("r", 1000)] {
-        display.xdotool(&["keydown", key]);
+        xdotool(&["keydown", key]);
         std::thread::sleep(Duration::from_millis(hold));
-        display.xdotool(&["keyup", key]);
+        xdotool(&["keyup", key]);
         std::thread::sleep(Duration::from_millis(300));
     }
-    display.xdotool(&["key", "Return"]);
+    xdotool(&["key", "Return"]);
     std::thread::sleep(Duration::from_millis(500));
-    display.xdotool(&["key", "ctrl+q"]);
+    xdotool(&["key", "ctrl+q"]);
     let started = Instant::now();
     while teleop.try_wait().unwrap().is_none() {
         assert!(started.elapsed() < Duration::from_secs(60), "the window did not close on Ctrl+Q");
