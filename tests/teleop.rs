@@ -22,6 +22,14 @@ fn text(output: &Output) -> String {
     format!("{}{}", String::from_utf8_lossy(&output.stdout), String::from_utf8_lossy(&output.stderr))
 }
 
+/// `m4d teleop` on reach-easy from `script` at `seed`, recording the wrist camera at 32 px into
+/// `record`, with `extra` flags.
+fn teleop_script(script: &Path, seed: u64, record: &Path, extra: &[&str]) -> Output {
+    let (device, seed) = (format!("script:{}", script.display()), seed.to_string());
+    let args = ["teleop", "--task", "reach-easy", "--device", &device, "--seed", &seed, "--cameras", "wrist"];
+    m4d(&[&args[..], &["--size", "32", "--record", record.to_str().unwrap()], extra].concat())
+}
+
 fn spec(record: &Path, seed: u64) -> TeleopSpec {
     TeleopSpec {
         task: "reach-easy".into(),
@@ -82,21 +90,7 @@ fn a_scripted_reach_is_recorded_replayed_bit_for_bit_and_trained_on() {
     }
 
     // the command line replays the script into the same episode file, byte for byte
-    let replay = m4d(&[
-        "teleop",
-        "--task",
-        "reach-easy",
-        "--device",
-        &format!("script:{}", script.display()),
-        "--seed",
-        "2",
-        "--cameras",
-        "wrist",
-        "--size",
-        "32",
-        "--record",
-        replayed.to_str().unwrap(),
-    ]);
+    let replay = teleop_script(&script, seed, &replayed, &[]);
     assert!(replay.status.success(), "{}", text(&replay));
     assert!(text(&replay).contains("episode 2: success"), "{}", text(&replay));
     let name = dataset::episode_file_name(seed);
@@ -129,22 +123,7 @@ fn a_scripted_reach_is_recorded_replayed_bit_for_bit_and_trained_on() {
     // resuming skips the seed the dataset holds; a script ending mid-episode keeps nothing
     let partial = dir.path().join("partial.txt");
     std::fs::write(&partial, "0.1 0 0 0 0 0 1 0\n# half an episode\n0.1 0 0 0 0 0 1 0\n").unwrap();
-    let resumed = m4d(&[
-        "teleop",
-        "--task",
-        "reach-easy",
-        "--device",
-        &format!("script:{}", partial.display()),
-        "--seed",
-        "2",
-        "--cameras",
-        "wrist",
-        "--size",
-        "32",
-        "--record",
-        replayed.to_str().unwrap(),
-        "--resume",
-    ]);
+    let resumed = teleop_script(&partial, seed, &replayed, &["--resume"]);
     assert!(resumed.status.success(), "{}", text(&resumed));
     assert!(text(&resumed).contains("during episode 3"), "{}", text(&resumed));
     assert_eq!(dataset::index(&replayed).unwrap().episodes.len(), 1);
@@ -296,19 +275,7 @@ fn the_window_opens_under_xvfb_and_keys_move_the_tcp() {
     // the window's episode replays from its script without a window, bit for bit
     let replayed = dir.path().join("replayed");
     let script = record.join("teleop/episode_000000.txt");
-    let replay = m4d(&[
-        "teleop",
-        "--task",
-        "reach-easy",
-        "--device",
-        &format!("script:{}", script.display()),
-        "--cameras",
-        "wrist",
-        "--size",
-        "32",
-        "--record",
-        replayed.to_str().unwrap(),
-    ]);
+    let replay = teleop_script(&script, 0, &replayed, &[]);
     assert!(replay.status.success(), "{}", text(&replay));
     let name = dataset::episode_file_name(0);
     assert_eq!(std::fs::read(record.join(&name)).unwrap(), std::fs::read(replayed.join(&name)).unwrap());

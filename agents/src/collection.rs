@@ -2,7 +2,7 @@
 //! one episode at a time, as the dataset's episode data.
 
 use m4d_controllers::{ControllerConfig, Preset};
-use m4d_env::{Action, ActionMode, Env, EnvConfig, EnvError, ObjectKind, Placement, TaskId};
+use m4d_env::{Action, ActionMode, Env, EnvConfig, EnvError, ObjectKind, Observation, Placement, TaskId};
 use m4d_policy::dataset::{DatasetSpec, EpisodeData};
 
 use crate::agent::Agent;
@@ -47,6 +47,15 @@ pub struct RecordedEpisode {
     /// Whether it belongs in the dataset: a success, or any episode when failures are kept or
     /// another agent drove.
     pub keep: bool,
+}
+
+/// The RGB buffers of `cameras` in `obs`, in that order, as a dataset step takes them.
+pub(crate) fn camera_images<'a>(obs: &'a Observation, cameras: &[String]) -> Result<Vec<&'a [u8]>> {
+    cameras
+        .iter()
+        .map(|c| obs.image(c).map(|i| i.rgb.as_slice()))
+        .collect::<Option<Vec<&[u8]>>>()
+        .ok_or_else(|| AgentError::Recording(format!("a camera of {cameras:?} is missing from the observation")))
 }
 
 /// Records the episodes of one collection, reusing its env across them.
@@ -194,13 +203,7 @@ impl Collector {
             },
             |t| -> Result<()> {
                 let joint = Action::JointVelocity(t.env.last_joint_command()).to_flat();
-                let rgb = cameras
-                    .iter()
-                    .map(|c| t.obs.image(c).map(|i| i.rgb.as_slice()))
-                    .collect::<Option<Vec<&[u8]>>>()
-                    .ok_or_else(|| {
-                        AgentError::Recording(format!("a camera of {cameras:?} is missing from the observation"))
-                    })?;
+                let rgb = camera_images(t.obs, cameras)?;
                 data.push(&rgb, &t.obs.proprio(), &t.action.to_flat(), &joint, t.phase)
                     .map_err(|e| AgentError::Recording(e.to_string()))
             },

@@ -19,6 +19,7 @@ use m4d_policy::dataset::{DatasetSpec, DatasetWriter, EpisodeData, episode_file_
 
 use super::command::{TeleopCommand, TeleopEvent};
 use super::script::script_lines;
+use crate::collection::camera_images;
 use crate::error::{AgentError, Result};
 
 /// The agent name of teleoperated datasets.
@@ -245,14 +246,7 @@ impl TeleopSession {
         let step = self.env.step(&action)?;
         self.script.extend(script_lines(&TeleopCommand { event: None, ..*command }));
         if let Some(recording) = &mut self.recording {
-            let cameras = &recording.data.meta.cameras;
-            let rgb = cameras
-                .iter()
-                .map(|c| self.obs.image(c).map(|i| i.rgb.as_slice()))
-                .collect::<Option<Vec<&[u8]>>>()
-                .ok_or_else(|| {
-                    AgentError::Recording(format!("a camera of {cameras:?} is missing from the observation"))
-                })?;
+            let rgb = camera_images(&self.obs, &recording.data.meta.cameras)?;
             let joint = Action::JointVelocity(self.env.last_joint_command()).to_flat();
             let placeholder = [0.0; m4d_policy::dataset::EE_GOAL_LEN];
             recording
