@@ -156,7 +156,7 @@ impl TeleopSession {
             goal_noise: 0.0,
             driver: None,
         };
-        let mut env = Env::new(config)?;
+        let env = Env::new(config)?;
         let dataset = match &spec.record {
             Some(dir) => {
                 let writer = DatasetWriter::open(dir, dataset_spec.clone(), spec.resume).map_err(AgentError::Write)?;
@@ -164,7 +164,8 @@ impl TeleopSession {
             }
             None => None,
         };
-        let (obs, _) = env.reset(spec.seed)?;
+        // a placeholder until `start_episode` resets the env
+        let obs = Observation::proprioceptive(env.physics());
         let mut session = Self {
             seed: spec.seed,
             spec,
