@@ -106,7 +106,7 @@ pub fn run(
         Some(device) => format!("m4d teleop: {task} ({})", device.name()),
         None => format!("m4d teleop: {task} (keyboard)"),
     };
-    let model = session.env_mut().physics().model();
+    let model = session.env().physics().model();
     // the viewer panics when the display offers no usable GL configuration; that is an error here
     let opened = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         MjViewer::builder().window_name(title.clone()).build_passive(model)
@@ -120,18 +120,20 @@ pub fn run(
     let hud = Arc::new(Mutex::new(session.hud()));
     {
         let (keys, hud) = (Arc::clone(&keys), Arc::clone(&hud));
+        // the bindings' egui keys, looked up once (every binding names one: a unit test checks)
+        let bound: Vec<(&'static str, egui::Key)> =
+            KEY_BINDINGS.iter().filter_map(|b| egui::Key::from_name(b.key).map(|key| (b.key, key))).collect();
         viewer.add_ui_callback(move |ui, _| {
             let ctx = ui.ctx().clone();
             let mut keys = keys.lock().unwrap_or_else(PoisonError::into_inner);
             keys.held.clear();
             ctx.input(|input| {
-                for binding in &KEY_BINDINGS {
-                    let Some(key) = egui::Key::from_name(binding.key) else { continue };
+                for &(name, key) in &bound {
                     if input.key_down(key) {
-                        keys.held.insert(binding.key);
+                        keys.held.insert(name);
                     }
                     if input.key_pressed(key) {
-                        keys.pressed.push(binding.key);
+                        keys.pressed.push(name);
                     }
                 }
             });
@@ -145,7 +147,7 @@ pub fn run(
         });
     }
     let mut mapper = KeyboardMapper::new(scale);
-    let period = Duration::from_secs_f64(session.env_mut().config().env_dt);
+    let period = Duration::from_secs_f64(session.env().config().env_dt);
     let mut next_step = Instant::now();
     while viewer.running() {
         let now = Instant::now();
@@ -173,4 +175,16 @@ pub fn run(
         std::thread::sleep(next_step.saturating_duration_since(Instant::now()).min(FRAME));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_binding_names_an_egui_key() {
+        for binding in &KEY_BINDINGS {
+            assert!(egui::Key::from_name(binding.key).is_some(), "{} is no egui key", binding.key);
+        }
+    }
 }

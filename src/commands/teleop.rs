@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use m4d_agents::teleop::gamepad::Gamepad;
 use m4d_agents::teleop::spacemouse::SpaceMouse;
-use m4d_agents::teleop::{EpisodeEnd, ScriptDevice, TeleopDevice, TeleopScale, TeleopSession, TeleopSpec};
+use m4d_agents::teleop::{EpisodeEnd, ScriptDevice, TeleopScale, TeleopSession, TeleopSpec};
 
 use crate::teleop_window::{self, HandDevice};
 
@@ -124,7 +124,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     let mut session = TeleopSession::new(args.spec()).context("starting the teleoperation session")?;
     match device {
-        Device::Script(mut script) => run_script(&mut session, &mut script)?,
+        Device::Script(script) => run_script(&mut session, script)?,
         Device::Window(hand) => teleop_window::run(&mut session, scale, hand, &args.task)?,
     }
     if let Some(dir) = &args.record {
@@ -134,16 +134,13 @@ pub fn run(args: Args) -> Result<()> {
 }
 
 /// Drives the session from a script, as fast as it runs, until the script ends.
-fn run_script(session: &mut TeleopSession, script: &mut ScriptDevice) -> Result<()> {
-    let mut stepped = false;
-    while let Some(command) = script.poll()? {
-        stepped = command.event.is_none();
+fn run_script(session: &mut TeleopSession, script: ScriptDevice) -> Result<()> {
+    for command in script {
         if let Some(end) = session.tick(&command)? {
             print_end(&end);
-            stepped = false;
         }
     }
-    if stepped {
+    if session.steps() > 0 {
         println!("the script ended during episode {} ({}); it is not kept", session.seed(), session.hud());
     }
     Ok(())

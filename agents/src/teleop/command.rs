@@ -2,15 +2,14 @@
 
 use crate::error::{AgentError, Result};
 
-/// How a person ends an episode or the session from a device.
+/// How a person ends an episode from a device (the session ends when the window closes or the
+/// script runs out).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TeleopEvent {
     /// End the episode now and keep it (with its outcome) in the dataset being recorded.
     Save,
     /// End the episode now without keeping it, and start the next one.
     Discard,
-    /// End the session (an unfinished episode is not kept).
-    Quit,
 }
 
 /// One env step's command: a TCP twist in the robot's base frame (x forward, y left, z up),
@@ -107,17 +106,6 @@ pub struct HandInput {
     pub toggle_gripper: bool,
     /// An event button was pressed since the last poll.
     pub event: Option<TeleopEvent>,
-}
-
-/// A source of teleoperation commands, polled once per env step.
-pub trait TeleopDevice {
-    /// The device's name, as `--device` spells it.
-    fn name(&self) -> String;
-    /// The command for the next env step, or `None` when the device has no more input (a
-    /// script's end).
-    fn poll(&mut self) -> Result<Option<TeleopCommand>>;
-    /// A new episode started: the gripper is open again.
-    fn episode_started(&mut self) {}
 }
 
 /// A toggled gripper (a key or a button that opens a closed gripper and closes an open one).

@@ -12,7 +12,7 @@ pub mod session;
 #[cfg(feature = "devices")]
 pub mod spacemouse;
 
-pub use command::{GripperToggle, HandInput, TeleopCommand, TeleopDevice, TeleopEvent, TeleopScale};
+pub use command::{GripperToggle, HandInput, TeleopCommand, TeleopEvent, TeleopScale};
 pub use keyboard::{KEY_BINDINGS, KeyboardMapper, bindings_help};
 pub use script::ScriptDevice;
 pub use session::{EpisodeEnd, TeleopSession, TeleopSpec, label_lookahead};

@@ -8,20 +8,18 @@
 //! (and take no env step). Blank lines and text after `#` are ignored. The numbers are written
 //! in their shortest exact form, so a replay reproduces a recording bit for bit.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use super::command::{TeleopCommand, TeleopDevice, TeleopEvent};
+use super::command::{TeleopCommand, TeleopEvent};
 use crate::error::{AgentError, Result};
 
 /// The name of the values of a command line, in order.
 const FIELDS: [&str; 8] = ["vx", "vy", "vz", "wx", "wy", "wz", "gripper", "cam_pan"];
 
-/// Commands read from a script file.
+/// Commands read from a script file, in order.
 #[derive(Debug, Clone)]
 pub struct ScriptDevice {
-    path: PathBuf,
-    commands: Vec<TeleopCommand>,
-    next: usize,
+    commands: std::vec::IntoIter<TeleopCommand>,
 }
 
 impl ScriptDevice {
@@ -33,29 +31,15 @@ impl ScriptDevice {
             value: format!("script:{}", path.display()),
             expected: format!("line {line}: {problem}"),
         })?;
-        Ok(Self { path: path.to_owned(), commands, next: 0 })
-    }
-
-    /// The number of commands (env steps and events) in the script.
-    pub fn len(&self) -> usize {
-        self.commands.len()
-    }
-
-    /// Whether the script holds no command.
-    pub fn is_empty(&self) -> bool {
-        self.commands.is_empty()
+        Ok(Self { commands: commands.into_iter() })
     }
 }
 
-impl TeleopDevice for ScriptDevice {
-    fn name(&self) -> String {
-        format!("script:{}", self.path.display())
-    }
+impl Iterator for ScriptDevice {
+    type Item = TeleopCommand;
 
-    fn poll(&mut self) -> Result<Option<TeleopCommand>> {
-        let command = self.commands.get(self.next).copied();
-        self.next += 1;
-        Ok(command)
+    fn next(&mut self) -> Option<TeleopCommand> {
+        self.commands.next()
     }
 }
 
@@ -115,7 +99,7 @@ pub fn script_lines(command: &TeleopCommand) -> Vec<String> {
     match command.event {
         Some(TeleopEvent::Save) => lines.push("save".into()),
         Some(TeleopEvent::Discard) => lines.push("discard".into()),
-        Some(TeleopEvent::Quit) | None => {}
+        None => {}
     }
     lines
 }

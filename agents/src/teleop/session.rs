@@ -96,7 +96,7 @@ struct Recording {
 pub struct TeleopSession {
     spec: TeleopSpec,
     env: Env,
-    dataset: Option<(DatasetWriter, DatasetSpec)>,
+    dataset: Option<DatasetWriter>,
     seed: u64,
     obs: Observation,
     counters: Counters,
@@ -158,10 +158,7 @@ impl TeleopSession {
         };
         let env = Env::new(config)?;
         let dataset = match &spec.record {
-            Some(dir) => {
-                let writer = DatasetWriter::open(dir, dataset_spec.clone(), spec.resume).map_err(AgentError::Write)?;
-                Some((writer, dataset_spec))
-            }
+            Some(dir) => Some(DatasetWriter::open(dir, dataset_spec, spec.resume).map_err(AgentError::Write)?),
             None => None,
         };
         // a placeholder until `start_episode` resets the env
@@ -182,9 +179,19 @@ impl TeleopSession {
         Ok(session)
     }
 
-    /// The env (for a viewer to show its physics).
+    /// The env.
+    pub fn env(&self) -> &Env {
+        &self.env
+    }
+
+    /// The env, mutable (for a viewer to show its physics).
     pub fn env_mut(&mut self) -> &mut Env {
         &mut self.env
+    }
+
+    /// Env steps taken in the episode running.
+    pub fn steps(&self) -> usize {
+        self.counters.steps
     }
 
     /// The seed of the episode running.
@@ -200,7 +207,7 @@ impl TeleopSession {
     /// Starts the episode of the first seed from `from` that the recording does not hold.
     fn start_episode(&mut self, from: u64) -> Result<()> {
         let mut seed = from;
-        if let Some((writer, _)) = &self.dataset {
+        if let Some(writer) = &self.dataset {
             while writer.has(seed) {
                 seed += 1;
             }
@@ -210,10 +217,10 @@ impl TeleopSession {
         self.obs = obs;
         self.counters = Counters { phase: info.phase.unwrap_or_default(), ..Counters::default() };
         self.script.clear();
-        self.recording = self.dataset.as_ref().map(|(_, spec)| {
+        self.recording = self.dataset.as_ref().map(|writer| {
             let physics = self.env.physics();
             Recording {
-                data: EpisodeData::new(spec.episode_meta(seed)),
+                data: EpisodeData::new(writer.index().spec.episode_meta(seed)),
                 poses: vec![physics.ee_pose()],
                 cam_angles: vec![physics.cam_angle()],
                 grippers: Vec::new(),
@@ -224,7 +231,7 @@ impl TeleopSession {
 
     /// Executes one command: an env step of its twist (turned from the base frame into the
     /// world's), or its event. Returns how the episode ended if it did (the next one has then
-    /// started), and nothing for [`TeleopEvent::Quit`], which the caller acts on.
+    /// started).
     pub fn tick(&mut self, command: &TeleopCommand) -> Result<Option<EpisodeEnd>> {
         match command.event {
             Some(TeleopEvent::Save) => {
@@ -232,7 +239,6 @@ impl TeleopSession {
                 return self.finish(true, "saved".into()).map(Some);
             }
             Some(TeleopEvent::Discard) => return self.finish(false, "discarded".into()).map(Some),
-            Some(TeleopEvent::Quit) => return Ok(None),
             None => {}
         }
         let yaw = self.env.physics().base_pose()[2];
@@ -285,7 +291,7 @@ impl TeleopSession {
     fn finish(&mut self, keep: bool, reason: String) -> Result<EpisodeEnd> {
         let mut file = None;
         let (collided, success) = (self.counters.collisions > 0, self.counters.success);
-        if let (true, Some((writer, _)), Some(recording)) = (keep, &mut self.dataset, self.recording.take())
+        if let (true, Some(writer), Some(recording)) = (keep, &mut self.dataset, self.recording.take())
             && recording.data.meta.steps > 0
         {
             let mut data = label(recording, self.lookahead);
