@@ -161,9 +161,8 @@ impl Preset {
     /// The task-weight stiffness the preset uses by default (see [`ControllerConfig::preset`]).
     pub fn default_stiffness(self) -> f64 {
         match self {
-            Preset::DiffIk => 1.0,
-            _ if self.is_reduced() => REDUCED_STIFFNESS,
-            _ => 1.0,
+            Preset::ElimSlacks | Preset::RemQp => REDUCED_STIFFNESS,
+            Preset::Baseline | Preset::BaselineIcn | Preset::DiffIk => 1.0,
         }
     }
 
@@ -268,9 +267,9 @@ impl ControllerConfig {
 
     /// HoMeR's whole-body controller (mink's differential IK) in this QP: the reduced form
     /// with the TCP task at weight `stiffness` (1: mink's frame cost), the arm at the posture
-    /// cost 1e-3 pulling towards the Panda's ready pose at the servo's rate, the base velocities damped at 1.5, no
-    /// preference; the same servo, velocity limits and joint-limit dampers (mink's
-    /// configuration limit) as the other presets. mink solves for a position step `dq` with
+    /// cost 1e-3 pulling towards the Panda's ready pose at the servo's rate, the base
+    /// velocities damped at 1.5, no preference; the same servo, velocity limits and joint-limit
+    /// dampers (mink's configuration limit) as the other presets. mink solves for a position step `dq` with
     /// `J dq = e`; the costs are the same in velocity form (every term divided by dt^2), and
     /// the task is the servo's twist so that goals far away are approached at bounded speed.
     fn diff_ik(stiffness: f64) -> Self {
