@@ -183,6 +183,8 @@ impl KeyposeOutput {
 mod tests {
     use candle_core::{Device, Var};
     use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarMap};
+
+    use crate::init::SeededVarMap;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
@@ -233,7 +235,7 @@ mod tests {
     fn shapes_losses_that_fall_and_a_keypose_near_the_target() {
         let device = Device::Cpu;
         let varmap = VarMap::new();
-        let vb = VarBuilder::from_varmap(&varmap, DType::F32, &device);
+        let vb = SeededVarMap::new(varmap.clone(), 0).builder(&device);
         let config = KeyposeConfig { width: 32, layers: 2, heads: 4, proprio_dim: 4 };
         let net = KeyposeNet::new(&config, vb).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(0);
@@ -270,12 +272,15 @@ mod tests {
         );
         assert!(scalar(&last.total) < 0.5 * first, "{first} -> {}", scalar(&last.total));
         assert!(scalar(&last.gripper) < 0.2 && scalar(&last.mode) < 0.2, "the colour decides gripper and mode");
-        // the predicted keypose lands near the box's top on new scenes
+        // the predicted keypose lands near the box's top on new scenes: much nearer than the
+        // scenes' mean box position is (the best guess without looking)
         let (points, proprio, target) = batch(&mut rng, 16, 64, &device);
         let (position, _, _, _) = net.forward(&points, &proprio).unwrap().keypose(&points).unwrap();
-        let error = (position - &target.position).unwrap().sqr().unwrap().sum(1).unwrap().sqrt().unwrap();
-        let mean_error = error.mean_all().unwrap().to_scalar::<f32>().unwrap();
-        println!("keypose position error {mean_error:.4} m");
-        assert!(mean_error < 0.1, "mean keypose position error {mean_error} m");
+        let mean_distance = |p: &Tensor| p.sqr().unwrap().sum(1).unwrap().sqrt().unwrap().mean_all().unwrap();
+        let error = scalar(&mean_distance(&(position - &target.position).unwrap()));
+        let centred = target.position.broadcast_sub(&target.position.mean_keepdim(0).unwrap()).unwrap();
+        let blind = scalar(&mean_distance(&centred));
+        println!("keypose position error {error:.4} m (blind guess {blind:.4} m)");
+        assert!(error < 0.4 * blind, "mean keypose position error {error} m against {blind} m blind");
     }
 }
