@@ -40,6 +40,8 @@ enum Command {
     Eval(commands::eval::Args),
     /// Train a diffusion policy on a recorded dataset.
     Train(commands::train::Args),
+    /// Train HoMeR's keypose policy on datasets recorded with point clouds.
+    TrainKeypose(commands::train_keypose::Args),
     /// Drive the robot from a keyboard, SpaceMouse, gamepad or script and record demonstrations.
     Teleop(commands::teleop::Args),
 }
@@ -61,6 +63,7 @@ fn main() -> std::process::ExitCode {
         Command::Dataset(command) => commands::dataset::run(command),
         Command::Eval(args) => commands::eval::run(args),
         Command::Train(args) => commands::train::run(args),
+        Command::TrainKeypose(args) => commands::train_keypose::run(args),
         Command::Teleop(args) => commands::teleop::run(args),
     };
     match result {

@@ -6,6 +6,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::error::{AgentError, Result};
 use crate::expert::ScriptedExpert;
 use crate::planner::DecoupledPlanner;
+use m4d_controllers::Preset;
 use m4d_env::action::{Action, ActionMode, EeGoalAction, EeTwistAction, JointVelocityAction};
 use m4d_env::objects::ObjectKind;
 use m4d_env::observation::Observation;
@@ -22,6 +23,15 @@ pub trait Agent {
     /// The side of the square camera images the agent needs in its observations, if it needs
     /// images at all (learned policies do; privileged agents do not).
     fn image_size(&self) -> Option<usize> {
+        None
+    }
+    /// Whether the agent's camera images must carry depth (HoMeR's point clouds do).
+    fn needs_depth(&self) -> bool {
+        false
+    }
+    /// The controller preset the agent's actions are meant for, when it brings its own (HoMeR
+    /// its differential IK); None runs it under the controller of the run.
+    fn controller(&self) -> Option<Preset> {
         None
     }
     /// Called at the start of each episode with the episode's seed.

@@ -112,6 +112,9 @@ pub enum AgentError {
     /// A demonstration could not be recorded as the dataset keeps it.
     #[error("recording the episode: {0}")]
     Recording(String),
+    /// An observation lacks what the agent reads (a camera, depth, points in view).
+    #[error("observation: {0}")]
+    Observation(String),
     /// A worker thread of a sweep could not start or panicked.
     #[error("sweep worker: {0}")]
     Worker(String),

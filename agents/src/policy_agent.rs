@@ -27,6 +27,11 @@ impl PolicyAgent {
     pub fn config(&self) -> &DiffusionConfig {
         self.policy.config()
     }
+
+    /// HoMeR's mode scalar that came with the last action (None when the policy predicts none).
+    pub fn mode_scalar(&self) -> Option<f64> {
+        self.policy.mode_scalar()
+    }
 }
 
 /// The env action mode of a policy's action space.

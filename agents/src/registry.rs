@@ -9,7 +9,10 @@ use m4d_env::{ActionMode, ObjectKind, TaskId};
 
 use crate::agent::{Agent, BUILTIN_AGENTS, builtin};
 use crate::error::{AgentError, Result};
+use crate::homer::agent::{DENSE_DIR, KEYPOSE_DIR};
+use crate::homer::{HomerAgent, is_homer_checkpoint};
 use crate::policy_agent::PolicyAgent;
+use m4d_controllers::Preset;
 
 /// The trained policies, each loaded from `checkpoints/<name>`.
 pub const POLICY_AGENTS: [&str; 4] = ["m4diffuser", "dp-multi-remqp", "dp-multi", "dp-single"];
@@ -23,9 +26,15 @@ fn checkpoint_root() -> PathBuf {
     std::env::var_os("M4D_CHECKPOINTS").map_or_else(|| PathBuf::from("checkpoints"), PathBuf::from)
 }
 
-/// The tasks that have a checkpoint of their own in `dir` (a `<task>/config.json` each).
+/// Whether `dir` holds a checkpoint: a policy's (`config.json`) or HoMeR's (`keypose/` and
+/// `dense/`).
+fn is_checkpoint(dir: &Path) -> bool {
+    dir.join(CONFIG_FILE).is_file() || is_homer_checkpoint(dir)
+}
+
+/// The tasks that have a checkpoint of their own in `dir` (a `<task>/` checkpoint each).
 fn tasks_with_checkpoints(dir: &Path) -> Vec<TaskId> {
-    TaskId::ALL.into_iter().filter(|task| dir.join(task.name()).join(CONFIG_FILE).is_file()).collect()
+    TaskId::ALL.into_iter().filter(|task| is_checkpoint(&dir.join(task.name()))).collect()
 }
 
 /// The folder of a policy agent name or path, if it is one: a checkpoint folder, or a folder
@@ -35,7 +44,7 @@ pub fn checkpoint_dir(name: &str) -> Option<PathBuf> {
         return Some(checkpoint_root().join(name));
     }
     let path = Path::new(name);
-    (path.join(CONFIG_FILE).is_file() || !tasks_with_checkpoints(path).is_empty()).then(|| path.to_owned())
+    (is_checkpoint(path) || !tasks_with_checkpoints(path).is_empty()).then(|| path.to_owned())
 }
 
 /// The checkpoint that acts in `task` from the agent folder `dir`: the task's own
@@ -44,16 +53,18 @@ pub fn checkpoint_dir(name: &str) -> Option<PathBuf> {
 pub fn checkpoint_for(dir: &Path, task: Option<TaskId>) -> Result<PathBuf> {
     if let Some(task) = task {
         let own = dir.join(task.name());
-        if own.join(CONFIG_FILE).is_file() {
+        if is_checkpoint(&own) {
             return Ok(own);
         }
     }
-    if dir.join(CONFIG_FILE).is_file() {
+    if is_checkpoint(dir) {
         return Ok(dir.to_owned());
     }
     let tasks: Vec<&str> = tasks_with_checkpoints(dir).into_iter().map(TaskId::name).collect();
     let problem = match (task, tasks.is_empty()) {
-        (_, true) => format!("holds no checkpoint (no {CONFIG_FILE}, nor a <task>/{CONFIG_FILE})"),
+        (_, true) => format!(
+            "holds no checkpoint (no {CONFIG_FILE} nor HoMeR's {KEYPOSE_DIR}/ and {DENSE_DIR}/, nor such a <task>/ folder)"
+        ),
         (None, false) => format!("holds one checkpoint per task ({}): name the task", tasks.join(", ")),
         (Some(task), false) => format!(
             "has no checkpoint for the task '{}': it has {CONFIG_FILE}s for {} only",
@@ -90,17 +101,51 @@ pub fn make(name: &str, task: TaskId, object: ObjectKind) -> Result<Box<dyn Agen
     if BUILTIN_AGENTS.contains(&name) {
         return builtin(name, task, object);
     }
-    let dir = checkpoint_dir(name).ok_or_else(|| unknown(name))?;
-    Ok(Box::new(PolicyAgent::load(name, &checkpoint_for(&dir, Some(task))?)?))
+    let dir = checkpoint_for(&checkpoint_dir(name).ok_or_else(|| unknown(name))?, Some(task))?;
+    Ok(if is_homer_checkpoint(&dir) {
+        Box::new(HomerAgent::load(name, &dir)?)
+    } else {
+        Box::new(PolicyAgent::load(name, &dir)?)
+    })
 }
 
-/// The env config an agent of `mode` reading images of side `images` (if any) needs, from
-/// `config`: its action mode, and for image readers rendered camera images of that size.
-pub fn config_for(mut config: m4d_env::EnvConfig, mode: ActionMode, images: Option<usize>) -> m4d_env::EnvConfig {
-    config.action_mode = mode;
-    if let Some(size) = images {
+/// What an agent needs of its env: its action mode, the side of the camera images it reads
+/// (if any), whether they carry depth, and its own controller preset (if it brings one).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct EnvNeeds {
+    /// The action mode it sends.
+    pub mode: ActionMode,
+    /// The side of its square camera images.
+    pub images: Option<usize>,
+    /// Depth with the images.
+    pub depth: bool,
+    /// The controller preset it brings.
+    pub controller: Option<Preset>,
+}
+
+impl EnvNeeds {
+    /// What `agent` needs.
+    pub fn of(agent: &dyn Agent) -> Self {
+        Self {
+            mode: agent.action_mode(),
+            images: agent.image_size(),
+            depth: agent.needs_depth(),
+            controller: agent.controller(),
+        }
+    }
+}
+
+/// The env config an agent with `needs` acts in, from `config`: its action mode, for image
+/// readers rendered camera images of their size (with depth if asked), and its controller.
+pub fn config_for(mut config: m4d_env::EnvConfig, needs: EnvNeeds) -> m4d_env::EnvConfig {
+    config.action_mode = needs.mode;
+    if let Some(size) = needs.images {
         (config.render, config.observe_images) = (true, true);
         (config.image_width, config.image_height) = (size, size);
+        config.depth |= needs.depth;
+    }
+    if let Some(preset) = needs.controller {
+        config.controller = m4d_controllers::ControllerConfig::preset(preset);
     }
     config
 }

@@ -10,12 +10,12 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use m4d_controllers::{ControllerConfig, Preset};
-use m4d_env::{ActionMode, CameraImage, Env, EnvConfig, EnvError, ObjectKind, Placement, THIRD_PERSON_CAMERA, TaskId};
+use m4d_env::{CameraImage, Env, EnvConfig, EnvError, ObjectKind, Placement, THIRD_PERSON_CAMERA, TaskId};
 
 use crate::episode::{EpisodeOutcome, run_episode};
 use crate::episode_layout::EpisodeLayout;
 use crate::error::{AgentError, Result};
-use crate::registry;
+use crate::registry::{self, EnvNeeds};
 
 /// The settings a sweep's episodes share: a resumed sweep must keep them.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -322,8 +322,8 @@ impl Sweep {
         Ok(self.select(log.into_inner().expect("log lock").records))
     }
 
-    /// The env of `task` for an agent of `mode` that needs images of side `images`, if any.
-    fn env_config(&self, task: TaskId, mode: ActionMode, images: Option<usize>) -> Result<EnvConfig> {
+    /// The env of `task` for an agent with `needs`.
+    fn env_config(&self, task: TaskId, needs: EnvNeeds) -> Result<EnvConfig> {
         let render = self.spec.render || self.video;
         let size = self.spec.image_size;
         let config = EnvConfig {
@@ -337,7 +337,7 @@ impl Sweep {
             image_height: size,
             ..EnvConfig::default()
         };
-        Ok(registry::config_for(config, mode, images))
+        Ok(registry::config_for(config, needs))
     }
 }
 
@@ -369,7 +369,7 @@ impl SweepLog {
 /// action mode and image size for the episodes after the first.
 #[derive(Default)]
 pub struct EpisodeRunner {
-    envs: HashMap<(TaskId, ActionMode, Option<usize>), Env>,
+    envs: HashMap<(TaskId, EnvNeeds), Env>,
 }
 
 impl EpisodeRunner {
@@ -385,12 +385,10 @@ impl EpisodeRunner {
         let in_episode =
             |source| AgentError::Episode { task: job.task.name(), agent: name.clone(), seed, source: Box::new(source) };
         let mut agent = registry::make(name, job.task, object).map_err(in_episode)?;
-        let (mode, images) = (agent.action_mode(), agent.image_size());
-        let env = match self.envs.entry((job.task, mode, images)) {
+        let needs = EnvNeeds::of(agent.as_ref());
+        let env = match self.envs.entry((job.task, needs)) {
             std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
-            std::collections::hash_map::Entry::Vacant(e) => {
-                e.insert(Env::new(sweep.env_config(job.task, mode, images)?)?)
-            }
+            std::collections::hash_map::Entry::Vacant(e) => e.insert(Env::new(sweep.env_config(job.task, needs)?)?),
         };
         let started = std::time::Instant::now();
         let mut video = EpisodeVideo::default();

@@ -79,6 +79,10 @@ pub struct DiffusionConfig {
     /// the room and headings the full circle, so the normalised targets are far finer. Ignored
     /// for `joint_velocity`. Default true.
     pub relative_to_tcp: bool,
+    /// Predict one more action value, HoMeR's mode scalar: 0 in the demonstration's keypose
+    /// segments, 1 in its dense ones, 2 at its end (`dataset::keyposes`), read by HoMeR's
+    /// switching rule. `ee_goal` only. Default false.
+    pub mode_scalar: bool,
     /// Training diffusion steps. Default 100.
     pub diffusion_steps: usize,
     /// DDIM steps at inference. Default 10.
@@ -121,6 +125,7 @@ impl Default for DiffusionConfig {
             groups: 8,
             keypoints: 32,
             relative_to_tcp: true,
+            mode_scalar: false,
             diffusion_steps: 100,
             inference_steps: 10,
             clip_sample: true,
@@ -140,9 +145,9 @@ fn bad(field: &'static str, reason: impl Into<String>) -> PolicyError {
 }
 
 impl DiffusionConfig {
-    /// Values per action.
+    /// Values per action: the action space's, and the mode scalar if predicted.
     pub fn action_dim(&self) -> usize {
-        self.action_space.dim()
+        self.action_space.dim() + usize::from(self.mode_scalar)
     }
 
     /// Whether `ee_goal` poses are predicted relative to the latest TCP pose.
@@ -203,6 +208,9 @@ impl DiffusionConfig {
                 format!("the U-Net halves it {halvings} times: it must be divisible by {}", 1 << halvings),
             ));
         }
+        if self.mode_scalar && self.action_space != ActionSpace::EeGoal {
+            return Err(bad("mode_scalar", "HoMeR's mode scalar goes with the ee_goal action space only"));
+        }
         if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
             return Err(bad("learning_rate", "must be positive"));
         }
@@ -230,11 +238,15 @@ mod tests {
     #[test]
     fn defaults_are_valid_and_bad_fields_are_named() {
         DiffusionConfig::default().validate().unwrap();
-        let cases: [(DiffusionConfig, &str); 4] = [
+        let cases: [(DiffusionConfig, &str); 5] = [
             (DiffusionConfig { heads: 3, ..Default::default() }, "heads"),
             (DiffusionConfig { crop_size: 120, ..Default::default() }, "crop_size"),
             (DiffusionConfig { action_steps: 32, ..Default::default() }, "action_steps"),
             (DiffusionConfig { views: vec![], ..Default::default() }, "views"),
+            (
+                DiffusionConfig { mode_scalar: true, action_space: ActionSpace::JointVelocity, ..Default::default() },
+                "mode_scalar",
+            ),
         ];
         for (config, field) in cases {
             let error = config.validate().unwrap_err().to_string();

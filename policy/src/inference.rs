@@ -40,7 +40,9 @@ struct Frame {
 pub struct DiffusionPolicy {
     checkpoint: Checkpoint,
     history: VecDeque<Frame>,
-    actions: VecDeque<Vec<f64>>,
+    /// Queued env actions, each with its mode scalar when the config predicts one.
+    actions: VecDeque<(Vec<f64>, Option<f64>)>,
+    mode_scalar: Option<f64>,
     rng: ChaCha8Rng,
     device: Device,
 }
@@ -54,6 +56,7 @@ impl DiffusionPolicy {
             checkpoint,
             history: VecDeque::new(),
             actions: VecDeque::new(),
+            mode_scalar: None,
             rng: ChaCha8Rng::seed_from_u64(0),
             device,
         })
@@ -68,6 +71,7 @@ impl DiffusionPolicy {
     pub fn reset(&mut self, seed: u64) {
         self.history.clear();
         self.actions.clear();
+        self.mode_scalar = None;
         self.rng = ChaCha8Rng::seed_from_u64(seed ^ 0xd1ff_5eed);
     }
 
@@ -133,7 +137,15 @@ impl DiffusionPolicy {
         if self.actions.is_empty() {
             self.plan()?;
         }
-        self.actions.pop_front().ok_or(PolicyError::NoActions)
+        let (action, mode) = self.actions.pop_front().ok_or(PolicyError::NoActions)?;
+        self.mode_scalar = mode;
+        Ok(action)
+    }
+
+    /// HoMeR's mode scalar that came with the last action [`DiffusionPolicy::act`] returned
+    /// (None before the first, or when the config predicts none).
+    pub fn mode_scalar(&self) -> Option<f64> {
+        self.mode_scalar
     }
 
     /// Samples a chunk from the history and queues its first `action_steps` actions.
@@ -157,10 +169,12 @@ impl DiffusionPolicy {
             if c.predicts_relative_poses() {
                 ee_goal_absolute(&mut values, &tcp);
             }
-            self.actions.push_back(match c.action_space {
+            let mode = c.mode_scalar.then(|| values[c.action_space.dim()]);
+            let action = match c.action_space {
                 ActionSpace::EeGoal => ee_goal_from_policy(&values).to_vec(),
                 ActionSpace::JointVelocity => values,
-            });
+            };
+            self.actions.push_back((action, mode));
         }
         Ok(())
     }

@@ -36,6 +36,13 @@ impl PyPolicy {
     /// The policy of checkpoint folder `path`, reported as `name`.
     #[new]
     fn new(py: Python<'_>, name: &str, path: PathBuf) -> PyResult<Self> {
+        if m4d_agents::homer::is_homer_checkpoint(&path) {
+            return Err(ConfigError::new_err(format!(
+                "{} is a HoMeR checkpoint: it runs in m4diffuser.evaluate (its keypose policy reads point clouds \
+                 made with the simulator's camera poses), not as a PolicyAgent",
+                path.display()
+            )));
+        }
         let policy = py.detach(|| DiffusionPolicy::load(&path)).map_err(to_py)?;
         Ok(Self { name: name.to_owned(), policy })
     }

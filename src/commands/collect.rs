@@ -48,6 +48,11 @@ pub struct Args {
     /// Keep failed episodes too (by default only successful ones are written).
     #[arg(long)]
     pub keep_failures: bool,
+    /// Record HoMeR's point clouds of this many points (1024 is HoMeR's; 0: none): the front
+    /// and rear cameras' depth fused around the robot, at the first and last step of every
+    /// phase and every 5th step, for `m4d train-keypose`. Needs the front and rear cameras.
+    #[arg(long, default_value_t = 0)]
+    pub point_clouds: usize,
     /// Output folder (empty or new, or an earlier collection with --resume).
     #[arg(long)]
     pub out: PathBuf,
@@ -70,6 +75,7 @@ impl Args {
             goal_noise: self.goal_noise,
             driver: self.driver.clone(),
             keep_failures: self.keep_failures,
+            point_clouds: self.point_clouds,
         }
     }
 }

@@ -131,6 +131,9 @@ pub fn run(command: Command) -> Result<()> {
                 );
                 let phases: Vec<String> = summary.phase_steps.iter().map(|(p, n)| format!("{p} {n}")).collect();
                 println!("  steps per phase: {}", phases.join(", "));
+                if s.cloud_points > 0 {
+                    println!("  point clouds: {} of {} points each", summary.clouds, s.cloud_points);
+                }
                 for (file, reason) in &summary.invalid {
                     println!("  INVALID {file}: {reason}");
                 }

@@ -10,6 +10,7 @@ pub mod render;
 pub mod rollout;
 pub mod teleop;
 pub mod train;
+pub mod train_keypose;
 pub mod wbc_bench;
 
 use m4d_controllers::Preset;

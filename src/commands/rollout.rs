@@ -117,7 +117,7 @@ fn agent_and_config(name: &str, config: EnvConfig) -> Result<(Box<dyn Agent>, En
         ("random", _) => (Box::new(RandomAgent::new(config.action_mode, 0.5)?), config),
         (other, Some(task)) => {
             let agent = registry::make(other, task, config.object)?;
-            let config = registry::config_for(config, agent.action_mode(), agent.image_size());
+            let config = registry::config_for(config, registry::EnvNeeds::of(agent.as_ref()));
             (agent, config)
         }
         (other, None) => bail!(

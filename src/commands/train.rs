@@ -135,7 +135,7 @@ const RUN_FILES: [&str; 7] = [
 
 /// What a run does with its `--out` folder.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum OutFolder {
+pub(crate) enum OutFolder {
     /// Carry on the run there.
     Resume,
     /// Start a run in an empty or missing folder.
@@ -147,14 +147,13 @@ enum OutFolder {
 /// Decides what `--out` may hold: a run to resume (its training state is present), nothing,
 /// or with `--overwrite` a run or checkpoint to replace. Anything else is refused, so that no
 /// checkpoint is overwritten by accident.
-fn check_out_folder(args: &Args) -> Result<OutFolder> {
-    let out = &args.out;
+pub(crate) fn check_out_folder(out: &Path, resume: bool, overwrite: bool) -> Result<OutFolder> {
     let contents: Vec<String> = match std::fs::read_dir(out) {
         Ok(entries) => entries.filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).collect(),
         Err(_) => Vec::new(),
     };
     let has_state = out.join(checkpoint::STATE_JSON).exists();
-    if args.resume {
+    if resume {
         if has_state {
             return Ok(OutFolder::Resume);
         }
@@ -172,7 +171,7 @@ fn check_out_folder(args: &Args) -> Result<OutFolder> {
     if contents.is_empty() {
         return Ok(OutFolder::Fresh);
     }
-    if !args.overwrite {
+    if !overwrite {
         let what = if has_state {
             "a training run; pass --resume to carry it on"
         } else if out.join(checkpoint::MODEL_FILE).exists() {
@@ -189,9 +188,9 @@ fn check_out_folder(args: &Args) -> Result<OutFolder> {
     Ok(OutFolder::Overwrite)
 }
 
-/// Removes the files an earlier run left in `out` (for `--overwrite`).
-fn clear_run_files(out: &std::path::Path) -> Result<()> {
-    for name in RUN_FILES {
+/// Removes the files `names` an earlier run left in `out` (for `--overwrite`).
+pub(crate) fn clear_run_files(out: &Path, names: &[&str]) -> Result<()> {
+    for name in names {
         let path = out.join(name);
         let removed = if path.is_dir() { std::fs::remove_dir_all(&path) } else { std::fs::remove_file(&path) };
         if let Err(e) = removed
@@ -218,7 +217,7 @@ pub fn run(args: Args) -> Result<()> {
         Some(stop) => stop,
         None => total,
     };
-    let folder = check_out_folder(&args)?;
+    let folder = check_out_folder(&args.out, args.resume, args.overwrite)?;
     let datasets = args
         .data
         .iter()
@@ -253,7 +252,7 @@ pub fn run(args: Args) -> Result<()> {
         (None, false) => Trainer::new(&config, &device)?,
     };
     if folder == OutFolder::Overwrite {
-        clear_run_files(&args.out)?;
+        clear_run_files(&args.out, &RUN_FILES)?;
     }
     println!(
         "training {:?} ({:?} actions, views {}) on {} windows of {} episodes",

@@ -155,6 +155,7 @@ impl TeleopSession {
             env_dt: config.env_dt,
             goal_noise: 0.0,
             driver: None,
+            cloud_points: 0,
         };
         let env = Env::new(config)?;
         let dataset = match &spec.record {

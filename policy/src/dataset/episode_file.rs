@@ -71,7 +71,18 @@ pub struct EpisodeMeta {
     pub image_size: [usize; 2],
     /// The phase names that the `phase` tensor indexes.
     pub phases: Vec<String>,
+    /// Points of each recorded point cloud (0: the episode has none).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub cloud_points: usize,
 }
+
+/// Whether a count is zero (episodes without point clouds leave it out of their metadata).
+fn is_zero(value: &usize) -> bool {
+    *value == 0
+}
+
+/// Values per point of a point cloud: world position (m) and colour in [0, 1].
+pub const POINT_LEN: usize = 6;
 
 /// A recorded episode in memory.
 #[derive(Debug, Clone, PartialEq)]
@@ -88,6 +99,10 @@ pub struct EpisodeData {
     pub joint_velocity: Vec<f32>,
     /// `steps` phase indices into `meta.phases`.
     pub phase: Vec<u8>,
+    /// The steps with a point cloud, ascending.
+    pub cloud_steps: Vec<u32>,
+    /// Per step of `cloud_steps`, `meta.cloud_points` points of [`POINT_LEN`] values.
+    pub clouds: Vec<f32>,
 }
 
 impl EpisodeData {
@@ -101,7 +116,42 @@ impl EpisodeData {
             ee_goal: Vec::new(),
             joint_velocity: Vec::new(),
             phase: Vec::new(),
+            cloud_steps: Vec::new(),
+            clouds: Vec::new(),
         }
+    }
+
+    /// Attaches a point cloud (`meta.cloud_points` points, each world x, y, z and r, g, b) to
+    /// the recorded `step`. Rejected, with nothing changed, for a step not recorded or not after
+    /// the last one with a cloud, or a cloud of the wrong size or with a non-finite value.
+    pub fn attach_cloud(&mut self, step: usize, points: &[f32]) -> Result<()> {
+        let expected = self.meta.cloud_points * POINT_LEN;
+        if self.meta.cloud_points == 0 || points.len() != expected {
+            return Err(PolicyError::Shape { what: "point cloud values".into(), expected, got: points.len() });
+        }
+        let after = self.cloud_steps.last().map_or(0, |&s| s as usize + 1);
+        if !(after..self.meta.steps).contains(&step) {
+            return Err(PolicyError::Config {
+                field: "cloud step",
+                reason: format!("step {step} is not in {after}..{} (recorded, after the last cloud)", self.meta.steps),
+            });
+        }
+        if let Some(index) = points.iter().position(|v| !v.is_finite()) {
+            return Err(PolicyError::NonFinite {
+                what: "point cloud value".into(),
+                index,
+                value: points[index].into(),
+            });
+        }
+        self.cloud_steps.push(step as u32);
+        self.clouds.extend_from_slice(points);
+        Ok(())
+    }
+
+    /// The point cloud of the `k`-th step of `cloud_steps`.
+    pub fn cloud(&self, k: usize) -> &[f32] {
+        let width = self.meta.cloud_points * POINT_LEN;
+        &self.clouds[k * width..(k + 1) * width]
     }
 
     /// Appends one step: the camera images the action was chosen from (one `height * width *
@@ -171,6 +221,14 @@ impl EpisodeData {
         let jv = JOINT_VELOCITY_LEN;
         tensors.push(("action.joint_velocity".into(), view(Dtype::F32, vec![t, jv], &joint_velocity)?));
         tensors.push(("phase".into(), view(Dtype::U8, vec![t], &self.phase)?));
+        let (cloud_steps, clouds) =
+            (self.cloud_steps.iter().flat_map(|s| s.to_le_bytes()).collect::<Vec<u8>>(), f32_bytes(&self.clouds));
+        if self.meta.cloud_points > 0 {
+            let k = self.cloud_steps.len();
+            tensors.push(("cloud.step".into(), view(Dtype::U32, vec![k], &cloud_steps)?));
+            tensors
+                .push(("cloud.points".into(), view(Dtype::F32, vec![k, self.meta.cloud_points, POINT_LEN], &clouds)?));
+        }
         let meta = serde_json::to_string(&self.meta).expect("episode metadata serializes");
         let metadata = HashMap::from([("episode".to_owned(), meta)]);
         Ok(safetensors::serialize(tensors, Some(metadata))?)
@@ -236,6 +294,27 @@ impl EpisodeData {
                 ));
             }
         }
-        Ok(Self { meta, rgb, proprio, ee_goal, joint_velocity, phase })
+        let (mut cloud_steps, mut clouds) = (Vec::new(), Vec::new());
+        if meta.cloud_points > 0 {
+            let k =
+                tensors.tensor("cloud.step").map_err(|_| "tensor 'cloud.step' is missing")?.shape().first().copied();
+            let k = k.unwrap_or(0);
+            cloud_steps = get("cloud.step", Dtype::U32, vec![k])?
+                .chunks_exact(4)
+                .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect();
+            if cloud_steps.windows(2).any(|w| w[0] >= w[1]) || cloud_steps.last().is_some_and(|&s| s as usize >= t) {
+                return Err(format!("tensor 'cloud.step' {cloud_steps:?}: expected ascending steps below {t}"));
+            }
+            clouds = floats(get("cloud.points", Dtype::F32, vec![k, meta.cloud_points, POINT_LEN])?);
+            if let Some(i) = clouds.iter().position(|x| !x.is_finite()) {
+                return Err(format!(
+                    "tensor 'cloud.points' holds {} at cloud {}: expected finite values",
+                    clouds[i],
+                    i / (meta.cloud_points * POINT_LEN)
+                ));
+            }
+        }
+        Ok(Self { meta, rgb, proprio, ee_goal, joint_velocity, phase, cloud_steps, clouds })
     }
 }

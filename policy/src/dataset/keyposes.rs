@@ -35,6 +35,13 @@ impl KeyposeMode {
         }
     }
 
+    /// The mode of an index of the keypose network's mode head (`nets::keypose::MODE_NAMES`).
+    pub fn from_index(index: usize) -> Option<Self> {
+        [KeyposeMode::ArmKeypose, KeyposeMode::Dense, KeyposeMode::Terminate, KeyposeMode::BaseKeypose]
+            .get(index)
+            .copied()
+    }
+
     /// The dense policy's mode scalar for steps of this mode.
     pub fn dense_target(self) -> f32 {
         match self {
@@ -102,6 +109,7 @@ mod tests {
             env_dt: 0.1,
             goal_noise: 0.0,
             driver: None,
+            cloud_points: 0,
         };
         let mut data = EpisodeData::new(spec.episode_meta(0));
         let phases = ["navigate", "navigate", "grasp", "grasp", "grasp", "carry", "carry", "place"];

@@ -6,7 +6,7 @@ mod episode_file;
 pub mod keyposes;
 
 pub use episode_file::{
-    EE_GOAL_LEN, EpisodeData, EpisodeMeta, FORMAT as EPISODE_FORMAT, JOINT_VELOCITY_LEN, PROPRIO_FIELDS,
+    EE_GOAL_LEN, EpisodeData, EpisodeMeta, FORMAT as EPISODE_FORMAT, JOINT_VELOCITY_LEN, POINT_LEN, PROPRIO_FIELDS,
 };
 
 use std::collections::BTreeMap;
@@ -50,6 +50,15 @@ pub struct DatasetSpec {
     /// labels are what the controller did with the driver's actions.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub driver: Option<String>,
+    /// Points of each point cloud recorded with the episodes (0: none; HoMeR's keypose policy
+    /// reads them).
+    #[serde(default, skip_serializing_if = "is_zero_count")]
+    pub cloud_points: usize,
+}
+
+/// Whether a count is zero (datasets without point clouds leave it out of `index.json`).
+fn is_zero_count(value: &usize) -> bool {
+    *value == 0
 }
 
 /// Whether a noise level is zero (clean demonstrations leave it out of `index.json`).
@@ -75,6 +84,7 @@ impl DatasetSpec {
             cameras: self.cameras.clone(),
             image_size: self.image_size,
             phases: Vec::new(),
+            cloud_points: self.cloud_points,
         }
     }
 }
@@ -343,6 +353,8 @@ pub struct DatasetSummary {
     pub steps: usize,
     /// Steps per phase over all valid episodes.
     pub phase_steps: BTreeMap<String, usize>,
+    /// Point clouds over all valid episodes.
+    pub clouds: usize,
     /// Bytes of the valid episode files.
     pub bytes: u64,
     /// Files that failed validation, with the reason.
@@ -360,6 +372,7 @@ pub fn validate(dir: &Path) -> Result<DatasetSummary> {
         collisions: index.episodes.iter().filter(|e| e.collided).count(),
         steps: 0,
         phase_steps: BTreeMap::new(),
+        clouds: 0,
         bytes: 0,
         invalid: Vec::new(),
     };
@@ -368,6 +381,7 @@ pub fn validate(dir: &Path) -> Result<DatasetSummary> {
         match check_episode(&path, entry, &index.spec) {
             Ok((data, bytes)) => {
                 summary.steps += data.meta.steps;
+                summary.clouds += data.cloud_steps.len();
                 summary.bytes += bytes;
                 for &p in &data.phase {
                     *summary.phase_steps.entry(data.meta.phases[p as usize].clone()).or_default() += 1;
@@ -427,6 +441,9 @@ fn check_episode(
     }
     if m.task != spec.task || m.cameras != spec.cameras || m.image_size != spec.image_size || m.agent != spec.agent {
         return Err("task, agent, cameras or image size differ from the dataset's".into());
+    }
+    if m.cloud_points != spec.cloud_points {
+        return Err(format!("point clouds of {} points, the dataset's have {}", m.cloud_points, spec.cloud_points));
     }
     Ok((data, bytes.len() as u64))
 }

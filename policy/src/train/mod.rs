@@ -1,8 +1,9 @@
 //! Training: demonstration windows with random-crop augmentation, AdamW with linear warm-up
 //! and cosine decay, EMA weights, checkpoints that resume, NaN detection, and open-loop replay
-//! of the training windows.
+//! of the training windows; and HoMeR's keypose policy.
 
 pub mod checkpoint;
+pub mod keypose;
 pub mod replay;
 pub mod samples;
 pub mod trainer;

@@ -2,13 +2,14 @@
 //! the `horizon` actions from it (padded by repeating the first or last step at the episode's
 //! ends, as Diffusion Policy pads), batched as tensors with random-crop augmentation. With
 //! `relative_to_tcp`, a window's `ee_goal` poses are taken relative to the TCP pose of its
-//! latest observation.
+//! latest observation. HoMeR's dense policy adds the mode scalar to each action.
 
 use candle_core::{Device, Tensor};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::config::{ActionSpace, DiffusionConfig};
+use crate::dataset::keyposes::keypose_labels;
 use crate::dataset::{DatasetSpec, EpisodeData};
 use crate::error::{PolicyError, Result};
 use crate::model::ObsBatch;
@@ -73,6 +74,26 @@ pub fn episode_actions(episode: &EpisodeData, space: ActionSpace) -> Vec<Vec<f64
         ActionSpace::EeGoal => float_rows(&episode.ee_goal, 9).iter().map(|a| ee_goal_to_policy(a).to_vec()).collect(),
         ActionSpace::JointVelocity => float_rows(&episode.joint_velocity, 12),
     }
+}
+
+/// The actions of an episode as `config` predicts them: [`episode_actions`], each followed by
+/// HoMeR's mode scalar when the config predicts it (an error names the episode when its phases
+/// have no HoMeR mode).
+pub fn policy_actions(episode: &EpisodeData, config: &DiffusionConfig) -> Result<Vec<Vec<f64>>> {
+    let mut actions = episode_actions(episode, config.action_space);
+    if config.mode_scalar {
+        let labels = keypose_labels(episode).ok_or_else(|| PolicyError::Config {
+            field: "mode_scalar",
+            reason: format!(
+                "episode seed {} of {} has phases {:?}, which have no HoMeR mode",
+                episode.meta.seed, episode.meta.task, episode.meta.phases
+            ),
+        })?;
+        for (action, label) in actions.iter_mut().zip(labels) {
+            action.push(f64::from(label.mode.dense_target()));
+        }
+    }
+    Ok(actions)
 }
 
 impl TrainingData {
@@ -178,7 +199,7 @@ impl TrainingData {
                     .iter()
                     .map(|r| Ok(proprio_normalizer.normalize(r)?.iter().map(|&v| v as f32).collect()))
                     .collect::<Result<_>>()?,
-                actions: episode_actions(e, config.action_space),
+                actions: policy_actions(e, config)?,
             });
         }
         let relative = config.predicts_relative_poses();
