@@ -10,17 +10,8 @@ use crate::episode::{EpisodeOutcome, run_relabelled_episode};
 use crate::error::{AgentError, Result};
 use crate::expert::ScriptedExpert;
 use crate::goal_noise::GoalNoise;
-use crate::homer::{CLOUD_CAMERAS, observed_cloud};
+use crate::homer::{CLOUD_CAMERAS, KeyframeClouds, observed_cloud};
 use crate::registry;
-
-/// Steps between the point clouds recorded within a phase.
-pub const CLOUD_STRIDE: usize = 5;
-
-/// Whether step `t` of a phase's run gets a point cloud besides the phase's first and last
-/// steps (which always do): every [`CLOUD_STRIDE`]-th step of the episode.
-pub fn is_keyframe(t: usize) -> bool {
-    t.is_multiple_of(CLOUD_STRIDE)
-}
 
 /// The settings of a collection, as `m4d collect` takes them.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -202,7 +193,7 @@ impl Collector {
 
     /// Records episode `seed`: the labelling agent's `ee_goal` labels, the joint velocities the
     /// controller commanded, the camera images, proprioception and phases, and with
-    /// `point_clouds` the point clouds of the keyframes (see [`is_keyframe`]).
+    /// `point_clouds` the point clouds of the keyframes ([`KeyframeClouds`]).
     pub fn record(&mut self, seed: u64) -> Result<RecordedEpisode> {
         let mut agent = match (&self.driver, self.spec.agent.as_str()) {
             (Some(_), "expert") => Box::new(ScriptedExpert::labeller(self.task, self.object)),
@@ -216,12 +207,10 @@ impl Collector {
             driver.reset(seed);
         }
         let cloud_points = self.spec.point_clouds;
-        // the cloud of each step is made before the step (with the cameras where they were when
-        // the observation was rendered); the hook keeps those of the keyframes, the step before
-        // a phase change among them
+        // a step's cloud is made before the step, with the cameras where the observation was
+        // rendered; the hook keeps those of the keyframes
         let latest_cloud = std::cell::Cell::new(None);
-        let mut previous: Option<(String, Vec<f32>)> = None;
-        let to_recording = |e: m4d_policy::PolicyError| AgentError::Recording(e.to_string());
+        let mut keyframes = KeyframeClouds::default();
         let outcome = run_relabelled_episode(
             &mut self.env,
             agent.as_mut(),
@@ -238,30 +227,15 @@ impl Collector {
             |t| -> Result<()> {
                 let joint = Action::JointVelocity(t.env.last_joint_command()).to_flat();
                 let rgb = camera_images(t.obs, cameras)?;
-                let step = data.meta.steps;
-                if let (Some((phase, cloud)), true) = (&previous, step > 0) {
-                    let kept_already = data.cloud_steps.last() == Some(&(step as u32 - 1));
-                    if phase != t.phase && !kept_already {
-                        data.attach_cloud(step - 1, cloud).map_err(to_recording)?;
-                    }
+                data.push(&rgb, &t.obs.proprio(), &t.action.to_flat(), &joint, t.phase)
+                    .map_err(|e| AgentError::Recording(e.to_string()))?;
+                match latest_cloud.take() {
+                    Some(cloud) => keyframes.record(&mut data, t.phase, cloud),
+                    None => Ok(()),
                 }
-                data.push(&rgb, &t.obs.proprio(), &t.action.to_flat(), &joint, t.phase).map_err(to_recording)?;
-                if let Some(cloud) = latest_cloud.take() {
-                    let phase_changed = previous.as_ref().is_none_or(|(phase, _)| phase != t.phase);
-                    if phase_changed || is_keyframe(step) {
-                        data.attach_cloud(step, &cloud).map_err(to_recording)?;
-                    }
-                    previous = Some((t.phase.to_owned(), cloud));
-                }
-                Ok(())
             },
         )?;
-        if let Some((_, cloud)) = previous {
-            let last = data.meta.steps - 1;
-            if data.cloud_steps.last() != Some(&(last as u32)) {
-                data.attach_cloud(last, &cloud).map_err(to_recording)?;
-            }
-        }
+        keyframes.finish(&mut data)?;
         data.meta.success = outcome.success;
         data.meta.collided = outcome.collided;
         let keep = outcome.success || self.spec.keep_failures || self.driver.is_some();

@@ -5,9 +5,11 @@
 //! diffusion policy with the mode scalar, its labels `m4d_policy::dataset::keyposes`.
 
 pub mod agent;
+pub mod keyframes;
 pub mod point_cloud;
 pub mod switching;
 
 pub use agent::{HomerAgent, is_homer_checkpoint};
+pub use keyframes::{CLOUD_STRIDE, KeyframeClouds};
 pub use point_cloud::{CLOUD_CAMERAS, CLOUD_POINTS, observed_cloud};
 pub use switching::{DenseDecision, ModeSwitch};
