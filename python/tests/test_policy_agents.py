@@ -95,3 +95,11 @@ def test_a_policy_trained_per_task_acts_with_the_checkpoint_of_its_task(tmp_path
 def _without_wall_time(record):
     """A sweep record without its wall-clock time (the one field that is not deterministic)."""
     return {k: v for k, v in record.items() if k != "wall_s"}
+
+
+def test_a_homer_folder_is_refused_as_a_policy_agent_naming_where_it_runs(tmp_path):
+    for part in ("keypose", "dense"):
+        (tmp_path / part).mkdir()
+        (tmp_path / part / "config.json").write_text("{}")
+    with pytest.raises(m4diffuser.ConfigError, match="HoMeR checkpoint: it runs in m4diffuser.evaluate"):
+        m4diffuser.PolicyAgent(str(tmp_path))

@@ -44,6 +44,9 @@ pub struct Args {
 /// The files a keypose run writes into its folder.
 const RUN_FILES: [&str; 3] = [checkpoint::CONFIG_FILE, checkpoint::MODEL_FILE, checkpoint::STATE_JSON];
 
+/// Training samples the final check scores.
+const SCORED_SAMPLES: usize = 512;
+
 /// Runs `m4d train-keypose`.
 pub fn run(args: Args) -> Result<()> {
     let folder = check_out_folder(&args.out, args.resume, args.overwrite)?;
@@ -85,11 +88,19 @@ pub fn run(args: Args) -> Result<()> {
         }
     }
     bar.finish();
-    if !loss.is_finite() {
+    if loss.is_finite() {
+        println!("{}: keypose policy trained for {total} steps, last loss {loss:.4}", args.out.display());
+    } else {
         // resumed at the end already: nothing trained now
         println!("{}: already trained for {total} steps", args.out.display());
-        return Ok(());
     }
-    println!("{}: keypose policy trained for {total} steps, last loss {loss:.4}", args.out.display());
+    let scores = trainer.score(&data, SCORED_SAMPLES)?;
+    println!(
+        "on {} training samples: mode {:.1} % right, gripper {:.1} % right, keypose position error {:.3} m",
+        scores.samples,
+        100.0 * scores.mode_accuracy,
+        100.0 * scores.gripper_accuracy,
+        scores.position_error
+    );
     Ok(())
 }

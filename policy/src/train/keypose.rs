@@ -324,6 +324,11 @@ impl KeyposeTrainer {
         Ok(value)
     }
 
+    /// How closely the network predicts `count` samples of `data` spread evenly through it.
+    pub fn score(&self, data: &KeyposeData, count: usize) -> Result<KeyposeScores> {
+        score(&self.net, data, count, &self.device)
+    }
+
     /// Writes the checkpoint (config, weights, step and loss) into `dir`, every file atomically.
     pub fn save(&self, dir: &Path, loss: f32) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(PolicyError::io(dir, "create the folder"))?;
@@ -340,6 +345,48 @@ impl KeyposeTrainer {
         checkpoint::save_tensors(&dir.join(MODEL_FILE), &weights)?;
         checkpoint::save_state(dir, &TrainState { step: self.step, loss })
     }
+}
+
+/// How closely the network predicts its training labels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KeyposeScores {
+    /// Samples scored.
+    pub samples: usize,
+    /// Share of samples whose mode is right.
+    pub mode_accuracy: f64,
+    /// Share of samples whose gripper (open or closed) is right.
+    pub gripper_accuracy: f64,
+    /// Mean distance of the predicted keypose position from the label's, over the keypose
+    /// samples (arm and base keyposes) (m).
+    pub position_error: f64,
+}
+
+/// Scores `net` on `count` samples of `data` spread evenly through it.
+fn score(net: &KeyposeNet, data: &KeyposeData, count: usize, device: &Device) -> Result<KeyposeScores> {
+    let count = count.clamp(1, data.len());
+    let indices: Vec<usize> = (0..count).map(|k| k * data.len() / count).collect();
+    let (mut modes, mut grippers, mut distance, mut keyposes) = (0usize, 0usize, 0.0, 0usize);
+    for chunk in indices.chunks(32) {
+        let (points, proprio, _) = data.batch(chunk, device)?;
+        let (position, _, gripper, mode) = net.forward(&points, &proprio)?.keypose(&points)?;
+        let (position, gripper, mode): (Vec<Vec<f32>>, Vec<f32>, Vec<u32>) =
+            (position.to_vec2()?, gripper.to_vec1()?, mode.to_vec1()?);
+        for (k, &i) in chunk.iter().enumerate() {
+            let sample = &data.samples[i];
+            modes += usize::from(mode[k] == sample.mode);
+            grippers += usize::from((gripper[k] > 0.5) == (sample.gripper > 0.5));
+            if [KeyposeMode::ArmKeypose as u32, KeyposeMode::BaseKeypose as u32].contains(&sample.mode) {
+                keyposes += 1;
+                distance += (0..3).map(|d| f64::from(position[k][d] - sample.position[d]).powi(2)).sum::<f64>().sqrt();
+            }
+        }
+    }
+    Ok(KeyposeScores {
+        samples: count,
+        mode_accuracy: modes as f64 / count as f64,
+        gripper_accuracy: grippers as f64 / count as f64,
+        position_error: if keyposes == 0 { f64::NAN } else { distance / keyposes as f64 },
+    })
 }
 
 /// A keypose prediction.
@@ -376,6 +423,11 @@ impl KeyposePolicy {
     /// The config it was trained with.
     pub fn config(&self) -> &KeyposeTrainConfig {
         &self.config
+    }
+
+    /// How closely the policy predicts `count` samples of `data` spread evenly through it.
+    pub fn score(&self, data: &KeyposeData, count: usize) -> Result<KeyposeScores> {
+        score(&self.net, data, count, &self.device)
     }
 
     /// The keypose for a world-frame `cloud` (at least `config.points` points of
@@ -512,6 +564,10 @@ mod tests {
         assert_eq!(repeated, losses);
 
         let policy = KeyposePolicy::load(dir.path()).unwrap();
+        let scores = policy.score(&samples, 100).unwrap();
+        assert_eq!(scores.samples, samples.len());
+        assert!((0.0..=1.0).contains(&scores.mode_accuracy) && scores.position_error.is_finite(), "{scores:?}");
+        assert_eq!(resumed.score(&samples, 3).unwrap().samples, 3);
         let proprio: Vec<f64> = data.proprio[..19].iter().map(|&v| f64::from(v)).collect();
         let keypose = policy.predict(data.cloud(0), &proprio).unwrap();
         let norm: f64 = keypose.rotation.iter().map(|q| q * q).sum();
