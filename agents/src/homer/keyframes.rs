@@ -57,19 +57,7 @@ mod tests {
 
     #[test]
     fn phase_ends_and_every_fifth_step_keep_their_clouds() {
-        let spec = DatasetSpec {
-            task: "pick-place-easy".into(),
-            object: "banana".into(),
-            placement: "nominal".into(),
-            agent: "expert".into(),
-            controller: "rem-qp".into(),
-            cameras: vec![],
-            image_size: [1, 1],
-            env_dt: 0.1,
-            goal_noise: 0.0,
-            driver: None,
-            cloud_points: 1,
-        };
+        let spec = DatasetSpec::bare("pick-place-easy", 1);
         let mut data = EpisodeData::new(spec.episode_meta(0));
         let mut keyframes = KeyframeClouds::default();
         let phases = ["navigate"; 7].into_iter().chain(["grasp", "grasp", "carry", "carry", "carry", "carry"]);

@@ -98,19 +98,7 @@ mod tests {
 
     #[test]
     fn phases_become_segments_ending_in_their_keyposes() {
-        let spec = DatasetSpec {
-            task: "pick-place-easy".into(),
-            object: "banana".into(),
-            placement: "nominal".into(),
-            agent: "expert".into(),
-            controller: "rem-qp".into(),
-            cameras: vec![],
-            image_size: [1, 1],
-            env_dt: 0.1,
-            goal_noise: 0.0,
-            driver: None,
-            cloud_points: 0,
-        };
+        let spec = DatasetSpec::bare("pick-place-easy", 0);
         let mut data = EpisodeData::new(spec.episode_meta(0));
         let phases = ["navigate", "navigate", "grasp", "grasp", "grasp", "carry", "carry", "place"];
         for (t, phase) in phases.iter().enumerate() {

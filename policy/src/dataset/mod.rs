@@ -67,6 +67,25 @@ fn is_zero(value: &f64) -> bool {
 }
 
 impl DatasetSpec {
+    /// The spec of expert demonstrations of `task` without cameras (banana, nominal placement,
+    /// ReM-QP, 0.1 s steps), with point clouds of `cloud_points` points: for labels and point
+    /// clouds that need no images.
+    pub fn bare(task: &str, cloud_points: usize) -> Self {
+        Self {
+            task: task.into(),
+            object: "banana".into(),
+            placement: "nominal".into(),
+            agent: "expert".into(),
+            controller: "rem-qp".into(),
+            cameras: vec![],
+            image_size: [1, 1],
+            env_dt: 0.1,
+            goal_noise: 0.0,
+            driver: None,
+            cloud_points,
+        }
+    }
+
     /// The description of a new episode `seed` of this dataset, before it is run (no steps,
     /// not yet successful).
     pub fn episode_meta(&self, seed: u64) -> EpisodeMeta {

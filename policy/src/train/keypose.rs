@@ -473,19 +473,7 @@ mod tests {
     /// An episode of `phases` whose TCP moves 0.1 m in x a step, with a cloud at `cloud_steps`:
     /// `n` points spread along x, the gripper closing after the grasp.
     fn episode(phases: &[&str], cloud_steps: &[usize], n: usize) -> EpisodeData {
-        let spec = DatasetSpec {
-            task: "pick-place-easy".into(),
-            object: "banana".into(),
-            placement: "nominal".into(),
-            agent: "expert".into(),
-            controller: "rem-qp".into(),
-            cameras: vec![],
-            image_size: [1, 1],
-            env_dt: 0.1,
-            goal_noise: 0.0,
-            driver: None,
-            cloud_points: n,
-        };
+        let spec = DatasetSpec::bare("pick-place-easy", n);
         let mut data = EpisodeData::new(spec.episode_meta(7));
         for (t, phase) in phases.iter().enumerate() {
             let mut proprio = [0.0; 19];
