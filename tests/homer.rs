@@ -5,6 +5,7 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
+use m4d_controllers::{ControllerConfig, Preset};
 use m4d_policy::dataset::{self, POINT_LEN};
 
 fn m4d(args: &[&str]) -> Output {
@@ -145,4 +146,30 @@ fn collect_with_point_clouds_train_both_policies_and_evaluate_homer() {
         &path(root, "e2"),
     ]);
     assert!(!refused.status.success() && text(&refused).contains("mode_scalar"), "{}", text(&refused));
+}
+
+#[test]
+fn the_shipped_homer_agent_acts_under_its_own_controller() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = path(dir.path(), "rollout");
+    let rollout = m4d(&[
+        "rollout",
+        "--task",
+        "reach-easy",
+        "--agent",
+        "homer",
+        "--seed",
+        "100000",
+        "--steps",
+        "40",
+        "--out",
+        &out,
+    ]);
+    assert!(rollout.status.success(), "{}", text(&rollout));
+    let episode: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("rollout/episode.json")).unwrap()).unwrap();
+    let diff_ik = serde_json::to_value(ControllerConfig::preset(Preset::DiffIk)).unwrap();
+    assert_eq!(episode["config"]["controller"], diff_ik, "HoMeR runs under its differential IK");
+    assert_eq!(episode["config"]["depth"], true);
+    assert_eq!(episode["steps"].as_array().unwrap().len(), 40);
 }

@@ -14,8 +14,9 @@ use crate::homer::{HomerAgent, is_homer_checkpoint};
 use crate::policy_agent::PolicyAgent;
 use m4d_controllers::Preset;
 
-/// The trained policies, each loaded from `checkpoints/<name>`.
-pub const POLICY_AGENTS: [&str; 4] = ["m4diffuser", "dp-multi-remqp", "dp-multi", "dp-single"];
+/// The trained agents of Table III, each loaded from `checkpoints/<name>` (`homer` is a HoMeR
+/// folder of a keypose and a dense policy, the others diffusion policies).
+pub const POLICY_AGENTS: [&str; 5] = ["m4diffuser", "dp-multi-remqp", "dp-multi", "dp-single", "homer"];
 
 /// The file that marks a checkpoint folder.
 const CONFIG_FILE: &str = "config.json";

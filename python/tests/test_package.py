@@ -40,7 +40,7 @@ def test_episode_lengths_come_from_the_rust_time_limits():
 
 
 def test_agent_and_task_names_come_from_rust():
-    assert m4diffuser.POLICY_AGENTS == ("m4diffuser", "dp-multi-remqp", "dp-multi", "dp-single")
+    assert m4diffuser.POLICY_AGENTS == ("m4diffuser", "dp-multi-remqp", "dp-multi", "dp-single", "homer")
     assert m4diffuser.TABLE_III_TASKS == (
         "reach-easy",
         "reach-kitchen",

@@ -97,6 +97,13 @@ def _without_wall_time(record):
     return {k: v for k, v in record.items() if k != "wall_s"}
 
 
+def test_the_shipped_homer_agent_runs_in_evaluate_and_is_refused_as_a_policy_agent(tmp_path):
+    records = m4diffuser.evaluate(tasks=["reach-easy"], agents=["homer"], trials=1, out=str(tmp_path / "eval"))
+    assert [r["agent"] for r in records] == ["homer"] and records[0]["steps"] > 0
+    with pytest.raises(m4diffuser.ConfigError, match="HoMeR checkpoint"):
+        m4diffuser.PolicyAgent("homer")
+
+
 def test_a_homer_folder_is_refused_as_a_policy_agent_naming_where_it_runs(tmp_path):
     for part in ("keypose", "dense"):
         (tmp_path / part).mkdir()
