@@ -71,14 +71,15 @@ fn python() -> PathBuf {
     if venv.is_file() { venv } else { PathBuf::from("python3") }
 }
 
-/// Names of the action dimensions of each action space, in the policy's layout.
-fn dimension_names(space: m4d_policy::ActionSpace) -> &'static [&'static str] {
-    match space {
+/// Names of the action dimensions of a policy, in its layout (HoMeR's mode scalar last).
+fn dimension_names(config: &m4d_policy::DiffusionConfig) -> Vec<&'static str> {
+    let space: &[&str] = match config.action_space {
         m4d_policy::ActionSpace::EeGoal => &["x", "y", "z", "r1", "r2", "r3", "r4", "r5", "r6", "gripper", "cam_pan"],
         m4d_policy::ActionSpace::JointVelocity => {
             &["vx", "vy", "wz", "q1", "q2", "q3", "q4", "q5", "q6", "q7", "gripper", "cam_pan"]
         }
-    }
+    };
+    space.iter().copied().chain(config.mode_scalar.then_some("mode")).collect()
 }
 
 /// Prints the open-loop replay errors of `checkpoint` on `windows` windows of `data`: per
@@ -91,7 +92,7 @@ pub fn print_replay(
     let config = &checkpoint.config;
     let errors = m4d_policy::train::replay_errors(&checkpoint.model, data, windows, config.seed)?;
     let mean = errors.iter().sum::<f64>() / errors.len() as f64;
-    let names = dimension_names(config.action_space);
+    let names = dimension_names(config);
     let per_dim: Vec<String> = names.iter().zip(&errors).map(|(n, e)| format!("{n} {e:.3}")).collect();
     println!("open-loop replay error on {windows} windows: {mean:.4} (normalised units; {})", per_dim.join(", "));
     if config.action_space == m4d_policy::ActionSpace::EeGoal {
