@@ -219,15 +219,20 @@ impl DiffusionConfig {
 
     /// Reads and validates a config file (JSON or TOML by extension).
     pub fn load(path: &std::path::Path) -> Result<Self> {
-        let file = |reason: String| PolicyError::File { path: path.to_owned(), reason };
-        let text = std::fs::read_to_string(path).map_err(PolicyError::io(path, "read"))?;
-        let config: Self = if path.extension().is_some_and(|e| e == "toml") {
-            toml::from_str(&text).map_err(|e| file(e.to_string()))?
-        } else {
-            serde_json::from_str(&text).map_err(|e| file(e.to_string()))?
-        };
+        let config: Self = read_config_file(path)?;
         config.validate()?;
         Ok(config)
+    }
+}
+
+/// Reads a config file, TOML by its extension and JSON otherwise (not validated).
+pub(crate) fn read_config_file<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Result<T> {
+    let file = |reason: String| PolicyError::File { path: path.to_owned(), reason };
+    let text = std::fs::read_to_string(path).map_err(PolicyError::io(path, "read"))?;
+    if path.extension().is_some_and(|e| e == "toml") {
+        toml::from_str(&text).map_err(|e| file(e.to_string()))
+    } else {
+        serde_json::from_str(&text).map_err(|e| file(e.to_string()))
     }
 }
 

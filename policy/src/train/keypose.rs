@@ -16,8 +16,9 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::checkpoint::{self, MODEL_FILE, TrainState};
-use super::trainer::learning_rate;
+use super::trainer::{learning_rate, snapshot};
 use crate::atomic::write_atomic;
+use crate::config::read_config_file;
 use crate::dataset::keyposes::{KeyposeMode, StepLabel, keypose_labels};
 use crate::dataset::{EpisodeData, POINT_LEN, PROPRIO_FIELDS};
 use crate::error::{PolicyError, Result};
@@ -107,14 +108,8 @@ impl KeyposeTrainConfig {
 
     /// Reads and validates a config file (JSON or TOML by extension).
     pub fn load(path: &Path) -> Result<Self> {
-        let file = |reason: String| PolicyError::File { path: path.to_owned(), reason };
-        let text = std::fs::read_to_string(path).map_err(PolicyError::io(path, "read"))?;
-        let config: Self = if path.extension().is_some_and(|e| e == "toml") {
-            toml::from_str(&text).map_err(|e| file(e.to_string()))?
-        } else {
-            serde_json::from_str(&text).map_err(|e| file(e.to_string()))?
-        };
-        config.validate().map_err(|e| file(e.to_string()))?;
+        let config: Self = read_config_file(path)?;
+        config.validate().map_err(|e| PolicyError::File { path: path.to_owned(), reason: e.to_string() })?;
         Ok(config)
     }
 }
@@ -334,15 +329,7 @@ impl KeyposeTrainer {
         std::fs::create_dir_all(dir).map_err(PolicyError::io(dir, "create the folder"))?;
         let config = serde_json::to_string_pretty(&self.config).expect("a config serializes");
         write_atomic(&dir.join(checkpoint::CONFIG_FILE), config.as_bytes())?;
-        let weights = self
-            .varmap
-            .data()
-            .lock()
-            .expect("var map lock")
-            .iter()
-            .map(|(name, var)| Ok((name.clone(), var.as_tensor().copy()?)))
-            .collect::<Result<_>>()?;
-        checkpoint::save_tensors(&dir.join(MODEL_FILE), &weights)?;
+        checkpoint::save_tensors(&dir.join(MODEL_FILE), &snapshot(&self.varmap)?)?;
         checkpoint::save_state(dir, &TrainState { step: self.step, loss })
     }
 }

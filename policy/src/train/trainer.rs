@@ -146,7 +146,7 @@ impl Trainer {
 }
 
 /// Copies of every variable's current value.
-fn snapshot(varmap: &VarMap) -> Result<HashMap<String, Tensor>> {
+pub(crate) fn snapshot(varmap: &VarMap) -> Result<HashMap<String, Tensor>> {
     varmap
         .data()
         .lock()
