@@ -1,6 +1,7 @@
 //! `m4d`: the command line of m4diffuser.
 
 mod commands;
+mod malloc;
 mod output;
 mod plots;
 mod sweep_progress;
@@ -52,6 +53,10 @@ fn main() -> std::process::ExitCode {
         .with_writer(std::io::stderr)
         .init();
     let cli = Cli::parse();
+    if matches!(cli.command, Command::Train(_) | Command::TrainKeypose(_) | Command::BenchTrain(_) | Command::Bench(_))
+    {
+        malloc::keep_freed_memory();
+    }
     let result = match cli.command {
         Command::Info(args) => commands::info::run(args),
         Command::Render(args) => commands::render::run(args),

@@ -5,6 +5,7 @@ use candle_nn::{VarBuilder, ops::softmax};
 
 use super::linear::{Linear, linear};
 
+use super::activation::gelu;
 use super::norm::{LayerNorm, layer_norm};
 
 /// Multi-head attention of queries `x` over keys and values `memory`.
@@ -62,7 +63,7 @@ impl FeedForward {
     }
 
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        self.down.forward(&self.up.forward(x)?.gelu()?)
+        self.down.forward(&gelu(&self.up.forward(x)?)?)
     }
 }
 

@@ -1,8 +1,8 @@
 //! Convolutions as patch extraction and one matrix product: 3x3 over images, odd-width
-//! kernels over action sequences and 1x1 projections. The patches are narrows and a stack,
-//! whose gradients are plain copies, and the products run on the GEMM kernels in both
-//! directions, so the backward pass is built from candle's best-tested ops rather than its
-//! convolution kernels (whose 1-D backward left the U-Net unable to fit). Weights keep
+//! kernels over action sequences and 1x1 projections. The patches are one im2col op with its
+//! adjoint as gradient (`patches`), and the products run on the GEMM kernels in both
+//! directions, so the backward pass does not go through candle's convolution kernels (whose
+//! 1-D backward left the U-Net unable to fit). Weights keep
 //! `conv1d`/`conv2d`'s names, shapes and init.
 //!
 //! The patches are laid out channel-major, `(C * k, B * L)`, so that the whole batch is one
@@ -13,6 +13,8 @@
 
 use candle_core::{Module, Result, Tensor};
 use candle_nn::{Init, VarBuilder};
+
+use super::patches::{PatchGeometry, patches};
 
 /// `(O, K) x (K, N) + bias` for channel-major `columns`: `(O, N)`.
 fn project(weight: &Tensor, bias: &Tensor, columns: &Tensor) -> Result<Tensor> {
@@ -46,25 +48,10 @@ pub fn conv3x3(input: usize, output: usize, stride: usize, vb: VarBuilder) -> Re
 impl Conv3x3 {
     /// Channel-major images `(C, B, H, W)` to `(O, B, ceil(H / s), ceil(W / s))`.
     pub fn forward_channel_major(&self, x: &Tensor) -> Result<Tensor> {
-        let (c, b, h, w) = x.dims4()?;
+        let (_, b, h, w) = x.dims4()?;
         let s = self.stride;
         let (ho, wo) = ((h - 1) / s + 1, (w - 1) / s + 1);
-        // one zero row and column before, `s` after, so every strided window stays inside
-        let padded = x.pad_with_zeros(2, 1, s)?.pad_with_zeros(3, 1, s)?;
-        let mut patches = Vec::with_capacity(9);
-        for dy in 0..3 {
-            for dx in 0..3 {
-                let window = padded.narrow(2, dy, s * ho)?.narrow(3, dx, s * wo)?;
-                let picked = if s == 1 {
-                    window
-                } else {
-                    window.reshape((c, b, ho, s, wo, s))?.narrow(3, 0, 1)?.narrow(5, 0, 1)?
-                };
-                patches.push(picked.reshape((c, b * ho * wo))?);
-            }
-        }
-        // (C, 9, B L) -> (9C, B L) rows in the weight's (C, ky, kx) order
-        let columns = Tensor::stack(&patches, 1)?.reshape((c * 9, b * ho * wo))?;
+        let columns = patches(x, PatchGeometry { kh: 3, kw: 3, stride: s })?;
         project(&self.weight, &self.bias, &columns)?.reshape(((), b, ho, wo))
     }
 }
@@ -116,18 +103,12 @@ pub fn conv_seq(input: usize, output: usize, kernel: usize, stride: usize, vb: V
 impl Module for ConvSeq {
     /// `(B, C, L)` to `(B, O, ceil(L / s))`.
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let (b, c, l) = x.dims3()?;
-        let k = self.weight.dim(2)?;
-        let s = self.stride;
-        let lo = (l - 1) / s + 1;
-        let padded = x.transpose(0, 1)?.pad_with_zeros(2, k / 2, k / 2 + s)?;
-        let mut patches = Vec::with_capacity(k);
-        for d in 0..k {
-            let window = padded.narrow(2, d, s * lo)?;
-            let picked = if s == 1 { window } else { window.reshape((c, b, lo, s))?.narrow(3, 0, 1)? };
-            patches.push(picked.reshape((c, b * lo))?);
-        }
-        let columns = Tensor::stack(&patches, 1)?.reshape((c * k, b * lo))?;
+        let (b, _, l) = x.dims3()?;
+        let kernel = self.weight.dim(2)?;
+        let lo = (l - 1) / self.stride + 1;
+        // (C, B, 1, L): a sequence is an image of one row
+        let rows = x.transpose(0, 1)?.unsqueeze(2)?;
+        let columns = patches(&rows, PatchGeometry { kh: 1, kw: kernel, stride: self.stride })?;
         project(&self.weight, &self.bias, &columns)?.reshape(((), b, lo))?.transpose(0, 1)
     }
 }

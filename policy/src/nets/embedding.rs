@@ -3,6 +3,7 @@
 use candle_core::{Device, Module, Result, Tensor};
 use candle_nn::VarBuilder;
 
+use super::activation::silu;
 use super::linear::{Linear, linear};
 
 /// Sinusoidal features `(B, width)` of diffusion steps `(B,)` (Vaswani et al.'s positional code).
@@ -36,6 +37,6 @@ impl StepEmbedding {
     /// `(B, width)` embeddings of `(B,)` f32 diffusion steps.
     pub fn forward(&self, steps: &Tensor) -> Result<Tensor> {
         let features = sinusoidal(steps, self.width, steps.device())?;
-        self.second.forward(&self.first.forward(&features)?.silu()?)
+        self.second.forward(&silu(&self.first.forward(&features)?)?)
     }
 }

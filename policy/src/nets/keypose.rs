@@ -11,6 +11,7 @@ use candle_core::{D, DType, Module, Result, Tensor};
 use candle_nn::VarBuilder;
 use candle_nn::ops::{log_softmax, sigmoid};
 
+use super::activation::gelu;
 use super::attention::Block;
 use super::linear::{Linear, linear};
 use super::norm::{LayerNorm, layer_norm};
@@ -123,7 +124,7 @@ impl KeyposeNet {
     /// proprioception.
     pub fn forward(&self, points: &Tensor, proprio: &Tensor) -> Result<KeyposeOutput> {
         let (b, n, _) = points.dims3()?;
-        let point_tokens = self.point_hidden.forward(&self.point_in.forward(points)?.gelu()?)?;
+        let point_tokens = self.point_hidden.forward(&gelu(&self.point_in.forward(points)?)?)?;
         let proprio_token = self.proprio_in.forward(proprio)?.unsqueeze(1)?;
         let mut x = Tensor::cat(&[&proprio_token, &point_tokens], 1)?;
         for block in &self.blocks {

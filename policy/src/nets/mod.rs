@@ -2,12 +2,15 @@
 //! blocks, the diffusion-step embedding, M4Diffuser's transformer (encoder and cross-attention
 //! denoiser) and Diffusion Policy's 1-D conditional U-Net.
 
+pub mod activation;
 pub mod attention;
 pub mod conv;
 pub mod embedding;
 pub mod keypose;
 pub mod linear;
 pub mod norm;
+pub mod patches;
+pub mod standardise;
 pub mod transformer;
 pub mod unet;
 pub mod vision;

@@ -1,18 +1,13 @@
-//! Layer and group normalisation written with differentiable tensor ops. candle-nn's
-//! `LayerNorm` takes a fused kernel without a backward pass whenever its input is contiguous,
-//! which silently stops every gradient at the norm: nothing before it would ever learn.
+//! Layer and group normalisation: the standardisation is one op with its own backward pass
+//! (`standardise`), the scale and shift are tensor ops. candle-nn's `LayerNorm` takes a fused
+//! kernel without a backward pass whenever its input is contiguous, which silently stops
+//! every gradient at the norm: nothing before it would ever learn.
 
-use candle_core::{D, Module, Result, Tensor};
+use candle_core::{Module, Result, Tensor};
 use candle_nn::{Init, VarBuilder};
 
 use super::linear::spread_over_rows;
-
-/// `x` with its last axis shifted to zero mean and scaled to unit (biased) variance.
-fn standardise_last_axis(x: &Tensor, eps: f64) -> Result<Tensor> {
-    let centred = x.broadcast_sub(&x.mean_keepdim(D::Minus1)?)?;
-    let variance = centred.sqr()?.mean_keepdim(D::Minus1)?;
-    centred.broadcast_div(&(variance + eps)?.sqrt()?)
-}
+use super::standardise::standardise_last_axis;
 
 /// Normalises the last dimension to zero mean and unit variance, then scales and shifts.
 #[derive(Debug, Clone)]
@@ -97,7 +92,7 @@ impl Module for GroupNorm {
 mod tests {
     use super::*;
     use crate::nets::test_support::assert_same_values_and_gradients;
-    use candle_core::{DType, Device, Tensor};
+    use candle_core::{D, DType, Device, Tensor};
     use candle_nn::VarMap;
 
     /// LayerNorm with its parameters broadcast: plainly right (and slow to differentiate).

@@ -8,6 +8,7 @@ use candle_nn::{Init, VarBuilder};
 
 use super::linear::{Linear, linear};
 
+use super::activation::silu;
 use super::attention::Block;
 use super::embedding::StepEmbedding;
 use super::norm::{LayerNorm, layer_norm};
@@ -67,7 +68,7 @@ impl ObsEncoder {
             let view = images.narrow(2, k, 1)?.reshape((b * t, c, h, w))?;
             per_view.push(encoder.forward(&view)?.reshape((b, t, 1, ()))?);
         }
-        let p = self.proprio_out.forward(&self.proprio_in.forward(proprio)?.silu()?)?.unsqueeze(2)?;
+        let p = self.proprio_out.forward(&silu(&self.proprio_in.forward(proprio)?)?)?.unsqueeze(2)?;
         per_view.push(p);
         let tokens = Tensor::cat(&per_view, 2)?;
         let (_, _, n, width) = tokens.dims4()?;

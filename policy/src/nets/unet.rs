@@ -10,6 +10,7 @@ use super::linear::{Linear, linear};
 use super::conv::{ConvSeq, conv_seq};
 use super::norm::{GroupNorm, group_norm};
 
+use super::activation::silu;
 use super::embedding::StepEmbedding;
 use crate::config::DiffusionConfig;
 
@@ -29,7 +30,7 @@ impl ConvBlock {
     }
 
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        self.norm.forward(&self.conv.forward(x)?)?.silu()
+        silu(&self.norm.forward(&self.conv.forward(x)?)?)
     }
 }
 
@@ -57,7 +58,7 @@ impl ResidualBlock {
 
     fn forward(&self, x: &Tensor, cond: &Tensor) -> Result<Tensor> {
         let h = self.first.forward(x)?;
-        let film = self.film.forward(&cond.silu()?)?.unsqueeze(2)?;
+        let film = self.film.forward(&silu(cond)?)?.unsqueeze(2)?;
         let scale = film.narrow(1, 0, self.channels)?;
         let bias = film.narrow(1, self.channels, self.channels)?;
         let h = self.second.forward(&(h.broadcast_mul(&(scale + 1.0)?)?.broadcast_add(&bias)?))?;

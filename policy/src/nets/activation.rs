@@ -1,0 +1,203 @@
+//! GELU (tanh form) and SiLU as single candle ops with a one-pass backward.
+//!
+//! candle differentiates its `gelu` through a dozen whole-tensor ops (a cube, a tanh, two
+//! `powf`s, sums and products, each a fresh buffer) and `silu` through six, and evaluates
+//! `tanh` and `exp` by scalar libm calls. Here the forward pass is one loop over the values
+//! and the backward pass one loop over the input and the incoming gradient, with `tanh` by a
+//! rational approximation that the compiler vectorises. Values agree with candle's to a few
+//! units in the last place (tested). The loops split over rayon's threads in fixed chunks,
+//! element by element, so results do not depend on the thread count.
+
+use candle_core::backend::BackendStorage;
+use candle_core::{CpuStorage, CustomOp1, CustomOp2, Layout, Result, Shape, Tensor};
+use rayon::prelude::*;
+
+/// Elements per parallel task: large enough that a task outweighs its scheduling.
+const CHUNK: usize = 1 << 14;
+
+/// tanh by the rational approximation Eigen and XLA use for f32 (odd degree-13 numerator over
+/// even degree-6 denominator on [-7.905, 7.905], where tanh rounds to +-1): within a few ulp.
+#[inline(always)]
+pub fn tanh(x: f32) -> f32 {
+    const CLAMP: f32 = 7.905_311;
+    // the published coefficients, digit for digit
+    #[allow(clippy::excessive_precision)]
+    const ALPHA: [f32; 7] = [
+        4.89352455891786e-03,
+        6.37261928875436e-04,
+        1.48572235717979e-05,
+        5.12229709037114e-08,
+        -8.60467152213735e-11,
+        2.00018790482477e-13,
+        -2.76076847742355e-16,
+    ];
+    #[allow(clippy::excessive_precision)]
+    const BETA: [f32; 4] = [4.89352518554385e-03, 2.26843463243900e-03, 1.18534705686654e-04, 1.19825839466702e-06];
+    let x = x.clamp(-CLAMP, CLAMP);
+    let x2 = x * x;
+    let mut p = ALPHA[6];
+    for &a in ALPHA[..6].iter().rev() {
+        p = p * x2 + a;
+    }
+    let q = ((BETA[3] * x2 + BETA[2]) * x2 + BETA[1]) * x2 + BETA[0];
+    x * p / q
+}
+
+/// The logistic function 1 / (1 + e^-x), as 0.5 + 0.5 tanh(x / 2).
+#[inline(always)]
+fn sigmoid(x: f32) -> f32 {
+    0.5 + 0.5 * tanh(0.5 * x)
+}
+
+/// sqrt(2 / pi), GELU's tanh-form scale.
+const GELU_SCALE: f32 = 0.797_884_6;
+/// GELU's cubic coefficient.
+const GELU_CUBIC: f32 = 0.044_715;
+
+/// The activations written here.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Activation {
+    /// 0.5 x (1 + tanh(sqrt(2/pi) (x + 0.044715 x^3))), candle's `gelu`.
+    GeluTanh,
+    /// x sigmoid(x).
+    Silu,
+}
+
+impl Activation {
+    #[inline(always)]
+    fn value(self, x: f32) -> f32 {
+        match self {
+            Self::GeluTanh => 0.5 * x * (1.0 + tanh(GELU_SCALE * (x + GELU_CUBIC * x * x * x))),
+            Self::Silu => x * sigmoid(x),
+        }
+    }
+
+    #[inline(always)]
+    fn derivative(self, x: f32) -> f32 {
+        match self {
+            Self::GeluTanh => {
+                let t = tanh(GELU_SCALE * (x + GELU_CUBIC * x * x * x));
+                0.5 * (1.0 + t) + 0.5 * x * (1.0 - t * t) * GELU_SCALE * (1.0 + 3.0 * GELU_CUBIC * x * x)
+            }
+            Self::Silu => {
+                let s = sigmoid(x);
+                s * (1.0 + x * (1.0 - s))
+            }
+        }
+    }
+}
+
+/// GELU in its tanh form (candle's `gelu`), differentiable in one pass.
+pub fn gelu(x: &Tensor) -> Result<Tensor> {
+    x.contiguous()?.apply_op1(Forward(Activation::GeluTanh))
+}
+
+/// SiLU (x sigmoid(x)), differentiable in one pass.
+pub fn silu(x: &Tensor) -> Result<Tensor> {
+    x.contiguous()?.apply_op1(Forward(Activation::Silu))
+}
+
+/// The contiguous f32 values of `storage` under `layout`, or an error naming `op`.
+fn contiguous_f32<'a>(storage: &'a CpuStorage, layout: &Layout, op: &str) -> Result<&'a [f32]> {
+    let CpuStorage::F32(values) = storage else {
+        candle_core::bail!("{op} takes f32 tensors, got {:?}", storage.dtype())
+    };
+    match layout.contiguous_offsets() {
+        Some((start, end)) => Ok(&values[start..end]),
+        None => candle_core::bail!("{op} takes contiguous tensors"),
+    }
+}
+
+struct Forward(Activation);
+
+impl CustomOp1 for Forward {
+    fn name(&self) -> &'static str {
+        match self.0 {
+            Activation::GeluTanh => "gelu-tanh",
+            Activation::Silu => "silu",
+        }
+    }
+
+    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
+        let x = contiguous_f32(storage, layout, self.name())?;
+        let mut out = vec![0f32; x.len()];
+        let activation = self.0;
+        out.par_chunks_mut(CHUNK).zip(x.par_chunks(CHUNK)).for_each(|(out, x)| {
+            for (y, &x) in out.iter_mut().zip(x) {
+                *y = activation.value(x);
+            }
+        });
+        Ok((CpuStorage::F32(out), layout.shape().clone()))
+    }
+
+    fn bwd(&self, arg: &Tensor, _res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
+        Ok(Some(arg.apply_op2_no_bwd(&grad_res.contiguous()?, &Backward(self.0))?))
+    }
+}
+
+/// The input's gradient: the incoming gradient times the derivative at the input.
+struct Backward(Activation);
+
+impl CustomOp2 for Backward {
+    fn name(&self) -> &'static str {
+        "activation-backward"
+    }
+
+    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
+        let x = contiguous_f32(s1, l1, self.name())?;
+        let grad = contiguous_f32(s2, l2, self.name())?;
+        if x.len() != grad.len() {
+            candle_core::bail!("activation backward: {:?} input, {:?} gradient", l1.shape(), l2.shape());
+        }
+        let mut out = vec![0f32; x.len()];
+        let activation = self.0;
+        out.par_chunks_mut(CHUNK).zip(x.par_chunks(CHUNK).zip(grad.par_chunks(CHUNK))).for_each(|(out, (x, g))| {
+            for ((y, &x), &g) in out.iter_mut().zip(x).zip(g) {
+                *y = g * activation.derivative(x);
+            }
+        });
+        Ok((CpuStorage::F32(out), l1.shape().clone()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use candle_core::{Device, Var};
+
+    #[test]
+    fn the_rational_tanh_is_within_a_few_ulp_of_the_exact_one() {
+        let mut worst = 0f64;
+        for k in -200_000..=200_000 {
+            let x = k as f32 * 1e-4;
+            worst = worst.max((tanh(x) as f64 - (x as f64).tanh()).abs());
+        }
+        assert!(worst < 4e-7, "largest error {worst:e}");
+        assert_eq!(tanh(40.0), 1.0);
+        assert_eq!(tanh(-40.0), -1.0);
+    }
+
+    #[test]
+    fn gelu_and_silu_match_candles_values_and_gradients() {
+        let device = Device::Cpu;
+        let x = Var::from_tensor(&(Tensor::randn(0f32, 3.0, (7, 301), &device).unwrap())).unwrap();
+        type Op = fn(&Tensor) -> Result<Tensor>;
+        let cases: [(Op, Op); 2] = [(gelu, |x| x.gelu()), (silu, |x| x.silu())];
+        for (k, (ours, reference)) in cases.into_iter().enumerate() {
+            // through a transposed view as well: the ops take any layout
+            for input in [x.as_tensor().clone(), x.as_tensor().t().unwrap()] {
+                let (a, b) = (ours(&input).unwrap(), reference(&input).unwrap());
+                let gap = |a: &Tensor, b: &Tensor| {
+                    (a - b).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap()
+                };
+                assert!(gap(&a, &b) < 2e-6, "activation {k}: values differ by {}", gap(&a, &b));
+                let projection = Tensor::randn(0f32, 1.0, a.dims(), &device).unwrap();
+                let grad = |y: Tensor| {
+                    (y * &projection).unwrap().sum_all().unwrap().backward().unwrap().get(&x).unwrap().clone()
+                };
+                let (ga, gb) = (grad(a), grad(b));
+                assert!(gap(&ga, &gb) < 1e-5, "activation {k}: gradients differ by {}", gap(&ga, &gb));
+            }
+        }
+    }
+}

@@ -1,0 +1,237 @@
+//! Convolution patches (im2col) as one candle op with its own backward pass.
+//!
+//! `Patches` turns channel-major images `(C, B, H, W)` into the columns of a convolution's
+//! matrix product, `(C * kh * kw, B * Ho * Wo)`, zero-padded by `kh / 2` and `kw / 2` on the
+//! leading side and read with a stride. Its gradient is the adjoint, `PatchAdjoint` (col2im),
+//! which adds every column entry back onto the pixel it was read from. Built from candle's
+//! ops instead (a pad, one narrow per kernel tap and a stack), the same patches cost a padded
+//! copy and one strided copy per tap forward, and backward a zero-filled padded image per tap
+//! plus their sum: most of a training step of the small image encoders. candle has no im2col
+//! with a backward pass (its `conv2d` backward runs through its own convolution kernels), so
+//! this one is written here; both directions split the work over rayon's threads in a fixed
+//! partition, so the results do not depend on the thread count.
+
+use candle_core::backend::BackendStorage;
+use candle_core::{CpuStorage, CustomOp1, Layout, Result, Shape, Tensor};
+use rayon::prelude::*;
+
+/// The kernel and stride of a patch extraction, padding `kernel / 2` before each axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PatchGeometry {
+    /// Kernel rows (odd).
+    pub kh: usize,
+    /// Kernel columns (odd).
+    pub kw: usize,
+    /// Stride along both axes.
+    pub stride: usize,
+}
+
+impl PatchGeometry {
+    /// Output size of an input axis of `size` with kernel `k`: `ceil(size / stride)`.
+    fn out(&self, size: usize) -> usize {
+        (size - 1) / self.stride + 1
+    }
+
+    /// The outputs `o` (of `outputs`) whose tap `d` of a kernel of `k` reads inside `size`,
+    /// and the input index of the first: `o * stride + d - k / 2` for `o` in the range.
+    fn inside(&self, d: usize, k: usize, size: usize, outputs: usize) -> (std::ops::Range<usize>, usize) {
+        let s = self.stride;
+        let first = (k / 2).saturating_sub(d).div_ceil(s);
+        // one past the last output whose input index o s + d - k/2 is at most size - 1
+        let end = match (size - 1 + k / 2).checked_sub(d) {
+            Some(reach) => (reach / s + 1).min(outputs),
+            None => 0,
+        };
+        if end <= first {
+            return (0..0, 0);
+        }
+        (first..end, first * s + d - k / 2)
+    }
+}
+
+/// The patches of channel-major images `x` `(C, B, H, W)` (any strides): `(C kh kw, B Ho Wo)`,
+/// rows in `(c, dy, dx)` order, columns in `(b, oy, ox)` order.
+pub fn patches(x: &Tensor, geometry: PatchGeometry) -> Result<Tensor> {
+    if geometry.kh.is_multiple_of(2) || geometry.kw.is_multiple_of(2) || geometry.stride == 0 {
+        candle_core::bail!("patches need odd kernels and a positive stride, got {geometry:?}");
+    }
+    x.apply_op1(Patches(geometry))
+}
+
+struct Patches(PatchGeometry);
+
+/// The f32 values of `storage`, or an error naming `op`.
+fn f32_values<'a>(storage: &'a CpuStorage, op: &str) -> Result<&'a [f32]> {
+    match storage {
+        CpuStorage::F32(values) => Ok(values),
+        other => candle_core::bail!("{op} takes f32 tensors, got {:?}", other.dtype()),
+    }
+}
+
+impl CustomOp1 for Patches {
+    fn name(&self) -> &'static str {
+        "patches"
+    }
+
+    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
+        let g = self.0;
+        let src = f32_values(storage, self.name())?;
+        let (c, b, h, w) = layout.shape().dims4()?;
+        let &[sc, sb, sy, sx] = layout.stride() else { candle_core::bail!("patches take 4-D images") };
+        let offset = layout.start_offset();
+        let (ho, wo) = (g.out(h), g.out(w));
+        let columns = b * ho * wo;
+        let mut out = vec![0f32; c * g.kh * g.kw * columns];
+        out.par_chunks_mut(columns.max(1)).enumerate().for_each(|(row, dst)| {
+            let (ci, tap) = (row / (g.kh * g.kw), row % (g.kh * g.kw));
+            let (dy, dx) = (tap / g.kw, tap % g.kw);
+            let (rows, y0) = g.inside(dy, g.kh, h, ho);
+            let (xs, x0) = g.inside(dx, g.kw, w, wo);
+            let step = g.stride * sx;
+            for bi in 0..b {
+                for (k, oy) in rows.clone().enumerate() {
+                    let first = offset + ci * sc + bi * sb + (y0 + k * g.stride) * sy + x0 * sx;
+                    let dst = &mut dst[(bi * ho + oy) * wo..][xs.clone()];
+                    if step == 1 {
+                        dst.copy_from_slice(&src[first..][..dst.len()]);
+                    } else {
+                        for (value, &pixel) in dst.iter_mut().zip(src[first..].iter().step_by(step)) {
+                            *value = pixel;
+                        }
+                    }
+                }
+            }
+        });
+        Ok((CpuStorage::F32(out), Shape::from((c * g.kh * g.kw, columns))))
+    }
+
+    fn bwd(&self, arg: &Tensor, _res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
+        let (c, b, h, w) = arg.dims4()?;
+        let adjoint = PatchAdjoint { geometry: self.0, c, b, h, w };
+        Ok(Some(grad_res.apply_op1(adjoint)?))
+    }
+}
+
+/// col2im: columns `(C kh kw, B Ho Wo)` summed back onto `(C, B, H, W)`.
+struct PatchAdjoint {
+    geometry: PatchGeometry,
+    c: usize,
+    b: usize,
+    h: usize,
+    w: usize,
+}
+
+impl CustomOp1 for PatchAdjoint {
+    fn name(&self) -> &'static str {
+        "patch-adjoint"
+    }
+
+    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
+        let Self { geometry: g, c, b, h, w } = *self;
+        let (ho, wo) = (g.out(h), g.out(w));
+        let (rows, columns) = (c * g.kh * g.kw, b * ho * wo);
+        if layout.shape().dims() != [rows, columns] {
+            candle_core::bail!("patch adjoint expected ({rows}, {columns}) columns, got {:?}", layout.shape());
+        }
+        let Some((start, end)) = layout.contiguous_offsets() else {
+            candle_core::bail!("patch adjoint takes contiguous columns")
+        };
+        let src = &f32_values(storage, self.name())?[start..end];
+        let plane = b * h * w;
+        let mut out = vec![0f32; c * plane];
+        // one channel per task: each pixel gathers its taps in the same order on any thread count
+        out.par_chunks_mut(plane.max(1)).enumerate().for_each(|(ci, dst)| {
+            for tap in 0..g.kh * g.kw {
+                let (dy, dx) = (tap / g.kw, tap % g.kw);
+                let (rows, y0) = g.inside(dy, g.kh, h, ho);
+                let (xs, x0) = g.inside(dx, g.kw, w, wo);
+                let row = &src[(ci * g.kh * g.kw + tap) * columns..][..columns];
+                for bi in 0..b {
+                    for (k, oy) in rows.clone().enumerate() {
+                        let line = &mut dst[(bi * h + y0 + k * g.stride) * w + x0..];
+                        let values = &row[(bi * ho + oy) * wo..][xs.clone()];
+                        if g.stride == 1 {
+                            for (pixel, &value) in line.iter_mut().zip(values) {
+                                *pixel += value;
+                            }
+                        } else {
+                            for (pixel, &value) in line.iter_mut().step_by(g.stride).zip(values) {
+                                *pixel += value;
+                            }
+                        }
+                    }
+                }
+            }
+        });
+        Ok((CpuStorage::F32(out), Shape::from((c, b, h, w))))
+    }
+
+    fn bwd(&self, _arg: &Tensor, _res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
+        Ok(Some(grad_res.apply_op1(Patches(self.geometry))?))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use candle_core::{Device, Var};
+
+    /// The patches by candle's own ops: pad, one narrow per tap, stack.
+    fn by_narrows(x: &Tensor, g: PatchGeometry) -> Tensor {
+        let (c, b, h, w) = x.dims4().unwrap();
+        let s = g.stride;
+        let (ho, wo) = (g.out(h), g.out(w));
+        let padded =
+            x.pad_with_zeros(2, g.kh / 2, g.kh / 2 + s).unwrap().pad_with_zeros(3, g.kw / 2, g.kw / 2 + s).unwrap();
+        let mut taps = Vec::new();
+        for dy in 0..g.kh {
+            for dx in 0..g.kw {
+                let window = padded.narrow(2, dy, s * ho).unwrap().narrow(3, dx, s * wo).unwrap();
+                let picked =
+                    window.reshape((c, b, ho, s, wo, s)).unwrap().narrow(3, 0, 1).unwrap().narrow(5, 0, 1).unwrap();
+                taps.push(picked.reshape((c, b * ho * wo)).unwrap());
+            }
+        }
+        Tensor::stack(&taps, 1).unwrap().reshape((c * g.kh * g.kw, b * ho * wo)).unwrap()
+    }
+
+    #[test]
+    fn patches_and_their_gradient_match_pad_narrow_and_stack() {
+        let device = Device::Cpu;
+        let cases = [
+            (3, 3, 1, 5, 6),
+            (3, 3, 2, 7, 7),
+            (3, 3, 2, 8, 5),
+            (3, 3, 2, 1, 2),
+            (3, 3, 1, 2, 1),
+            (1, 5, 1, 1, 9),
+            (1, 5, 2, 1, 2),
+            (1, 3, 2, 1, 7),
+        ];
+        for (kh, kw, stride, h, w) in cases {
+            let g = PatchGeometry { kh, kw, stride };
+            let x = Var::randn(0f32, 1.0, (2, 3, h, w), &device).unwrap();
+            // a transposed view too: the op reads any strides
+            for input in [x.as_tensor().clone(), x.as_tensor().transpose(0, 1).unwrap()] {
+                let (ours, reference) = (patches(&input, g).unwrap(), by_narrows(&input, g));
+                assert_eq!(ours.dims(), reference.dims(), "{g:?}");
+                let gap = (&ours - &reference).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+                assert_eq!(gap, 0.0, "{g:?}: values");
+                let projection = Tensor::randn(0f32, 1.0, ours.dims(), &device).unwrap();
+                let grad = |y: Tensor| {
+                    (y * &projection).unwrap().sum_all().unwrap().backward().unwrap().get(&x).unwrap().clone()
+                };
+                let (ga, gb) = (grad(ours), grad(reference));
+                let gap = (ga - gb).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+                assert!(gap < 1e-5, "{g:?}: gradients differ by {gap}");
+            }
+        }
+    }
+
+    #[test]
+    fn even_kernels_and_a_zero_stride_are_refused() {
+        let x = Tensor::zeros((1, 1, 4, 4), candle_core::DType::F32, &Device::Cpu).unwrap();
+        assert!(patches(&x, PatchGeometry { kh: 2, kw: 3, stride: 1 }).is_err());
+        assert!(patches(&x, PatchGeometry { kh: 3, kw: 3, stride: 0 }).is_err());
+    }
+}

@@ -1,0 +1,150 @@
+//! Standardisation over the last axis (zero mean, unit biased variance), the core of layer
+//! and group normalisation, as one candle op with a one-pass backward.
+//!
+//! Written with tensor ops it is seven whole-tensor passes forward (mean, centre, square,
+//! mean, add, sqrt, divide) and about twice as many backward, each a fresh buffer and the
+//! reductions and broadcasts among candle's slower CPU paths. Here each row is read once
+//! forward, and backward the gradient `(g - mean(g) - y mean(g y)) / sigma` is one pass per
+//! row over the input and the incoming gradient. Rows split over rayon's threads, each row
+//! summed in order on one thread, so results do not depend on the thread count.
+
+use candle_core::backend::BackendStorage;
+use candle_core::{CpuStorage, CustomOp1, CustomOp2, Layout, Result, Shape, Tensor};
+use rayon::prelude::*;
+
+/// Rows per parallel task, at least: about this many values a task.
+const CHUNK_VALUES: usize = 1 << 14;
+
+/// `x` with its last axis shifted to zero mean and scaled to unit (biased) variance, `eps`
+/// added to the variance.
+pub fn standardise_last_axis(x: &Tensor, eps: f64) -> Result<Tensor> {
+    x.contiguous()?.apply_op1(Standardise { eps: eps as f32 })
+}
+
+struct Standardise {
+    eps: f32,
+}
+
+/// The contiguous f32 values of `storage` under `layout` and its last axis's length.
+fn rows_of<'a>(storage: &'a CpuStorage, layout: &Layout) -> Result<(&'a [f32], usize)> {
+    let CpuStorage::F32(values) = storage else {
+        candle_core::bail!("standardise takes f32 tensors, got {:?}", storage.dtype())
+    };
+    let Some((start, end)) = layout.contiguous_offsets() else {
+        candle_core::bail!("standardise takes contiguous tensors")
+    };
+    let n = layout.shape().dims().last().copied().unwrap_or(1);
+    if n == 0 {
+        candle_core::bail!("standardise needs a non-empty last axis, got {:?}", layout.shape());
+    }
+    Ok((&values[start..end], n))
+}
+
+/// The mean and 1 / sqrt(variance + eps) of one row.
+#[inline]
+fn moments(row: &[f32], eps: f32) -> (f32, f32) {
+    let n = row.len() as f32;
+    let mean = row.iter().sum::<f32>() / n;
+    let variance = row.iter().map(|&v| (v - mean) * (v - mean)).sum::<f32>() / n;
+    (mean, 1.0 / (variance + eps).sqrt())
+}
+
+/// Rows per task for rows of `n` values.
+fn rows_per_task(n: usize) -> usize {
+    (CHUNK_VALUES / n).max(1)
+}
+
+impl CustomOp1 for Standardise {
+    fn name(&self) -> &'static str {
+        "standardise"
+    }
+
+    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (x, n) = rows_of(storage, layout)?;
+        let mut out = vec![0f32; x.len()];
+        let task = rows_per_task(n) * n;
+        out.par_chunks_mut(task).zip(x.par_chunks(task)).for_each(|(out, x)| {
+            for (out, row) in out.chunks_mut(n).zip(x.chunks(n)) {
+                let (mean, inv_sigma) = moments(row, self.eps);
+                for (y, &v) in out.iter_mut().zip(row) {
+                    *y = (v - mean) * inv_sigma;
+                }
+            }
+        });
+        Ok((CpuStorage::F32(out), layout.shape().clone()))
+    }
+
+    fn bwd(&self, arg: &Tensor, _res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
+        Ok(Some(arg.apply_op2_no_bwd(&grad_res.contiguous()?, &StandardiseBackward { eps: self.eps })?))
+    }
+}
+
+/// The input's gradient from the input `x` and the output's gradient `g`, row by row:
+/// `(g - mean(g) - y mean(g y)) / sigma` with `y` the standardised row.
+struct StandardiseBackward {
+    eps: f32,
+}
+
+impl CustomOp2 for StandardiseBackward {
+    fn name(&self) -> &'static str {
+        "standardise-backward"
+    }
+
+    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (x, n) = rows_of(s1, l1)?;
+        let (g, _) = rows_of(s2, l2)?;
+        if l1.shape() != l2.shape() {
+            candle_core::bail!("standardise backward: {:?} input, {:?} gradient", l1.shape(), l2.shape());
+        }
+        let mut out = vec![0f32; x.len()];
+        let task = rows_per_task(n) * n;
+        let count = n as f32;
+        out.par_chunks_mut(task).zip(x.par_chunks(task).zip(g.par_chunks(task))).for_each(|(out, (x, g))| {
+            for ((out, x), g) in out.chunks_mut(n).zip(x.chunks(n)).zip(g.chunks(n)) {
+                let (mean, inv_sigma) = moments(x, self.eps);
+                let mean_g = g.iter().sum::<f32>() / count;
+                let mean_gy = x.iter().zip(g).map(|(&v, &g)| g * (v - mean) * inv_sigma).sum::<f32>() / count;
+                for ((d, &v), &g) in out.iter_mut().zip(x).zip(g) {
+                    *d = (g - mean_g - (v - mean) * inv_sigma * mean_gy) * inv_sigma;
+                }
+            }
+        });
+        Ok((CpuStorage::F32(out), l1.shape().clone()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use candle_core::{D, Device, Var};
+
+    /// The same standardisation by candle's tensor ops.
+    fn by_tensor_ops(x: &Tensor, eps: f64) -> Tensor {
+        let centred = x.broadcast_sub(&x.mean_keepdim(D::Minus1).unwrap()).unwrap();
+        let variance = centred.sqr().unwrap().mean_keepdim(D::Minus1).unwrap();
+        centred.broadcast_div(&(variance + eps).unwrap().sqrt().unwrap()).unwrap()
+    }
+
+    #[test]
+    fn values_and_gradients_match_candles_tensor_ops() {
+        let device = Device::Cpu;
+        for shape in [vec![5, 7], vec![3, 4, 196], vec![2, 1]] {
+            let x = Var::from_tensor(&(Tensor::randn(0f32, 2.0, shape.as_slice(), &device).unwrap() + 1.5).unwrap())
+                .unwrap();
+            let inputs = [x.as_tensor().clone(), x.as_tensor().transpose(0, 1).unwrap()];
+            for input in inputs {
+                let (a, b) = (standardise_last_axis(&input, 1e-5).unwrap(), by_tensor_ops(&input, 1e-5));
+                let gap = |a: &Tensor, b: &Tensor| {
+                    (a - b).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap()
+                };
+                assert!(gap(&a, &b) < 1e-5, "{shape:?}: values differ by {}", gap(&a, &b));
+                let projection = Tensor::randn(0f32, 1.0, a.dims(), &device).unwrap();
+                let grad = |y: Tensor| {
+                    (y * &projection).unwrap().sum_all().unwrap().backward().unwrap().get(&x).unwrap().clone()
+                };
+                let (ga, gb) = (grad(a), grad(b));
+                assert!(gap(&ga, &gb) < 1e-4, "{shape:?}: gradients differ by {}", gap(&ga, &gb));
+            }
+        }
+    }
+}
