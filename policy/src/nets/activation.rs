@@ -10,6 +10,7 @@
 
 use candle_core::backend::BackendStorage;
 use candle_core::{CpuStorage, CustomOp1, CustomOp2, Layout, Result, Shape, Tensor};
+use multiversion::multiversion;
 use rayon::prelude::*;
 
 /// Elements per parallel task: large enough that a task outweighs its scheduling.
@@ -45,7 +46,7 @@ pub fn tanh(x: f32) -> f32 {
 
 /// The logistic function 1 / (1 + e^-x), as 0.5 + 0.5 tanh(x / 2).
 #[inline(always)]
-fn sigmoid(x: f32) -> f32 {
+pub(crate) fn sigmoid(x: f32) -> f32 {
     0.5 + 0.5 * tanh(0.5 * x)
 }
 
@@ -87,6 +88,27 @@ impl Activation {
     }
 }
 
+/// `out = activation(x)`, one straight loop per activation, compiled for AVX2 as well and
+/// picked at run time (the same operations in the same order on every path, so the values do
+/// not depend on the path).
+#[multiversion(targets("x86_64+avx+avx2+fma"))]
+fn activate(activation: Activation, x: &[f32], out: &mut [f32]) {
+    match activation {
+        Activation::GeluTanh => out.iter_mut().zip(x).for_each(|(y, &x)| *y = Activation::GeluTanh.value(x)),
+        Activation::Silu => out.iter_mut().zip(x).for_each(|(y, &x)| *y = Activation::Silu.value(x)),
+    }
+}
+
+/// `out = g * activation'(x)`, as `activate`.
+#[multiversion(targets("x86_64+avx+avx2+fma"))]
+fn differentiate(activation: Activation, x: &[f32], g: &[f32], out: &mut [f32]) {
+    let pairs = out.iter_mut().zip(x.iter().zip(g));
+    match activation {
+        Activation::GeluTanh => pairs.for_each(|(y, (&x, &g))| *y = g * Activation::GeluTanh.derivative(x)),
+        Activation::Silu => pairs.for_each(|(y, (&x, &g))| *y = g * Activation::Silu.derivative(x)),
+    }
+}
+
 /// GELU in its tanh form (candle's `gelu`), differentiable in one pass.
 pub fn gelu(x: &Tensor) -> Result<Tensor> {
     x.contiguous()?.apply_op1(Forward(Activation::GeluTanh))
@@ -123,9 +145,7 @@ impl CustomOp1 for Forward {
         let mut out = vec![0f32; x.len()];
         let activation = self.0;
         out.par_chunks_mut(CHUNK).zip(x.par_chunks(CHUNK)).for_each(|(out, x)| {
-            for (y, &x) in out.iter_mut().zip(x) {
-                *y = activation.value(x);
-            }
+            activate(activation, x, out);
         });
         Ok((CpuStorage::F32(out), layout.shape().clone()))
     }
@@ -152,9 +172,7 @@ impl CustomOp2 for Backward {
         let mut out = vec![0f32; x.len()];
         let activation = self.0;
         out.par_chunks_mut(CHUNK).zip(x.par_chunks(CHUNK).zip(grad.par_chunks(CHUNK))).for_each(|(out, (x, g))| {
-            for ((y, &x), &g) in out.iter_mut().zip(x).zip(g) {
-                *y = g * activation.derivative(x);
-            }
+            differentiate(activation, x, g, out);
         });
         Ok((CpuStorage::F32(out), l1.shape().clone()))
     }

@@ -6,6 +6,7 @@
 use candle_core::{Module, Result, Tensor};
 use candle_nn::{Init, VarBuilder};
 
+use super::group_norm_silu::group_norm_silu;
 use super::linear::spread_over_rows;
 use super::standardise::standardise_last_axis;
 
@@ -78,6 +79,14 @@ impl GroupNorm {
             .broadcast_mul(&self.weight.reshape((c, 1, 1))?)?
             .broadcast_add(&self.bias.reshape((c, 1, 1))?)?
             .reshape(channel_major)
+    }
+}
+
+impl GroupNorm {
+    /// Normalises channel-major `(C, B, ...)`, scales, shifts and applies SiLU, in one op
+    /// (`group_norm_silu`); same shape out.
+    pub fn silu_channel_major(&self, x: &Tensor) -> Result<Tensor> {
+        group_norm_silu(x, &self.weight, &self.bias, self.groups, self.eps)
     }
 }
 

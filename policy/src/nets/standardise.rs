@@ -12,6 +12,8 @@ use candle_core::backend::BackendStorage;
 use candle_core::{CpuStorage, CustomOp1, CustomOp2, Layout, Result, Shape, Tensor};
 use rayon::prelude::*;
 
+use super::lanes;
+
 /// Rows per parallel task, at least: about this many values a task.
 const CHUNK_VALUES: usize = 1 << 14;
 
@@ -44,8 +46,8 @@ fn rows_of<'a>(storage: &'a CpuStorage, layout: &Layout) -> Result<(&'a [f32], u
 #[inline]
 fn moments(row: &[f32], eps: f32) -> (f32, f32) {
     let n = row.len() as f32;
-    let mean = row.iter().sum::<f32>() / n;
-    let variance = row.iter().map(|&v| (v - mean) * (v - mean)).sum::<f32>() / n;
+    let mean = lanes::sum(row) / n;
+    let variance = lanes::squared_deviations(row, mean) / n;
     (mean, 1.0 / (variance + eps).sqrt())
 }
 
@@ -102,8 +104,8 @@ impl CustomOp2 for StandardiseBackward {
         out.par_chunks_mut(task).zip(x.par_chunks(task).zip(g.par_chunks(task))).for_each(|(out, (x, g))| {
             for ((out, x), g) in out.chunks_mut(n).zip(x.chunks(n)).zip(g.chunks(n)) {
                 let (mean, inv_sigma) = moments(x, self.eps);
-                let mean_g = g.iter().sum::<f32>() / count;
-                let mean_gy = x.iter().zip(g).map(|(&v, &g)| g * (v - mean) * inv_sigma).sum::<f32>() / count;
+                let mean_g = lanes::sum(g) / count;
+                let mean_gy = lanes::centred_dot(g, x, mean) * inv_sigma / count;
                 for ((d, &v), &g) in out.iter_mut().zip(x).zip(g) {
                     *d = (g - mean_g - (v - mean) * inv_sigma * mean_gy) * inv_sigma;
                 }

@@ -30,7 +30,7 @@ impl ConvBlock {
     }
 
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        silu(&self.norm.forward(&self.conv.forward(x)?)?)
+        self.norm.silu_channel_major(&self.conv.forward_channel_major(x)?)?.transpose(0, 1)
     }
 }
 

@@ -8,7 +8,6 @@
 use candle_core::{D, Device, Module, Result, Tensor};
 use candle_nn::{VarBuilder, ops::softmax};
 
-use super::activation::silu;
 use super::conv::{Conv1x1, Conv3x3, conv1x1, conv3x3};
 use super::linear::{Linear, linear};
 use super::norm::{GroupNorm, group_norm};
@@ -34,9 +33,8 @@ impl Stage {
 
     /// Channel-major `(C, B, H, W)` in and out.
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let normed = |norm: &GroupNorm, y: &Tensor| silu(&norm.forward_to_channel_major(&y.transpose(0, 1)?)?);
-        let x = normed(&self.down_norm, &self.down.forward_channel_major(x)?)?;
-        normed(&self.norm, &self.conv.forward_channel_major(&x)?)
+        let x = self.down_norm.silu_channel_major(&self.down.forward_channel_major(x)?)?;
+        self.norm.silu_channel_major(&self.conv.forward_channel_major(&x)?)
     }
 }
 
