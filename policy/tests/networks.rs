@@ -137,3 +137,50 @@ fn the_loss_falls_on_a_tiny_dataset_and_weights_round_trip() {
         assert_eq!(var.as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap(), other, "{name}");
     }
 }
+
+#[test]
+fn micro_batched_gradients_equal_the_whole_batch_and_do_not_depend_on_the_thread_count() {
+    use m4d_policy::train::micro_batch::{MICRO_BATCH, loss_and_gradients};
+    let device = Device::Cpu;
+    for network in [Network::Transformer, Network::Unet] {
+        let config = tiny(network, ActionSpace::EeGoal, 2);
+        let (varmap, model) = model(&config);
+        let vars = varmap.all_vars();
+        // three micro-batches, the last one short
+        let batch = 2 * MICRO_BATCH + 3;
+        let images =
+            Tensor::rand(0f32, 1.0, blank_obs(&config, batch, &device).unwrap().images.dims(), &device).unwrap();
+        let proprio = Tensor::randn(0f32, 1.0, (batch, config.obs_steps, config.proprio_dim), &device).unwrap();
+        let obs = ObsBatch { images, proprio };
+        let shape = (batch, config.horizon, config.action_dim());
+        let actions = Tensor::rand(-1f32, 1.0, shape, &device).unwrap();
+        let noise = Tensor::randn(0f32, 1.0, shape, &device).unwrap();
+        let steps: Vec<usize> = (0..batch).map(|i| (i * 7) % config.diffusion_steps).collect();
+
+        let whole = model.loss(&obs, &actions, &steps, &noise).unwrap();
+        let whole_grads = whole.backward().unwrap();
+        let in_pool = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| loss_and_gradients(&model, &vars, &obs, &actions, &steps, &noise).unwrap())
+        };
+        let (loss, grads) = in_pool(1);
+        let whole = whole.to_scalar::<f32>().unwrap();
+        assert!((loss - whole).abs() < 1e-5 * whole.abs().max(1.0), "{network:?}: loss {loss} against {whole}");
+        for var in &vars {
+            let (ours, reference) = (grads.get(var).unwrap(), whole_grads.get(var).unwrap());
+            let gap = (ours - reference).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+            assert!(gap < 1e-5, "{network:?}: a {:?} gradient differs by {gap}", var.dims());
+        }
+        let (loss_on_two, grads_on_two) = in_pool(2);
+        assert_eq!(loss.to_bits(), loss_on_two.to_bits(), "{network:?}: the loss depends on the thread count");
+        for var in &vars {
+            let (a, b) = (grads.get(var).unwrap(), grads_on_two.get(var).unwrap());
+            let (a, b): (Vec<f32>, Vec<f32>) =
+                (a.flatten_all().unwrap().to_vec1().unwrap(), b.flatten_all().unwrap().to_vec1().unwrap());
+            assert!(
+                a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                "{network:?}: gradients depend on the thread count"
+            );
+        }
+    }
+}

@@ -4,6 +4,7 @@
 
 pub mod checkpoint;
 pub mod keypose;
+pub mod micro_batch;
 pub mod replay;
 pub mod samples;
 pub mod trainer;

@@ -11,6 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use super::checkpoint::{self, MODEL_FILE, Normalizers, STATE_FILE, TrainState};
+use super::micro_batch::loss_and_gradients;
 use super::samples::TrainingData;
 use crate::config::DiffusionConfig;
 use crate::error::{PolicyError, Result};
@@ -118,13 +119,13 @@ impl Trainer {
         let steps: Vec<usize> = (0..c.batch_size).map(|_| self.rng.random_range(0..c.diffusion_steps)).collect();
         let noise: Vec<f32> = (0..actions.elem_count()).map(|_| StandardNormal.sample(&mut self.rng)).collect();
         let noise = Tensor::from_vec(noise, actions.dims(), &self.device)?;
-        let loss = self.model.loss(&obs, &actions, &steps, &noise)?;
-        let value = loss.to_scalar::<f32>()?;
+        let vars = self.varmap.all_vars();
+        let (value, grads) = loss_and_gradients(&self.model, &vars, &obs, &actions, &steps, &noise)?;
         if !value.is_finite() {
             return Err(PolicyError::NonFiniteLoss { step: self.step + 1, loss: value });
         }
         self.optimizer.set_learning_rate(learning_rate(c.learning_rate, c.warmup_steps, c.train_steps, self.step));
-        self.optimizer.backward_step(&loss)?;
+        self.optimizer.step(&grads)?;
         self.step += 1;
         let decay = c.ema.decay(self.step);
         for (name, var) in self.varmap.data().lock().expect("var map lock").iter() {
