@@ -5,16 +5,12 @@
 //! `tanh` and `exp` by scalar libm calls. Here the forward pass is one loop over the values
 //! and the backward pass one loop over the input and the incoming gradient, with `tanh` by a
 //! rational approximation that the compiler vectorises. Values agree with candle's to a few
-//! units in the last place (tested). The loops split over rayon's threads in fixed chunks,
-//! element by element, so results do not depend on the thread count.
+//! units in the last place (tested). The loops run on the calling thread: the trainer
+//! spreads its micro-batches over the threads instead (`train::micro_batch`).
 
 use candle_core::backend::BackendStorage;
 use candle_core::{CpuStorage, CustomOp1, CustomOp2, Layout, Result, Shape, Tensor};
 use multiversion::multiversion;
-use rayon::prelude::*;
-
-/// Elements per parallel task: large enough that a task outweighs its scheduling.
-const CHUNK: usize = 1 << 14;
 
 /// tanh by the rational approximation Eigen and XLA use for f32 (odd degree-13 numerator over
 /// even degree-6 denominator on [-7.905, 7.905], where tanh rounds to +-1): within a few ulp.
@@ -88,24 +84,24 @@ impl Activation {
     }
 }
 
-/// `out = activation(x)`, one straight loop per activation, compiled for AVX2 as well and
-/// picked at run time (the same operations in the same order on every path, so the values do
-/// not depend on the path).
+/// `activation(x)`, one straight loop per activation, compiled for AVX2 as well and picked at
+/// run time (the same operations in the same order on every path, so the values do not
+/// depend on the path).
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
-fn activate(activation: Activation, x: &[f32], out: &mut [f32]) {
+fn activate(activation: Activation, x: &[f32]) -> Vec<f32> {
     match activation {
-        Activation::GeluTanh => out.iter_mut().zip(x).for_each(|(y, &x)| *y = Activation::GeluTanh.value(x)),
-        Activation::Silu => out.iter_mut().zip(x).for_each(|(y, &x)| *y = Activation::Silu.value(x)),
+        Activation::GeluTanh => x.iter().map(|&x| Activation::GeluTanh.value(x)).collect(),
+        Activation::Silu => x.iter().map(|&x| Activation::Silu.value(x)).collect(),
     }
 }
 
-/// `out = g * activation'(x)`, as `activate`.
+/// `g * activation'(x)`, as `activate`.
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
-fn differentiate(activation: Activation, x: &[f32], g: &[f32], out: &mut [f32]) {
-    let pairs = out.iter_mut().zip(x.iter().zip(g));
+fn differentiate(activation: Activation, x: &[f32], g: &[f32]) -> Vec<f32> {
+    let pairs = x.iter().zip(g);
     match activation {
-        Activation::GeluTanh => pairs.for_each(|(y, (&x, &g))| *y = g * Activation::GeluTanh.derivative(x)),
-        Activation::Silu => pairs.for_each(|(y, (&x, &g))| *y = g * Activation::Silu.derivative(x)),
+        Activation::GeluTanh => pairs.map(|(&x, &g)| g * Activation::GeluTanh.derivative(x)).collect(),
+        Activation::Silu => pairs.map(|(&x, &g)| g * Activation::Silu.derivative(x)).collect(),
     }
 }
 
@@ -142,12 +138,7 @@ impl CustomOp1 for Forward {
 
     fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
         let x = contiguous_f32(storage, layout, self.name())?;
-        let mut out = vec![0f32; x.len()];
-        let activation = self.0;
-        out.par_chunks_mut(CHUNK).zip(x.par_chunks(CHUNK)).for_each(|(out, x)| {
-            activate(activation, x, out);
-        });
-        Ok((CpuStorage::F32(out), layout.shape().clone()))
+        Ok((CpuStorage::F32(activate(self.0, x)), layout.shape().clone()))
     }
 
     fn bwd(&self, arg: &Tensor, _res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
@@ -169,12 +160,7 @@ impl CustomOp2 for Backward {
         if x.len() != grad.len() {
             candle_core::bail!("activation backward: {:?} input, {:?} gradient", l1.shape(), l2.shape());
         }
-        let mut out = vec![0f32; x.len()];
-        let activation = self.0;
-        out.par_chunks_mut(CHUNK).zip(x.par_chunks(CHUNK).zip(grad.par_chunks(CHUNK))).for_each(|(out, (x, g))| {
-            differentiate(activation, x, g, out);
-        });
-        Ok((CpuStorage::F32(out), l1.shape().clone()))
+        Ok((CpuStorage::F32(differentiate(self.0, x, grad)), l1.shape().clone()))
     }
 }
 

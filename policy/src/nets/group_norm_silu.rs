@@ -6,20 +6,15 @@
 //! cost two transposes, the seven passes of the standardisation, a product, a sum and the
 //! activation forward, and about three times as many passes backward: at batch 256 each pass
 //! streams megabytes through memory. Here the forward pass reads the input twice (group
-//! statistics, then the output) and the backward pass three times. The statistics are
-//! gathered per sample and the per-channel parameter gradients summed over fixed blocks of
-//! samples in order, so the results do not depend on rayon's thread count.
+//! statistics, then the output) and the backward pass three times, on the calling thread
+//! (the trainer spreads micro-batches over the threads).
 
 use candle_core::backend::BackendStorage;
 use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
 use multiversion::multiversion;
-use rayon::prelude::*;
 
 use super::activation::sigmoid;
 use super::lanes;
-
-/// Samples per block of the parameter-gradient partial sums.
-const SAMPLES_PER_BLOCK: usize = 8;
 
 /// `silu(weight_c * groupnorm(x)_c + bias_c)` of channel-major `x` `(C, B, ...)` in `groups`
 /// groups of consecutive channels, `eps` added to each group's variance; same shape out.
@@ -86,7 +81,6 @@ impl GroupNormSilu {
         let per_group = n.c / self.groups;
         let count = (per_group * n.l) as f32;
         (0..n.b * self.groups)
-            .into_par_iter()
             .map(|k| {
                 let (b, g) = (k / self.groups, k % self.groups);
                 let channels = g * per_group..(g + 1) * per_group;
@@ -117,15 +111,13 @@ impl CustomOp3 for GroupNormSilu {
         let n = Sizes::of(l1.shape());
         let stats = self.statistics(x, n);
         let per_group = n.c / self.groups;
-        let mut out = vec![0f32; x.len()];
-        // one channel's row (B L values) per task
-        out.par_chunks_mut((n.b * n.l).max(1)).enumerate().for_each(|(c, row)| {
-            let (gamma, beta) = (weight[c], bias[c]);
+        let mut out = Vec::with_capacity(x.len());
+        for c in 0..n.c {
             for b in 0..n.b {
-                let (mean, inv_sigma) = stats[b * self.groups + c / per_group];
-                silu_of_affine(&x[n.run(c, b)], (mean, inv_sigma), (gamma, beta), &mut row[b * n.l..][..n.l]);
+                let stats = stats[b * self.groups + c / per_group];
+                silu_of_affine(&x[n.run(c, b)], stats, (weight[c], bias[c]), &mut out);
             }
-        });
+        }
         Ok((CpuStorage::F32(out), l1.shape().clone()))
     }
 
@@ -148,14 +140,14 @@ impl CustomOp3 for GroupNormSilu {
     }
 }
 
-/// `out = silu(weight (x - mean) / sigma + bias)` (centred first: folding the mean into the
+/// `silu(weight (x - mean) / sigma + bias)` appended to `out` (centred first: folding the mean into the
 /// shift would cancel catastrophically where sigma is small).
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
-fn silu_of_affine(x: &[f32], (mean, inv_sigma): (f32, f32), (weight, bias): (f32, f32), out: &mut [f32]) {
-    for (y, &v) in out.iter_mut().zip(x) {
+fn silu_of_affine(x: &[f32], (mean, inv_sigma): (f32, f32), (weight, bias): (f32, f32), out: &mut Vec<f32>) {
+    out.extend(x.iter().map(|&v| {
         let z = weight * ((v - mean) * inv_sigma) + bias;
-        *y = z * sigmoid(z);
-    }
+        z * sigmoid(z)
+    }));
 }
 
 /// For one channel of one sample: `xhat = (x - mean) / sigma` and the gradient `dz` of
@@ -219,7 +211,6 @@ impl CustomOp3 for GroupNormSiluBackward {
         // per sample: dz (the gradient before SiLU) and xhat of every value, sums of
         // dxhat = weight dz and dxhat xhat per group, and of dz and dz xhat per channel
         let per_sample: Vec<SampleGradients> = (0..n.b)
-            .into_par_iter()
             .map(|b| {
                 let mut sample = SampleGradients {
                     dz: vec![0f32; n.c * n.l],
@@ -242,31 +233,28 @@ impl CustomOp3 for GroupNormSiluBackward {
             })
             .collect();
         let count = (per_group * n.l) as f32;
-        let mut out = vec![0f32; x.len() + 2 * n.c];
-        let (dx, dparameters) = out.split_at_mut(x.len());
-        dx.par_chunks_mut((n.b * n.l).max(1)).enumerate().for_each(|(c, row)| {
+        let mut out = Vec::with_capacity(x.len() + 2 * n.c);
+        for c in 0..n.c {
             for (b, sample) in per_sample.iter().enumerate() {
                 let (_, inv_sigma) = stats[b * op.groups + c / per_group];
                 let (sum, sum_xhat) = sample.groups[c / per_group];
                 let (dz, xhat) = (&sample.dz[c * n.l..][..n.l], &sample.xhat[c * n.l..][..n.l]);
-                for ((d, &dz), &xhat) in row[b * n.l..][..n.l].iter_mut().zip(dz).zip(xhat) {
-                    *d = inv_sigma * (weight[c] * dz - (sum + xhat * sum_xhat) / count);
-                }
+                let w = weight[c];
+                out.extend(
+                    dz.iter().zip(xhat).map(|(&dz, &xhat)| inv_sigma * (w * dz - (sum + xhat * sum_xhat) / count)),
+                );
             }
-        });
-        // the scale's and shift's gradients: samples summed in blocks, the blocks in order
-        let (dweight, dbias) = dparameters.split_at_mut(n.c);
-        for block in per_sample.chunks(SAMPLES_PER_BLOCK) {
-            for c in 0..n.c {
-                let (mut dz, mut dz_xhat) = (0f32, 0f32);
-                for sample in block {
-                    dz += sample.channels[c].0;
-                    dz_xhat += sample.channels[c].1;
-                }
+        }
+        // the scale's and shift's gradients: sums over the samples, in order
+        let (mut dweight, mut dbias) = (vec![0f32; n.c], vec![0f32; n.c]);
+        for sample in &per_sample {
+            for (c, &(dz, dz_xhat)) in sample.channels.iter().enumerate() {
                 dbias[c] += dz;
                 dweight[c] += dz_xhat;
             }
         }
+        out.extend(dweight);
+        out.extend(dbias);
         Ok((CpuStorage::F32(out), Shape::from(x.len() + 2 * n.c)))
     }
 }

@@ -8,12 +8,11 @@
 //! copy and one strided copy per tap forward, and backward a zero-filled padded image per tap
 //! plus their sum: most of a training step of the small image encoders. candle has no im2col
 //! with a backward pass (its `conv2d` backward runs through its own convolution kernels), so
-//! this one is written here; both directions split the work over rayon's threads in a fixed
-//! partition, so the results do not depend on the thread count.
+//! this one is written here. Both directions run on the calling thread (the trainer spreads
+//! micro-batches over the threads).
 
 use candle_core::backend::BackendStorage;
 use candle_core::{CpuStorage, CustomOp1, Layout, Result, Shape, Tensor};
-use rayon::prelude::*;
 
 /// The kernel and stride of a patch extraction, padding `kernel / 2` before each axis.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -81,27 +80,29 @@ impl CustomOp1 for Patches {
         let offset = layout.start_offset();
         let (ho, wo) = (g.out(h), g.out(w));
         let columns = b * ho * wo;
-        let mut out = vec![0f32; c * g.kh * g.kw * columns];
-        out.par_chunks_mut(columns.max(1)).enumerate().for_each(|(row, dst)| {
+        // written in order, each value once: zeros where a tap reads the padding
+        let mut out = Vec::with_capacity(c * g.kh * g.kw * columns);
+        for row in 0..c * g.kh * g.kw {
             let (ci, tap) = (row / (g.kh * g.kw), row % (g.kh * g.kw));
             let (dy, dx) = (tap / g.kw, tap % g.kw);
             let (rows, y0) = g.inside(dy, g.kh, h, ho);
             let (xs, x0) = g.inside(dx, g.kw, w, wo);
             let step = g.stride * sx;
             for bi in 0..b {
-                for (k, oy) in rows.clone().enumerate() {
+                out.resize(out.len() + rows.start * wo, 0.0);
+                for k in 0..rows.len() {
                     let first = offset + ci * sc + bi * sb + (y0 + k * g.stride) * sy + x0 * sx;
-                    let dst = &mut dst[(bi * ho + oy) * wo..][xs.clone()];
+                    out.resize(out.len() + xs.start, 0.0);
                     if step == 1 {
-                        dst.copy_from_slice(&src[first..][..dst.len()]);
+                        out.extend_from_slice(&src[first..][..xs.len()]);
                     } else {
-                        for (value, &pixel) in dst.iter_mut().zip(src[first..].iter().step_by(step)) {
-                            *value = pixel;
-                        }
+                        out.extend(src[first..].iter().step_by(step).take(xs.len()));
                     }
+                    out.resize(out.len() + wo - xs.end, 0.0);
                 }
+                out.resize(out.len() + (ho - rows.end) * wo, 0.0);
             }
-        });
+        }
         Ok((CpuStorage::F32(out), Shape::from((c * g.kh * g.kw, columns))))
     }
 
@@ -139,8 +140,7 @@ impl CustomOp1 for PatchAdjoint {
         let src = &f32_values(storage, self.name())?[start..end];
         let plane = b * h * w;
         let mut out = vec![0f32; c * plane];
-        // one channel per task: each pixel gathers its taps in the same order on any thread count
-        out.par_chunks_mut(plane.max(1)).enumerate().for_each(|(ci, dst)| {
+        for (ci, dst) in out.chunks_mut(plane.max(1)).enumerate() {
             for tap in 0..g.kh * g.kw {
                 let (dy, dx) = (tap / g.kw, tap % g.kw);
                 let (rows, y0) = g.inside(dy, g.kh, h, ho);
@@ -162,7 +162,7 @@ impl CustomOp1 for PatchAdjoint {
                     }
                 }
             }
-        });
+        }
         Ok((CpuStorage::F32(out), Shape::from((c, b, h, w))))
     }
 

@@ -5,17 +5,12 @@
 //! mean, add, sqrt, divide) and about twice as many backward, each a fresh buffer and the
 //! reductions and broadcasts among candle's slower CPU paths. Here each row is read once
 //! forward, and backward the gradient `(g - mean(g) - y mean(g y)) / sigma` is one pass per
-//! row over the input and the incoming gradient. Rows split over rayon's threads, each row
-//! summed in order on one thread, so results do not depend on the thread count.
+//! row over the input and the incoming gradient, the sums in a fixed order (`lanes`).
 
 use candle_core::backend::BackendStorage;
 use candle_core::{CpuStorage, CustomOp1, CustomOp2, Layout, Result, Shape, Tensor};
-use rayon::prelude::*;
 
 use super::lanes;
-
-/// Rows per parallel task, at least: about this many values a task.
-const CHUNK_VALUES: usize = 1 << 14;
 
 /// `x` with its last axis shifted to zero mean and scaled to unit (biased) variance, `eps`
 /// added to the variance.
@@ -51,11 +46,6 @@ fn moments(row: &[f32], eps: f32) -> (f32, f32) {
     (mean, 1.0 / (variance + eps).sqrt())
 }
 
-/// Rows per task for rows of `n` values.
-fn rows_per_task(n: usize) -> usize {
-    (CHUNK_VALUES / n).max(1)
-}
-
 impl CustomOp1 for Standardise {
     fn name(&self) -> &'static str {
         "standardise"
@@ -63,16 +53,11 @@ impl CustomOp1 for Standardise {
 
     fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
         let (x, n) = rows_of(storage, layout)?;
-        let mut out = vec![0f32; x.len()];
-        let task = rows_per_task(n) * n;
-        out.par_chunks_mut(task).zip(x.par_chunks(task)).for_each(|(out, x)| {
-            for (out, row) in out.chunks_mut(n).zip(x.chunks(n)) {
-                let (mean, inv_sigma) = moments(row, self.eps);
-                for (y, &v) in out.iter_mut().zip(row) {
-                    *y = (v - mean) * inv_sigma;
-                }
-            }
-        });
+        let mut out = Vec::with_capacity(x.len());
+        for row in x.chunks(n) {
+            let (mean, inv_sigma) = moments(row, self.eps);
+            out.extend(row.iter().map(|&v| (v - mean) * inv_sigma));
+        }
         Ok((CpuStorage::F32(out), layout.shape().clone()))
     }
 
@@ -98,19 +83,14 @@ impl CustomOp2 for StandardiseBackward {
         if l1.shape() != l2.shape() {
             candle_core::bail!("standardise backward: {:?} input, {:?} gradient", l1.shape(), l2.shape());
         }
-        let mut out = vec![0f32; x.len()];
-        let task = rows_per_task(n) * n;
+        let mut out = Vec::with_capacity(x.len());
         let count = n as f32;
-        out.par_chunks_mut(task).zip(x.par_chunks(task).zip(g.par_chunks(task))).for_each(|(out, (x, g))| {
-            for ((out, x), g) in out.chunks_mut(n).zip(x.chunks(n)).zip(g.chunks(n)) {
-                let (mean, inv_sigma) = moments(x, self.eps);
-                let mean_g = lanes::sum(g) / count;
-                let mean_gy = lanes::centred_dot(g, x, mean) * inv_sigma / count;
-                for ((d, &v), &g) in out.iter_mut().zip(x).zip(g) {
-                    *d = (g - mean_g - (v - mean) * inv_sigma * mean_gy) * inv_sigma;
-                }
-            }
-        });
+        for (x, g) in x.chunks(n).zip(g.chunks(n)) {
+            let (mean, inv_sigma) = moments(x, self.eps);
+            let mean_g = lanes::sum(g) / count;
+            let mean_gy = lanes::centred_dot(g, x, mean) * inv_sigma / count;
+            out.extend(x.iter().zip(g).map(|(&v, &g)| (g - mean_g - (v - mean) * inv_sigma * mean_gy) * inv_sigma));
+        }
         Ok((CpuStorage::F32(out), l1.shape().clone()))
     }
 }
