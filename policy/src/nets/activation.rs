@@ -8,9 +8,10 @@
 //! units in the last place (tested). The loops run on the calling thread: the trainer
 //! spreads its micro-batches over the threads instead (`train::micro_batch`).
 
-use candle_core::backend::BackendStorage;
 use candle_core::{CpuStorage, CustomOp1, CustomOp2, Layout, Result, Shape, Tensor};
 use multiversion::multiversion;
+
+use super::storage::contiguous_f32;
 
 /// tanh by the rational approximation Eigen and XLA use for f32 (odd degree-13 numerator over
 /// even degree-6 denominator on [-7.905, 7.905], where tanh rounds to +-1): within a few ulp.
@@ -113,17 +114,6 @@ pub fn gelu(x: &Tensor) -> Result<Tensor> {
 /// SiLU (x sigmoid(x)), differentiable in one pass.
 pub fn silu(x: &Tensor) -> Result<Tensor> {
     x.contiguous()?.apply_op1(Forward(Activation::Silu))
-}
-
-/// The contiguous f32 values of `storage` under `layout`, or an error naming `op`.
-fn contiguous_f32<'a>(storage: &'a CpuStorage, layout: &Layout, op: &str) -> Result<&'a [f32]> {
-    let CpuStorage::F32(values) = storage else {
-        candle_core::bail!("{op} takes f32 tensors, got {:?}", storage.dtype())
-    };
-    match layout.contiguous_offsets() {
-        Some((start, end)) => Ok(&values[start..end]),
-        None => candle_core::bail!("{op} takes contiguous tensors"),
-    }
 }
 
 struct Forward(Activation);

@@ -9,12 +9,12 @@
 //! statistics, then the output) and the backward pass three times, on the calling thread
 //! (the trainer spreads micro-batches over the threads).
 
-use candle_core::backend::BackendStorage;
 use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
 use multiversion::multiversion;
 
 use super::activation::sigmoid;
 use super::lanes;
+use super::storage::contiguous_f32;
 
 /// `silu(weight_c * groupnorm(x)_c + bias_c)` of channel-major `x` `(C, B, ...)` in `groups`
 /// groups of consecutive channels, `eps` added to each group's variance; same shape out.
@@ -40,17 +40,6 @@ pub fn group_norm_silu(x: &Tensor, weight: &Tensor, bias: &Tensor, groups: usize
 struct GroupNormSilu {
     groups: usize,
     eps: f32,
-}
-
-/// The contiguous f32 values of `storage` under `layout`.
-fn values<'a>(storage: &'a CpuStorage, layout: &Layout) -> Result<&'a [f32]> {
-    let CpuStorage::F32(values) = storage else {
-        candle_core::bail!("group_norm_silu takes f32 tensors, got {:?}", storage.dtype())
-    };
-    match layout.contiguous_offsets() {
-        Some((start, end)) => Ok(&values[start..end]),
-        None => candle_core::bail!("group_norm_silu takes contiguous tensors"),
-    }
 }
 
 /// Sizes of a channel-major activation: channels, samples, values per sample and channel.
@@ -107,7 +96,11 @@ impl CustomOp3 for GroupNormSilu {
         s3: &CpuStorage,
         l3: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        let (x, weight, bias) = (values(s1, l1)?, values(s2, l2)?, values(s3, l3)?);
+        let (x, weight, bias) = (
+            contiguous_f32(s1, l1, self.name())?,
+            contiguous_f32(s2, l2, self.name())?,
+            contiguous_f32(s3, l3, self.name())?,
+        );
         let n = Sizes::of(l1.shape());
         let stats = self.statistics(x, n);
         let per_group = n.c / self.groups;
@@ -200,7 +193,11 @@ impl CustomOp3 for GroupNormSiluBackward {
         l3: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
         let op = self.0;
-        let (x, dy, parameters) = (values(s1, l1)?, values(s2, l2)?, values(s3, l3)?);
+        let (x, dy, parameters) = (
+            contiguous_f32(s1, l1, self.name())?,
+            contiguous_f32(s2, l2, self.name())?,
+            contiguous_f32(s3, l3, self.name())?,
+        );
         if l1.shape() != l2.shape() {
             candle_core::bail!("group_norm_silu backward: {:?} input, {:?} gradient", l1.shape(), l2.shape());
         }

@@ -1,6 +1,7 @@
 //! The networks of the policies, in candle: a per-view conv encoder with GroupNorm, attention
 //! blocks, the diffusion-step embedding, M4Diffuser's transformer (encoder and cross-attention
-//! denoiser) and Diffusion Policy's 1-D conditional U-Net.
+//! denoiser) and Diffusion Policy's 1-D conditional U-Net; and the fused ops they train with
+//! (im2col, activations, standardisation, GroupNorm with SiLU), each with its own backward.
 
 pub mod activation;
 pub mod attention;
@@ -13,6 +14,7 @@ pub mod linear;
 pub mod norm;
 pub mod patches;
 pub mod standardise;
+mod storage;
 pub mod transformer;
 pub mod unet;
 pub mod vision;

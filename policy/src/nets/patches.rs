@@ -11,8 +11,9 @@
 //! this one is written here. Both directions run on the calling thread (the trainer spreads
 //! micro-batches over the threads).
 
-use candle_core::backend::BackendStorage;
 use candle_core::{CpuStorage, CustomOp1, Layout, Result, Shape, Tensor};
+
+use super::storage::{contiguous_f32, f32_values};
 
 /// The kernel and stride of a patch extraction, padding `kernel / 2` before each axis.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -58,14 +59,6 @@ pub fn patches(x: &Tensor, geometry: PatchGeometry) -> Result<Tensor> {
 }
 
 struct Patches(PatchGeometry);
-
-/// The f32 values of `storage`, or an error naming `op`.
-fn f32_values<'a>(storage: &'a CpuStorage, op: &str) -> Result<&'a [f32]> {
-    match storage {
-        CpuStorage::F32(values) => Ok(values),
-        other => candle_core::bail!("{op} takes f32 tensors, got {:?}", other.dtype()),
-    }
-}
 
 impl CustomOp1 for Patches {
     fn name(&self) -> &'static str {
@@ -134,10 +127,7 @@ impl CustomOp1 for PatchAdjoint {
         if layout.shape().dims() != [rows, columns] {
             candle_core::bail!("patch adjoint expected ({rows}, {columns}) columns, got {:?}", layout.shape());
         }
-        let Some((start, end)) = layout.contiguous_offsets() else {
-            candle_core::bail!("patch adjoint takes contiguous columns")
-        };
-        let src = &f32_values(storage, self.name())?[start..end];
+        let src = contiguous_f32(storage, layout, self.name())?;
         let plane = b * h * w;
         let mut out = vec![0f32; c * plane];
         for (ci, dst) in out.chunks_mut(plane.max(1)).enumerate() {

@@ -7,10 +7,10 @@
 //! forward, and backward the gradient `(g - mean(g) - y mean(g y)) / sigma` is one pass per
 //! row over the input and the incoming gradient, the sums in a fixed order (`lanes`).
 
-use candle_core::backend::BackendStorage;
 use candle_core::{CpuStorage, CustomOp1, CustomOp2, Layout, Result, Shape, Tensor};
 
 use super::lanes;
+use super::storage::contiguous_f32;
 
 /// `x` with its last axis shifted to zero mean and scaled to unit (biased) variance, `eps`
 /// added to the variance.
@@ -24,17 +24,12 @@ struct Standardise {
 
 /// The contiguous f32 values of `storage` under `layout` and its last axis's length.
 fn rows_of<'a>(storage: &'a CpuStorage, layout: &Layout) -> Result<(&'a [f32], usize)> {
-    let CpuStorage::F32(values) = storage else {
-        candle_core::bail!("standardise takes f32 tensors, got {:?}", storage.dtype())
-    };
-    let Some((start, end)) = layout.contiguous_offsets() else {
-        candle_core::bail!("standardise takes contiguous tensors")
-    };
+    let values = contiguous_f32(storage, layout, "standardise")?;
     let n = layout.shape().dims().last().copied().unwrap_or(1);
     if n == 0 {
         candle_core::bail!("standardise needs a non-empty last axis, got {:?}", layout.shape());
     }
-    Ok((&values[start..end], n))
+    Ok((values, n))
 }
 
 /// The mean and 1 / sqrt(variance + eps) of one row.

@@ -1,0 +1,21 @@
+//! The f32 values behind the CPU storage that candle hands a custom op.
+
+use candle_core::backend::BackendStorage;
+use candle_core::{CpuStorage, Layout, Result};
+
+/// All f32 values of `storage`, or an error naming `op`.
+pub(crate) fn f32_values<'a>(storage: &'a CpuStorage, op: &str) -> Result<&'a [f32]> {
+    match storage {
+        CpuStorage::F32(values) => Ok(values),
+        other => candle_core::bail!("{op} takes f32 tensors, got {:?}", other.dtype()),
+    }
+}
+
+/// The f32 values of `storage` under a contiguous `layout`, or an error naming `op`.
+pub(crate) fn contiguous_f32<'a>(storage: &'a CpuStorage, layout: &Layout, op: &str) -> Result<&'a [f32]> {
+    let values = f32_values(storage, op)?;
+    match layout.contiguous_offsets() {
+        Some((start, end)) => Ok(&values[start..end]),
+        None => candle_core::bail!("{op} takes contiguous tensors"),
+    }
+}
