@@ -43,8 +43,21 @@ pub fn tanh(x: f32) -> f32 {
 
 /// The logistic function 1 / (1 + e^-x), as 0.5 + 0.5 tanh(x / 2).
 #[inline(always)]
-pub(crate) fn sigmoid(x: f32) -> f32 {
+fn sigmoid(x: f32) -> f32 {
     0.5 + 0.5 * tanh(0.5 * x)
+}
+
+/// SiLU at `x`: x sigmoid(x).
+#[inline(always)]
+pub(crate) fn silu_value(x: f32) -> f32 {
+    x * sigmoid(x)
+}
+
+/// SiLU's derivative at `x`: sigmoid(x) (1 + x (1 - sigmoid(x))).
+#[inline(always)]
+pub(crate) fn silu_derivative(x: f32) -> f32 {
+    let s = sigmoid(x);
+    s * (1.0 + x * (1.0 - s))
 }
 
 /// sqrt(2 / pi), GELU's tanh-form scale.
@@ -66,7 +79,7 @@ impl Activation {
     fn value(self, x: f32) -> f32 {
         match self {
             Self::GeluTanh => 0.5 * x * (1.0 + tanh(GELU_SCALE * (x + GELU_CUBIC * x * x * x))),
-            Self::Silu => x * sigmoid(x),
+            Self::Silu => silu_value(x),
         }
     }
 
@@ -77,10 +90,7 @@ impl Activation {
                 let t = tanh(GELU_SCALE * (x + GELU_CUBIC * x * x * x));
                 0.5 * (1.0 + t) + 0.5 * x * (1.0 - t * t) * GELU_SCALE * (1.0 + 3.0 * GELU_CUBIC * x * x)
             }
-            Self::Silu => {
-                let s = sigmoid(x);
-                s * (1.0 + x * (1.0 - s))
-            }
+            Self::Silu => silu_derivative(x),
         }
     }
 }

@@ -12,7 +12,7 @@
 use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
 use multiversion::multiversion;
 
-use super::activation::sigmoid;
+use super::activation::{silu_derivative, silu_value};
 use super::lanes;
 use super::storage::contiguous_f32;
 
@@ -133,14 +133,11 @@ impl CustomOp3 for GroupNormSilu {
     }
 }
 
-/// `silu(weight (x - mean) / sigma + bias)` appended to `out` (centred first: folding the mean into the
-/// shift would cancel catastrophically where sigma is small).
+/// `silu(weight (x - mean) / sigma + bias)` appended to `out` (centred first: folding the mean
+/// into the shift would cancel catastrophically where sigma is small).
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
 fn silu_of_affine(x: &[f32], (mean, inv_sigma): (f32, f32), (weight, bias): (f32, f32), out: &mut Vec<f32>) {
-    out.extend(x.iter().map(|&v| {
-        let z = weight * ((v - mean) * inv_sigma) + bias;
-        z * sigmoid(z)
-    }));
+    out.extend(x.iter().map(|&v| silu_value(weight * ((v - mean) * inv_sigma) + bias)));
 }
 
 /// For one channel of one sample: `xhat = (x - mean) / sigma` and the gradient `dz` of
@@ -157,8 +154,7 @@ fn silu_affine_gradient(
     for (((dz, xhat), &v), &g) in dz.iter_mut().zip(xhat.iter_mut()).zip(x).zip(dy) {
         *xhat = (v - mean) * inv_sigma;
         let z = weight * *xhat + bias;
-        let s = sigmoid(z);
-        *dz = g * s * (1.0 + z * (1.0 - s));
+        *dz = g * silu_derivative(z);
     }
 }
 

@@ -80,9 +80,7 @@ impl GroupNorm {
             .broadcast_add(&self.bias.reshape((c, 1, 1))?)?
             .reshape(channel_major)
     }
-}
 
-impl GroupNorm {
     /// Normalises channel-major `(C, B, ...)`, scales, shifts and applies SiLU, in one op
     /// (`group_norm_silu`); same shape out.
     pub fn silu_channel_major(&self, x: &Tensor) -> Result<Tensor> {

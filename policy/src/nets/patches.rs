@@ -27,7 +27,7 @@ pub struct PatchGeometry {
 }
 
 impl PatchGeometry {
-    /// Output size of an input axis of `size` with kernel `k`: `ceil(size / stride)`.
+    /// Output size of an input axis of `size`: `ceil(size / stride)`.
     fn out(&self, size: usize) -> usize {
         (size - 1) / self.stride + 1
     }
