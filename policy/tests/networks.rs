@@ -140,14 +140,15 @@ fn the_loss_falls_on_a_tiny_dataset_and_weights_round_trip() {
 
 #[test]
 fn micro_batched_gradients_equal_the_whole_batch_and_do_not_depend_on_the_thread_count() {
-    use m4d_policy::train::micro_batch::{MICRO_BATCH, loss_and_gradients};
+    use m4d_policy::train::micro_batch::{loss_and_gradients, micro_batch_size};
     let device = Device::Cpu;
     for network in [Network::Transformer, Network::Unet] {
         let config = tiny(network, ActionSpace::EeGoal, 2);
         let (varmap, model) = model(&config);
         let vars = varmap.all_vars();
         // three micro-batches, the last one short
-        let batch = 2 * MICRO_BATCH + 3;
+        let batch = 2 * micro_batch_size(35) + 3;
+        assert_eq!(micro_batch_size(batch), micro_batch_size(35));
         let images =
             Tensor::rand(0f32, 1.0, blank_obs(&config, batch, &device).unwrap().images.dims(), &device).unwrap();
         let proprio = Tensor::randn(0f32, 1.0, (batch, config.obs_steps, config.proprio_dim), &device).unwrap();
