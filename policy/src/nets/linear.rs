@@ -1,27 +1,10 @@
-//! Fully connected layers and per-feature parameters applied to every row of a batch.
-//!
-//! A `(n)` parameter broadcast over `(..., n)` has its gradient summed over the leading axes,
-//! which candle's CPU backend does element by element with index arithmetic (slow next to the
-//! rest of a training step). Spreading the parameter over the rows with a `(N, 1) x (1, n)`
-//! product instead makes that gradient one small matrix product.
+//! Fully connected layers: one matrix product, the bias added to its rows by one op
+//! (`row_bias`).
 
 use candle_core::{Module, Result, Tensor};
 use candle_nn::{Init, VarBuilder};
 
-/// Below this many rows a plain broadcast is cheaper: its gradient sum is short, and the
-/// product's extra ops cost more than they save (a policy acting on one observation).
-const SPREAD_MIN_ROWS: usize = 128;
-
-/// `parameter` (shape `(n)`) repeated over the rows of `like` (shape `(..., n)`).
-pub fn spread_over_rows(parameter: &Tensor, like: &Tensor) -> Result<Tensor> {
-    let n = parameter.dim(0)?;
-    let rows = like.elem_count() / n.max(1);
-    if rows < SPREAD_MIN_ROWS {
-        return parameter.broadcast_as(like.dims());
-    }
-    let ones = Tensor::ones((rows, 1), parameter.dtype(), like.device())?;
-    ones.matmul(&parameter.reshape((1, n))?)?.reshape(like.dims())
-}
+use super::row_bias::add_to_rows;
 
 /// `y = x W^T + b` over the last axis of `x`; weights named and initialised as candle-nn's
 /// `linear`.
@@ -52,7 +35,7 @@ impl Module for Linear {
         let product = x.reshape(((), input))?.matmul(&self.weight.t()?)?;
         let mut shape = leading.to_vec();
         shape.push(output);
-        (&product + spread_over_rows(&self.bias, &product)?)?.reshape(shape)
+        add_to_rows(&product, &self.bias)?.reshape(shape)
     }
 }
 

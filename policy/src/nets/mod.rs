@@ -1,7 +1,7 @@
 //! The networks of the policies, in candle: a per-view conv encoder with GroupNorm, attention
 //! blocks, the diffusion-step embedding, M4Diffuser's transformer (encoder and cross-attention
 //! denoiser) and Diffusion Policy's 1-D conditional U-Net; and the fused ops they train with
-//! (im2col, activations, standardisation, GroupNorm with SiLU), each with its own backward.
+//! (im2col, activations, row bias, layer norm, GroupNorm with SiLU), each with its own backward.
 
 pub mod activation;
 pub mod attention;
@@ -13,6 +13,7 @@ mod lanes;
 pub mod linear;
 pub mod norm;
 pub mod patches;
+pub mod row_bias;
 pub mod standardise;
 mod storage;
 pub mod transformer;

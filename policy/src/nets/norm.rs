@@ -1,5 +1,5 @@
-//! Layer and group normalisation: the standardisation is one op with its own backward pass
-//! (`standardise`), the scale and shift are tensor ops. candle-nn's `LayerNorm` takes a fused
+//! Layer and group normalisation: layer norm is one op with its own backward pass, and so is
+//! the standardisation inside GroupNorm (`standardise`), whose scale and shift are tensor ops. candle-nn's `LayerNorm` takes a fused
 //! kernel without a backward pass whenever its input is contiguous, which silently stops
 //! every gradient at the norm: nothing before it would ever learn.
 
@@ -7,8 +7,7 @@ use candle_core::{Module, Result, Tensor};
 use candle_nn::{Init, VarBuilder};
 
 use super::group_norm_silu::group_norm_silu;
-use super::linear::spread_over_rows;
-use super::standardise::standardise_last_axis;
+use super::standardise::{layer_norm_last_axis, standardise_last_axis};
 
 /// Normalises the last dimension to zero mean and unit variance, then scales and shifts.
 #[derive(Debug, Clone)]
@@ -29,9 +28,7 @@ pub fn layer_norm(width: usize, eps: f64, vb: VarBuilder) -> Result<LayerNorm> {
 
 impl Module for LayerNorm {
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let normed = standardise_last_axis(x, self.eps)?;
-        // the parameters spread over the rows: see `linear`
-        (&normed * spread_over_rows(&self.weight, &normed)?)? + spread_over_rows(&self.bias, &normed)?
+        layer_norm_last_axis(x, &self.weight, &self.bias, self.eps)
     }
 }
 

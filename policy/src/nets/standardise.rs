@@ -6,10 +6,15 @@
 //! reductions and broadcasts among candle's slower CPU paths. Here each row is read once
 //! forward, and backward the gradient `(g - mean(g) - y mean(g y)) / sigma` is one pass per
 //! row over the input and the incoming gradient, the sums in a fixed order (`lanes`).
+//!
+//! Layer normalisation, the standardisation with a per-feature scale and shift, is one op as
+//! well (`layer_norm_last_axis`): its backward pass gives the input's, the scale's and the
+//! shift's gradients from one pass over the rows.
 
-use candle_core::{CpuStorage, CustomOp1, CustomOp2, Layout, Result, Shape, Tensor};
+use candle_core::{CpuStorage, CustomOp1, CustomOp2, CustomOp3, Layout, Result, Shape, Tensor};
 
 use super::lanes;
+use super::row_bias::ColumnSums;
 use super::storage::contiguous_f32;
 
 /// `x` with its last axis shifted to zero mean and scaled to unit (biased) variance, `eps`
@@ -87,6 +92,118 @@ impl CustomOp2 for StandardiseBackward {
             out.extend(x.iter().zip(g).map(|(&v, &g)| (g - mean_g - (v - mean) * inv_sigma * mean_gy) * inv_sigma));
         }
         Ok((CpuStorage::F32(out), l1.shape().clone()))
+    }
+}
+
+/// `standardise_last_axis(x, eps) * weight + bias`, `weight` and `bias` of shape `(n)` over
+/// the last axis `n` of `x`.
+pub fn layer_norm_last_axis(x: &Tensor, weight: &Tensor, bias: &Tensor, eps: f64) -> Result<Tensor> {
+    let n = x.dims().last().copied().unwrap_or(0);
+    if weight.dims() != [n] || bias.dims() != [n] {
+        candle_core::bail!(
+            "layer_norm: weight {:?} and bias {:?} do not match the rows of {:?}",
+            weight.dims(),
+            bias.dims(),
+            x.dims()
+        );
+    }
+    x.contiguous()?.apply_op3(&weight.contiguous()?, &bias.contiguous()?, LayerNormOp { eps: eps as f32 })
+}
+
+struct LayerNormOp {
+    eps: f32,
+}
+
+impl CustomOp3 for LayerNormOp {
+    fn name(&self) -> &'static str {
+        "layer-norm"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+        s3: &CpuStorage,
+        l3: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (x, n) = rows_of(s1, l1)?;
+        let (weight, bias) = (contiguous_f32(s2, l2, self.name())?, contiguous_f32(s3, l3, self.name())?);
+        let mut out = Vec::with_capacity(x.len());
+        for row in x.chunks(n) {
+            let (mean, inv_sigma) = moments(row, self.eps);
+            out.extend(row.iter().zip(weight).zip(bias).map(|((&v, &w), &b)| (v - mean) * inv_sigma * w + b));
+        }
+        Ok((CpuStorage::F32(out), l1.shape().clone()))
+    }
+
+    fn bwd(
+        &self,
+        x: &Tensor,
+        weight: &Tensor,
+        _bias: &Tensor,
+        _res: &Tensor,
+        grad_res: &Tensor,
+    ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+        let backward = LayerNormBackward { eps: self.eps };
+        let packed = x.apply_op3_no_bwd(weight, &grad_res.contiguous()?, &backward)?;
+        let (size, n) = (x.elem_count(), weight.dim(0)?);
+        Ok((
+            Some(packed.narrow(0, 0, size)?.reshape(x.dims())?),
+            Some(packed.narrow(0, size, n)?),
+            Some(packed.narrow(0, size + n, n)?),
+        ))
+    }
+}
+
+/// The gradients of the input, the scale and the shift of a layer norm, packed into one
+/// vector in that order, from the input, the scale and the output's gradient `g`: per row,
+/// with `y` the standardised row and `d = g weight`, `(d - mean(d) - y mean(d y)) / sigma`;
+/// the scale's gradient is the rows' sum of `g y`, the shift's that of `g`.
+struct LayerNormBackward {
+    eps: f32,
+}
+
+impl CustomOp3 for LayerNormBackward {
+    fn name(&self) -> &'static str {
+        "layer-norm-backward"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+        s3: &CpuStorage,
+        l3: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (x, n) = rows_of(s1, l1)?;
+        let weight = contiguous_f32(s2, l2, self.name())?;
+        let (g, _) = rows_of(s3, l3)?;
+        if l1.shape() != l3.shape() {
+            candle_core::bail!("layer_norm backward: {:?} input, {:?} gradient", l1.shape(), l3.shape());
+        }
+        let count = n as f32;
+        let mut out = Vec::with_capacity(x.len() + 2 * n);
+        let (mut y, mut d) = (vec![0f32; n], vec![0f32; n]);
+        let mut dweight = vec![0f32; n];
+        for (x, g) in x.chunks(n).zip(g.chunks(n)) {
+            let (mean, inv_sigma) = moments(x, self.eps);
+            for ((((y, d), dw), &v), (&g, &w)) in
+                y.iter_mut().zip(d.iter_mut()).zip(dweight.iter_mut()).zip(x).zip(g.iter().zip(weight))
+            {
+                *y = (v - mean) * inv_sigma;
+                *d = g * w;
+                *dw += g * *y;
+            }
+            let (mean_d, mean_dy) = (lanes::sum(&d) / count, lanes::dot(&d, &y) / count);
+            out.extend(y.iter().zip(&d).map(|(&y, &d)| (d - mean_d - y * mean_dy) * inv_sigma));
+        }
+        out.extend(dweight);
+        out.extend(ColumnSums { n }.of(g));
+        Ok((CpuStorage::F32(out), Shape::from(x.len() + 2 * n)))
     }
 }
 
