@@ -71,6 +71,11 @@ impl CustomOp1 for Patches {
         let (c, b, h, w) = layout.shape().dims4()?;
         let &[sc, sb, sy, sx] = layout.stride() else { candle_core::bail!("patches take 4-D images") };
         let offset = layout.start_offset();
+        if g.stride == 1 && sx == 1 && sy == w && sb == h * w {
+            let planes = (0..c).map(|ci| &src[offset + ci * sc..][..b * h * w]);
+            let out = shifted_planes(g, planes, (h, w));
+            return Ok((CpuStorage::F32(out), Shape::from((c * g.kh * g.kw, b * h * w))));
+        }
         let (ho, wo) = (g.out(h), g.out(w));
         let columns = b * ho * wo;
         // written in order, each value once: zeros where a tap reads the padding
@@ -130,6 +135,10 @@ impl CustomOp1 for PatchAdjoint {
         let src = contiguous_f32(storage, layout, self.name())?;
         let plane = b * h * w;
         let mut out = vec![0f32; c * plane];
+        if g.stride == 1 {
+            add_shifted_rows(g, src, (b, h, w), &mut out);
+            return Ok((CpuStorage::F32(out), Shape::from((c, b, h, w))));
+        }
         for (ci, dst) in out.chunks_mut(plane.max(1)).enumerate() {
             for tap in 0..g.kh * g.kw {
                 let (dy, dx) = (tap / g.kw, tap % g.kw);
@@ -158,6 +167,104 @@ impl CustomOp1 for PatchAdjoint {
 
     fn bwd(&self, _arg: &Tensor, _res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
         Ok(Some(grad_res.apply_op1(Patches(self.geometry))?))
+    }
+}
+
+/// Stride-1 patches of channel planes `(B, H, W)`, each contiguous: every patch row is its
+/// channel's plane shifted by the tap's offset (one copy of the whole plane), then the
+/// entries that read across an image's edge zeroed. Row by row and line by line, as the
+/// general path goes, images of a few pixels a side cost a short copy per line.
+fn shifted_planes<'a>(g: PatchGeometry, planes: impl Iterator<Item = &'a [f32]>, (h, w): (usize, usize)) -> Vec<f32> {
+    let taps: Vec<Tap> = (0..g.kh * g.kw).map(|tap| Tap::new(g, tap, (h, w))).collect();
+    let mut out = Vec::new();
+    for channel in planes {
+        let plane = channel.len();
+        out.reserve(taps.len() * plane);
+        for tap in &taps {
+            let start = out.len();
+            // row[j] = channel[j + shift] wherever that is inside the plane
+            let skip = tap.shift.unsigned_abs().min(plane);
+            if tap.shift < 0 {
+                out.resize(start + skip, 0.0);
+                out.extend_from_slice(&channel[..plane - skip]);
+            } else {
+                out.extend_from_slice(&channel[skip..]);
+                out.resize(start + plane, 0.0);
+            }
+            tap.zero_outside(&mut out[start..]);
+        }
+    }
+    out
+}
+
+/// The adjoint of `shifted_planes`: each stride-1 patch row of `rows` `(C kh kw, B H W)`
+/// added back onto its channel's plane in `out` `(C, B, H, W)` by one shifted sum over the
+/// plane, the row's entries that read the padding zeroed first (in a copy) so that they add
+/// nothing; taps in order, as the general path adds them.
+fn add_shifted_rows(g: PatchGeometry, rows: &[f32], (b, h, w): (usize, usize, usize), out: &mut [f32]) {
+    let plane = b * h * w;
+    if plane == 0 {
+        return;
+    }
+    let taps: Vec<Tap> = (0..g.kh * g.kw).map(|tap| Tap::new(g, tap, (h, w))).collect();
+    let mut masked = Vec::new();
+    for (row_index, row) in rows.chunks_exact(plane).enumerate() {
+        let tap = &taps[row_index % taps.len()];
+        let row = if tap.reads_only_inside() {
+            row
+        } else {
+            masked.clear();
+            masked.extend_from_slice(row);
+            tap.zero_outside(&mut masked);
+            &masked[..]
+        };
+        let dst = &mut out[row_index / taps.len() * plane..][..plane];
+        // dst[j + shift] += row[j] wherever j + shift is inside the plane
+        let skip = tap.shift.unsigned_abs().min(plane);
+        let (targets, values) = if tap.shift < 0 {
+            (&mut dst[..plane - skip], &row[skip..])
+        } else {
+            (&mut dst[skip..], &row[..plane - skip])
+        };
+        for (pixel, &value) in targets.iter_mut().zip(values) {
+            *pixel += value;
+        }
+    }
+}
+
+/// One kernel tap at stride 1 over images `h` by `w`: the offset from an output position to
+/// the pixel it reads, and which positions of an image read inside it.
+struct Tap {
+    shift: isize,
+    inside: Vec<bool>,
+}
+
+impl Tap {
+    fn new(g: PatchGeometry, tap: usize, (h, w): (usize, usize)) -> Self {
+        let (dy, dx) = (tap / g.kw, tap % g.kw);
+        let (lines, _) = g.inside(dy, g.kh, h, h);
+        let (xs, _) = g.inside(dx, g.kw, w, w);
+        let shift = (dy as isize - (g.kh / 2) as isize) * w as isize + dx as isize - (g.kw / 2) as isize;
+        let inside = (0..h * w).map(|p| lines.contains(&(p / w)) && xs.contains(&(p % w))).collect();
+        Self { shift, inside }
+    }
+
+    fn reads_only_inside(&self) -> bool {
+        self.inside.iter().all(|&inside| inside)
+    }
+
+    /// Zeroes the entries of a patch row `(B H W)` that read outside their image.
+    fn zero_outside(&self, row: &mut [f32]) {
+        if self.reads_only_inside() || self.inside.is_empty() {
+            return;
+        }
+        for image in row.chunks_exact_mut(self.inside.len()) {
+            for (value, &inside) in image.iter_mut().zip(&self.inside) {
+                if !inside {
+                    *value = 0.0;
+                }
+            }
+        }
     }
 }
 
