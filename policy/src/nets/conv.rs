@@ -101,13 +101,13 @@ pub fn conv_seq(input: usize, output: usize, kernel: usize, stride: usize, vb: V
 }
 
 impl ConvSeq {
-    /// `(B, C, L)` to channel-major `(O, B, ceil(L / s))`.
+    /// Channel-major sequences `(C, B, L)` to `(O, B, ceil(L / s))`.
     pub fn forward_channel_major(&self, x: &Tensor) -> Result<Tensor> {
-        let (b, _, l) = x.dims3()?;
+        let (_, b, l) = x.dims3()?;
         let kernel = self.weight.dim(2)?;
         let lo = (l - 1) / self.stride + 1;
         // (C, B, 1, L): a sequence is an image of one row
-        let rows = x.transpose(0, 1)?.unsqueeze(2)?;
+        let rows = x.unsqueeze(2)?;
         let columns = patches(&rows, PatchGeometry { kh: 1, kw: kernel, stride: self.stride })?;
         project(&self.weight, &self.bias, &columns)?.reshape(((), b, lo))
     }
@@ -116,7 +116,7 @@ impl ConvSeq {
 impl Module for ConvSeq {
     /// `(B, C, L)` to `(B, O, ceil(L / s))`.
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        self.forward_channel_major(x)?.transpose(0, 1)
+        self.forward_channel_major(&x.transpose(0, 1)?)?.transpose(0, 1)
     }
 }
 

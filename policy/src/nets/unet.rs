@@ -1,6 +1,10 @@
 //! Diffusion Policy's 1-D conditional U-Net (Chi et al. 2023): residual convolution blocks over
 //! the action sequence with FiLM conditioning on the observation features and the diffusion
 //! step, downsampled and upsampled with skip connections.
+//!
+//! Inside, the sequences are channel-major, `(C, B, L)`, the layout the convolutions and
+//! GroupNorm-SiLU produce and take (`conv`): each convolution then reads its input's
+//! channels as contiguous planes, and no block transposes between them.
 
 use candle_core::{Module, Result, Tensor};
 use candle_nn::VarBuilder;
@@ -29,8 +33,9 @@ impl ConvBlock {
         })
     }
 
+    /// Channel-major `(C, B, L)` in and out.
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        self.norm.silu_channel_major(&self.conv.forward_channel_major(x)?)?.transpose(0, 1)
+        self.norm.silu_channel_major(&self.conv.forward_channel_major(x)?)
     }
 }
 
@@ -56,14 +61,16 @@ impl ResidualBlock {
         })
     }
 
+    /// Channel-major `(C, B, L)` in and out, conditioned on `(B, cond)`.
     fn forward(&self, x: &Tensor, cond: &Tensor) -> Result<Tensor> {
         let h = self.first.forward(x)?;
-        let film = self.film.forward(&silu(cond)?)?.unsqueeze(2)?;
-        let scale = film.narrow(1, 0, self.channels)?;
-        let bias = film.narrow(1, self.channels, self.channels)?;
+        // (2 C, B, 1): per channel and sample
+        let film = self.film.forward(&silu(cond)?)?.t()?.unsqueeze(2)?;
+        let scale = film.narrow(0, 0, self.channels)?;
+        let bias = film.narrow(0, self.channels, self.channels)?;
         let h = self.second.forward(&(h.broadcast_mul(&(scale + 1.0)?)?.broadcast_add(&bias)?))?;
         let residual = match &self.skip {
-            Some(skip) => skip.forward(x)?,
+            Some(skip) => skip.forward_channel_major(x)?,
             None => x.clone(),
         };
         h + residual
@@ -132,13 +139,14 @@ impl ConditionalUnet1d {
     /// The predicted noise `(B, H, A)` for noisy actions at steps `(B,)` given `(B, C)` features.
     pub fn forward(&self, noisy: &Tensor, steps: &Tensor, global_cond: &Tensor) -> Result<Tensor> {
         let cond = Tensor::cat(&[self.step.forward(steps)?, global_cond.clone()], 1)?;
-        let mut x = noisy.transpose(1, 2)?.contiguous()?;
+        // (A, B, H): channel-major
+        let mut x = noisy.permute((2, 0, 1))?.contiguous()?;
         let mut skips = Vec::new();
         for (a, b, sample) in &self.down {
             x = b.forward(&a.forward(&x, &cond)?, &cond)?;
             skips.push(x.clone());
             if let Some(sample) = sample {
-                x = sample.forward(&x)?;
+                x = sample.forward_channel_major(&x)?;
             }
         }
         x = self.middle.1.forward(&self.middle.0.forward(&x, &cond)?, &cond)?;
@@ -146,13 +154,13 @@ impl ConditionalUnet1d {
             // the deepest unused skip has x's resolution and channels (the first level's is
             // never used, as in Diffusion Policy)
             let skip = skips.pop().expect("one skip per level");
-            x = b.forward(&a.forward(&Tensor::cat(&[x, skip], 1)?, &cond)?, &cond)?;
-            let (batch, channels, length) = x.dims3()?;
+            x = b.forward(&a.forward(&Tensor::cat(&[x, skip], 0)?, &cond)?, &cond)?;
+            let (channels, batch, length) = x.dims3()?;
             let doubled =
-                x.unsqueeze(3)?.broadcast_as((batch, channels, length, 2))?.reshape((batch, channels, 2 * length))?;
-            x = sample.forward(&doubled)?;
+                x.unsqueeze(3)?.broadcast_as((channels, batch, length, 2))?.reshape((channels, batch, 2 * length))?;
+            x = sample.forward_channel_major(&doubled)?;
         }
-        let x = self.final_conv.forward(&self.out.forward(&x)?)?;
-        x.transpose(1, 2)?.contiguous()
+        let x = self.final_conv.forward_channel_major(&self.out.forward(&x)?)?;
+        x.permute((1, 2, 0))?.contiguous()
     }
 }
