@@ -1,8 +1,9 @@
 //! Multi-head attention and the pre-norm transformer blocks built from it.
 
-use candle_core::{D, Module, Result, Tensor};
-use candle_nn::{VarBuilder, ops::softmax};
+use candle_core::{Module, Result, Tensor};
+use candle_nn::VarBuilder;
 
+use super::attention_op::scaled_dot_product_attention;
 use super::linear::{Linear, linear};
 
 use super::activation::gelu;
@@ -30,23 +31,10 @@ impl MultiHeadAttention {
         })
     }
 
-    fn split(&self, x: &Tensor) -> Result<Tensor> {
-        let (b, n, w) = x.dims3()?;
-        x.reshape((b, n, self.heads, w / self.heads))?.transpose(1, 2)?.contiguous()
-    }
-
     /// `(B, N, W)` queries over `(B, M, W)` memory.
     pub fn forward(&self, x: &Tensor, memory: &Tensor) -> Result<Tensor> {
-        let (b, n, w) = x.dims3()?;
-        let q = self.split(&self.q.forward(x)?)?;
-        let k = self.split(&self.k.forward(memory)?)?;
-        let v = self.split(&self.v.forward(memory)?)?;
-        let scale = 1.0 / ((w / self.heads) as f64).sqrt();
-        // `ops::softmax`, not `softmax_last_dim`: the fused kernel has no backward, so queries
-        // and keys would never learn
-        let weights = softmax(&(q.matmul(&k.transpose(D::Minus2, D::Minus1)?.contiguous()?)? * scale)?, D::Minus1)?;
-        let mixed = weights.matmul(&v)?.transpose(1, 2)?.contiguous()?.reshape((b, n, w))?;
-        self.out.forward(&mixed)
+        let (q, k, v) = (self.q.forward(x)?, self.k.forward(memory)?, self.v.forward(memory)?);
+        self.out.forward(&scaled_dot_product_attention(&q, &k, &v, self.heads)?)
     }
 }
 
