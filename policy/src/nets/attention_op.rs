@@ -11,6 +11,8 @@
 
 use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Storage, Tensor};
 
+use multiversion::multiversion;
+
 use super::lanes;
 use super::storage::contiguous_f32;
 
@@ -56,32 +58,86 @@ impl Sizes {
         let start = (bi * tokens + t) * self.w + h * self.d;
         start..start + self.d
     }
+}
 
-    /// The attention weights `(N, M)` of sample `bi` and head `h` into `p`: per query, the
-    /// softmax of its scaled dot products with the keys.
-    fn weights(&self, q: &[f32], k: &[f32], bi: usize, h: usize, p: &mut [f32]) {
-        let scale = self.scale();
-        for (i, row) in p.chunks_exact_mut(self.m).enumerate() {
-            let query = &q[self.head(self.n, bi, i, h)];
-            let mut max = f32::NEG_INFINITY;
-            for (j, score) in row.iter_mut().enumerate() {
-                *score = lanes::dot(query, &k[self.head(self.m, bi, j, h)]) * scale;
-                max = max.max(*score);
-            }
-            let mut sum = 0f32;
-            for score in row.iter_mut() {
-                *score = (*score - max).exp();
-                sum += *score;
-            }
-            for score in row.iter_mut() {
-                *score /= sum;
-            }
+/// The attention weights `(N, M)` of sample `bi` and head `h` into `p`: per query, the
+/// softmax of its scaled dot products with the keys.
+#[inline(always)]
+fn weights(z: Sizes, q: &[f32], k: &[f32], (bi, h): (usize, usize), p: &mut [f32]) {
+    let scale = z.scale();
+    for (i, row) in p.chunks_exact_mut(z.m).enumerate() {
+        let query = &q[z.head(z.n, bi, i, h)];
+        let mut max = f32::NEG_INFINITY;
+        for (j, score) in row.iter_mut().enumerate() {
+            *score = lanes::centred_dot_inline(query, &k[z.head(z.m, bi, j, h)], 0.0) * scale;
+            max = max.max(*score);
+        }
+        let mut sum = 0f32;
+        for score in row.iter_mut() {
+            *score = (*score - max).exp();
+            sum += *score;
+        }
+        for score in row.iter_mut() {
+            *score /= sum;
+        }
+    }
+}
+
+/// One sample's and head's output, added into `out` `(B, N, W)`; `p` is scratch for the
+/// weights.
+#[multiversion(targets("x86_64+avx+avx2+fma"))]
+fn forward_head(
+    z: Sizes,
+    (q, k, v): (&[f32], &[f32], &[f32]),
+    (bi, h): (usize, usize),
+    p: &mut [f32],
+    out: &mut [f32],
+) {
+    weights(z, q, k, (bi, h), p);
+    for (i, row) in p.chunks_exact(z.m).enumerate() {
+        let target = &mut out[z.head(z.n, bi, i, h)];
+        for (j, &weight) in row.iter().enumerate() {
+            add_scaled(target, weight, &v[z.head(z.m, bi, j, h)]);
+        }
+    }
+}
+
+/// One sample's and head's share of the gradients (see `AttentionBackward`), added into
+/// `dq`, `dk` and `dv`; `p` and `ds` are scratch for the weights and the scores' gradient.
+#[multiversion(targets("x86_64+avx+avx2+fma"))]
+fn backward_head(
+    z: Sizes,
+    (q, k, v, g): (&[f32], &[f32], &[f32], &[f32]),
+    (bi, h): (usize, usize),
+    (p, ds): (&mut [f32], &mut [f32]),
+    (dq, dk, dv): (&mut [f32], &mut [f32], &mut [f32]),
+) {
+    let scale = z.scale();
+    weights(z, q, k, (bi, h), p);
+    for (i, (weights, scores)) in p.chunks_exact(z.m).zip(ds.chunks_exact_mut(z.m)).enumerate() {
+        let grad = &g[z.head(z.n, bi, i, h)];
+        let mut weighted = 0f32;
+        for (j, (&weight, score)) in weights.iter().zip(scores.iter_mut()).enumerate() {
+            *score = lanes::centred_dot_inline(grad, &v[z.head(z.m, bi, j, h)], 0.0);
+            weighted += weight * *score;
+            add_scaled(&mut dv[z.head(z.m, bi, j, h)], weight, grad);
+        }
+        for (&weight, score) in weights.iter().zip(scores.iter_mut()) {
+            *score = weight * (*score - weighted) * scale;
+        }
+    }
+    for (i, scores) in ds.chunks_exact(z.m).enumerate() {
+        let query = z.head(z.n, bi, i, h);
+        for (j, &score) in scores.iter().enumerate() {
+            let key = z.head(z.m, bi, j, h);
+            add_scaled(&mut dq[query.clone()], score, &k[key.clone()]);
+            add_scaled(&mut dk[key], score, &q[query.clone()]);
         }
     }
 }
 
 /// `into += weight * values`.
-#[inline]
+#[inline(always)]
 fn add_scaled(into: &mut [f32], weight: f32, values: &[f32]) {
     for (a, &v) in into.iter_mut().zip(values) {
         *a += weight * v;
@@ -122,13 +178,7 @@ impl CustomOp3 for Attention {
         let mut p = vec![0f32; z.n * z.m];
         for bi in 0..z.b {
             for h in 0..z.heads() {
-                z.weights(q, k, bi, h, &mut p);
-                for (i, row) in p.chunks_exact(z.m).enumerate() {
-                    let target = &mut out[z.head(z.n, bi, i, h)];
-                    for (j, &weight) in row.iter().enumerate() {
-                        add_scaled(target, weight, &v[z.head(z.m, bi, j, h)]);
-                    }
-                }
+                forward_head(z, (q, k, v), (bi, h), &mut p, &mut out);
             }
         }
         Ok((CpuStorage::F32(out), l1.shape().clone()))
@@ -190,31 +240,10 @@ impl CustomOp3 for AttentionBackward {
         let mut out = vec![0f32; queries + 2 * keys];
         let (dq, rest) = out.split_at_mut(queries);
         let (dk, dv) = rest.split_at_mut(keys);
-        let scale = z.scale();
         let (mut p, mut ds) = (vec![0f32; z.n * z.m], vec![0f32; z.n * z.m]);
         for bi in 0..z.b {
             for h in 0..z.heads() {
-                z.weights(q, k, bi, h, &mut p);
-                for (i, (weights, scores)) in p.chunks_exact(z.m).zip(ds.chunks_exact_mut(z.m)).enumerate() {
-                    let grad = &g[z.head(z.n, bi, i, h)];
-                    let mut weighted = 0f32;
-                    for (j, (&weight, score)) in weights.iter().zip(scores.iter_mut()).enumerate() {
-                        *score = lanes::dot(grad, &v[z.head(z.m, bi, j, h)]);
-                        weighted += weight * *score;
-                        add_scaled(&mut dv[z.head(z.m, bi, j, h)], weight, grad);
-                    }
-                    for (&weight, score) in weights.iter().zip(scores.iter_mut()) {
-                        *score = weight * (*score - weighted) * scale;
-                    }
-                }
-                for (i, scores) in ds.chunks_exact(z.m).enumerate() {
-                    let query = z.head(z.n, bi, i, h);
-                    for (j, &score) in scores.iter().enumerate() {
-                        let key = z.head(z.m, bi, j, h);
-                        add_scaled(&mut dq[query.clone()], score, &k[key.clone()]);
-                        add_scaled(&mut dk[key], score, &q[query.clone()]);
-                    }
-                }
+                backward_head(z, (q, k, v, g), (bi, h), (&mut p, &mut ds), (&mut *dq, &mut *dk, &mut *dv));
             }
         }
         Ok((CpuStorage::F32(out), Shape::from(queries + 2 * keys)))

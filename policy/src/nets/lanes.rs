@@ -47,6 +47,14 @@ pub fn squared_deviations(values: &[f32], mean: f32) -> f32 {
 /// Sum of `a_i (b_i - centre)`.
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
 pub fn centred_dot(a: &[f32], b: &[f32], centre: f32) -> f32 {
+    centred_dot_inline(a, b, centre)
+}
+
+/// `centred_dot`, inlined into its caller and compiled for the caller's target: for the short
+/// rows of kernels that are themselves compiled for AVX2, where a dispatched call per row
+/// would cost more than the row.
+#[inline(always)]
+pub fn centred_dot_inline(a: &[f32], b: &[f32], centre: f32) -> f32 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
     let mut lanes = [0f32; LANES];
