@@ -12,6 +12,7 @@
 //! micro-batches over the threads).
 
 use candle_core::{CpuStorage, CustomOp1, Layout, Result, Shape, Tensor};
+use multiversion::multiversion;
 
 use super::storage::{contiguous_f32, f32_values};
 
@@ -236,7 +237,9 @@ fn add_shifted_rows(g: PatchGeometry, rows: &[f32], (b, h, w): (usize, usize, us
 /// the pixel it reads, and which positions of an image read inside it.
 struct Tap {
     shift: isize,
-    inside: Vec<bool>,
+    /// Per position of an image: all ones where it reads inside, zero where it reads the
+    /// padding (a bit mask, so that masking is one AND per value and vectorises).
+    inside: Vec<u32>,
 }
 
 impl Tap {
@@ -245,12 +248,13 @@ impl Tap {
         let (lines, _) = g.inside(dy, g.kh, h, h);
         let (xs, _) = g.inside(dx, g.kw, w, w);
         let shift = (dy as isize - (g.kh / 2) as isize) * w as isize + dx as isize - (g.kw / 2) as isize;
-        let inside = (0..h * w).map(|p| lines.contains(&(p / w)) && xs.contains(&(p % w))).collect();
+        let inside =
+            (0..h * w).map(|p| if lines.contains(&(p / w)) && xs.contains(&(p % w)) { u32::MAX } else { 0 }).collect();
         Self { shift, inside }
     }
 
     fn reads_only_inside(&self) -> bool {
-        self.inside.iter().all(|&inside| inside)
+        self.inside.iter().all(|&mask| mask == u32::MAX)
     }
 
     /// Zeroes the entries of a patch row `(B H W)` that read outside their image.
@@ -258,12 +262,17 @@ impl Tap {
         if self.reads_only_inside() || self.inside.is_empty() {
             return;
         }
-        for image in row.chunks_exact_mut(self.inside.len()) {
-            for (value, &inside) in image.iter_mut().zip(&self.inside) {
-                if !inside {
-                    *value = 0.0;
-                }
-            }
+        mask_images(row, &self.inside);
+    }
+}
+
+/// `value & mask` for each value of each image of `row`, `mask` one image long: the value
+/// itself or +0.
+#[multiversion(targets("x86_64+avx+avx2+fma"))]
+fn mask_images(row: &mut [f32], mask: &[u32]) {
+    for image in row.chunks_exact_mut(mask.len()) {
+        for (value, &mask) in image.iter_mut().zip(mask) {
+            *value = f32::from_bits(value.to_bits() & mask);
         }
     }
 }
