@@ -2,6 +2,7 @@
 //! and cosine decay, EMA weights, checkpoints that resume, NaN detection, and open-loop replay
 //! of the training windows; and HoMeR's keypose policy.
 
+pub mod adam_ema;
 pub mod checkpoint;
 pub mod keypose;
 pub mod micro_batch;

@@ -5,11 +5,12 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use candle_core::{Device, Tensor};
-use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarMap};
+use candle_nn::{ParamsAdamW, VarMap};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
+use super::adam_ema::AdamWithAverage;
 use super::checkpoint::{self, MODEL_FILE, Normalizers, STATE_FILE, TrainState};
 use super::micro_batch::loss_and_gradients;
 use super::samples::TrainingData;
@@ -33,7 +34,7 @@ pub struct Trainer {
     config: DiffusionConfig,
     varmap: VarMap,
     model: DiffusionModel,
-    optimizer: AdamW,
+    optimizer: AdamWithAverage,
     ema: HashMap<String, Tensor>,
     step: u64,
     rng: ChaCha8Rng,
@@ -54,7 +55,7 @@ impl Trainer {
             eps: 1e-8,
             weight_decay: config.weight_decay,
         };
-        let optimizer = AdamW::new(varmap.all_vars(), params)?;
+        let optimizer = AdamWithAverage::new(&varmap, params);
         let ema = snapshot(&varmap)?;
         Ok(Self {
             config: config.clone(),
@@ -125,13 +126,8 @@ impl Trainer {
             return Err(PolicyError::NonFiniteLoss { step: self.step + 1, loss: value });
         }
         self.optimizer.set_learning_rate(learning_rate(c.learning_rate, c.warmup_steps, c.train_steps, self.step));
-        self.optimizer.step(&grads)?;
+        self.optimizer.step(&grads, &mut self.ema, c.ema.decay(self.step + 1))?;
         self.step += 1;
-        let decay = c.ema.decay(self.step);
-        for (name, var) in self.varmap.data().lock().expect("var map lock").iter() {
-            let average = self.ema.get_mut(name).expect("every variable has an average");
-            *average = ((&*average * decay)? + (var.as_tensor().detach() * (1.0 - decay))?)?.detach();
-        }
         Ok(value)
     }
 
