@@ -14,7 +14,7 @@ use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Storage, Tensor}
 use multiversion::multiversion;
 
 use super::lanes;
-use super::storage::contiguous_f32;
+use super::storage::{contiguous_f32, three_contiguous_f32};
 
 /// Attention of queries `q` `(B, N, W)` over keys `k` and values `v` `(B, M, W)` in `heads`
 /// heads of `W / heads` features, each weighted by `softmax(q k^T / sqrt(W / heads))`:
@@ -148,16 +148,6 @@ struct Attention {
     sizes: Sizes,
 }
 
-/// The f32 values of three contiguous tensors.
-fn three<'a>(
-    name: &str,
-    (s1, l1): (&'a CpuStorage, &Layout),
-    (s2, l2): (&'a CpuStorage, &Layout),
-    (s3, l3): (&'a CpuStorage, &Layout),
-) -> Result<(&'a [f32], &'a [f32], &'a [f32])> {
-    Ok((contiguous_f32(s1, l1, name)?, contiguous_f32(s2, l2, name)?, contiguous_f32(s3, l3, name)?))
-}
-
 impl CustomOp3 for Attention {
     fn name(&self) -> &'static str {
         "attention"
@@ -173,7 +163,7 @@ impl CustomOp3 for Attention {
         l3: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
         let z = self.sizes;
-        let (q, k, v) = three(self.name(), (s1, l1), (s2, l2), (s3, l3))?;
+        let (q, k, v) = three_contiguous_f32(self.name(), (s1, l1), (s2, l2), (s3, l3))?;
         let mut out = vec![0f32; z.b * z.n * z.w];
         let mut p = vec![0f32; z.n * z.m];
         for bi in 0..z.b {
@@ -227,7 +217,7 @@ impl CustomOp3 for AttentionBackward {
         l3: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
         let z = self.sizes;
-        let (q, k, v) = three(self.name(), (s1, l1), (s2, l2), (s3, l3))?;
+        let (q, k, v) = three_contiguous_f32(self.name(), (s1, l1), (s2, l2), (s3, l3))?;
         let (storage, layout) = self.grad.storage_and_layout();
         let Storage::Cpu(grad_storage) = &*storage else {
             candle_core::bail!("attention backward runs on the CPU");

@@ -14,7 +14,7 @@ use multiversion::multiversion;
 
 use super::activation::{silu_derivative, silu_value};
 use super::lanes;
-use super::storage::contiguous_f32;
+use super::storage::three_contiguous_f32;
 
 /// `silu(weight_c * groupnorm(x)_c + bias_c)` of channel-major `x` `(C, B, ...)` in `groups`
 /// groups of consecutive channels, `eps` added to each group's variance; same shape out.
@@ -96,11 +96,7 @@ impl CustomOp3 for GroupNormSilu {
         s3: &CpuStorage,
         l3: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        let (x, weight, bias) = (
-            contiguous_f32(s1, l1, self.name())?,
-            contiguous_f32(s2, l2, self.name())?,
-            contiguous_f32(s3, l3, self.name())?,
-        );
+        let (x, weight, bias) = three_contiguous_f32(self.name(), (s1, l1), (s2, l2), (s3, l3))?;
         let n = Sizes::of(l1.shape());
         let stats = self.statistics(x, n);
         let per_group = n.c / self.groups;
@@ -189,11 +185,7 @@ impl CustomOp3 for GroupNormSiluBackward {
         l3: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
         let op = self.0;
-        let (x, dy, parameters) = (
-            contiguous_f32(s1, l1, self.name())?,
-            contiguous_f32(s2, l2, self.name())?,
-            contiguous_f32(s3, l3, self.name())?,
-        );
+        let (x, dy, parameters) = three_contiguous_f32(self.name(), (s1, l1), (s2, l2), (s3, l3))?;
         if l1.shape() != l2.shape() {
             candle_core::bail!("group_norm_silu backward: {:?} input, {:?} gradient", l1.shape(), l2.shape());
         }

@@ -211,7 +211,7 @@ fn add_shifted_rows(g: PatchGeometry, rows: &[f32], (b, h, w): (usize, usize, us
     let mut masked = Vec::new();
     for (row_index, row) in rows.chunks_exact(plane).enumerate() {
         let tap = &taps[row_index % taps.len()];
-        let row = if tap.reads_only_inside() {
+        let row = if tap.reads_only_inside {
             row
         } else {
             masked.clear();
@@ -240,6 +240,8 @@ struct Tap {
     /// Per position of an image: all ones where it reads inside, zero where it reads the
     /// padding (a bit mask, so that masking is one AND per value and vectorises).
     inside: Vec<u32>,
+    /// Every position reads inside (no masking needed).
+    reads_only_inside: bool,
 }
 
 impl Tap {
@@ -250,16 +252,13 @@ impl Tap {
         let shift = (dy as isize - (g.kh / 2) as isize) * w as isize + dx as isize - (g.kw / 2) as isize;
         let inside =
             (0..h * w).map(|p| if lines.contains(&(p / w)) && xs.contains(&(p % w)) { u32::MAX } else { 0 }).collect();
-        Self { shift, inside }
-    }
-
-    fn reads_only_inside(&self) -> bool {
-        self.inside.iter().all(|&mask| mask == u32::MAX)
+        let reads_only_inside = lines.len() == h && xs.len() == w;
+        Self { shift, inside, reads_only_inside }
     }
 
     /// Zeroes the entries of a patch row `(B H W)` that read outside their image.
     fn zero_outside(&self, row: &mut [f32]) {
-        if self.reads_only_inside() || self.inside.is_empty() {
+        if self.reads_only_inside || self.inside.is_empty() {
             return;
         }
         mask_images(row, &self.inside);

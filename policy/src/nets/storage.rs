@@ -19,3 +19,14 @@ pub(crate) fn contiguous_f32<'a>(storage: &'a CpuStorage, layout: &Layout, op: &
         None => candle_core::bail!("{op} takes contiguous tensors"),
     }
 }
+
+/// The f32 values of the three contiguous tensors a `CustomOp3` receives, or an error naming
+/// `op`.
+pub(crate) fn three_contiguous_f32<'a>(
+    op: &str,
+    (s1, l1): (&'a CpuStorage, &Layout),
+    (s2, l2): (&'a CpuStorage, &Layout),
+    (s3, l3): (&'a CpuStorage, &Layout),
+) -> Result<(&'a [f32], &'a [f32], &'a [f32])> {
+    Ok((contiguous_f32(s1, l1, op)?, contiguous_f32(s2, l2, op)?, contiguous_f32(s3, l3, op)?))
+}
