@@ -168,6 +168,16 @@ impl CustomOp2 for Backward {
 mod tests {
     use super::*;
     use candle_core::{Device, Var};
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+
+    /// Normal values of `std` from a fixed seed: the same inputs on every run.
+    fn seeded_normal(seed: u64, std: f32, dims: &[usize]) -> Tensor {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let normal = Normal::new(0f32, std).expect("a positive std");
+        let values: Vec<f32> = (0..dims.iter().product()).map(|_| normal.sample(&mut rng)).collect();
+        Tensor::from_vec(values, dims, &Device::Cpu).unwrap()
+    }
 
     #[test]
     fn the_rational_tanh_is_within_a_few_ulp_of_the_exact_one() {
@@ -183,8 +193,7 @@ mod tests {
 
     #[test]
     fn gelu_and_silu_match_candles_values_and_gradients() {
-        let device = Device::Cpu;
-        let x = Var::from_tensor(&(Tensor::randn(0f32, 3.0, (7, 301), &device).unwrap())).unwrap();
+        let x = Var::from_tensor(&seeded_normal(3, 3.0, &[7, 301])).unwrap();
         type Op = fn(&Tensor) -> Result<Tensor>;
         let cases: [(Op, Op); 2] = [(gelu, |x| x.gelu()), (silu, |x| x.silu())];
         for (k, (ours, reference)) in cases.into_iter().enumerate() {
@@ -195,7 +204,7 @@ mod tests {
                     (a - b).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap()
                 };
                 assert!(gap(&a, &b) < 2e-6, "activation {k}: values differ by {}", gap(&a, &b));
-                let projection = Tensor::randn(0f32, 1.0, a.dims(), &device).unwrap();
+                let projection = seeded_normal(4, 1.0, a.dims());
                 let grad = |y: Tensor| {
                     (y * &projection).unwrap().sum_all().unwrap().backward().unwrap().get(&x).unwrap().clone()
                 };
