@@ -79,27 +79,26 @@ impl CustomOp1 for Patches {
         }
         let (ho, wo) = (g.out(h), g.out(w));
         let columns = b * ho * wo;
-        // written in order, each value once: zeros where a tap reads the padding
-        let mut out = Vec::with_capacity(c * g.kh * g.kw * columns);
-        for row in 0..c * g.kh * g.kw {
+        let mut out = vec![0f32; c * g.kh * g.kw * columns];
+        if columns == 0 {
+            return Ok((CpuStorage::F32(out), Shape::from((c * g.kh * g.kw, columns))));
+        }
+        // zeros stay where a tap reads the padding; each inside value is gathered along its line
+        for (row, dst) in out.chunks_exact_mut(columns).enumerate() {
             let (ci, tap) = (row / (g.kh * g.kw), row % (g.kh * g.kw));
             let (dy, dx) = (tap / g.kw, tap % g.kw);
-            let (rows, y0) = g.inside(dy, g.kh, h, ho);
+            let (lines, y0) = g.inside(dy, g.kh, h, ho);
             let (xs, x0) = g.inside(dx, g.kw, w, wo);
+            if xs.is_empty() {
+                continue;
+            }
             let step = g.stride * sx;
-            for bi in 0..b {
-                out.resize(out.len() + rows.start * wo, 0.0);
-                for k in 0..rows.len() {
+            let reach = (xs.len() - 1) * step + 1;
+            for (bi, image) in dst.chunks_exact_mut(ho * wo).enumerate() {
+                for (k, oy) in lines.clone().enumerate() {
                     let first = offset + ci * sc + bi * sb + (y0 + k * g.stride) * sy + x0 * sx;
-                    out.resize(out.len() + xs.start, 0.0);
-                    if step == 1 {
-                        out.extend_from_slice(&src[first..][..xs.len()]);
-                    } else {
-                        out.extend(src[first..].iter().step_by(step).take(xs.len()));
-                    }
-                    out.resize(out.len() + wo - xs.end, 0.0);
+                    gather(&mut image[oy * wo..][xs.clone()], &src[first..][..reach], step);
                 }
-                out.resize(out.len() + (ho - rows.end) * wo, 0.0);
             }
         }
         Ok((CpuStorage::F32(out), Shape::from((c * g.kh * g.kw, columns))))
@@ -168,6 +167,17 @@ impl CustomOp1 for PatchAdjoint {
 
     fn bwd(&self, _arg: &Tensor, _res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
         Ok(Some(grad_res.apply_op1(Patches(self.geometry))?))
+    }
+}
+
+/// `line[k * step]` into `out[k]` for every `k` of `out`.
+fn gather(out: &mut [f32], line: &[f32], step: usize) {
+    if step == 1 {
+        out.copy_from_slice(line);
+    } else {
+        for (value, &pixel) in out.iter_mut().zip(line.iter().step_by(step)) {
+            *value = pixel;
+        }
     }
 }
 
