@@ -97,23 +97,44 @@ impl Activation {
 
 /// `activation(x)`, one straight loop per activation, compiled for AVX2 as well and picked at
 /// run time (the same operations in the same order on every path, so the values do not
-/// depend on the path).
+/// depend on the path). Written as loops over a zeroed buffer, not `map` and `collect`:
+/// those go through an out-of-line `fold` that is compiled for the baseline target only,
+/// which left the AVX2 path running four-wide SSE code.
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
 fn activate(activation: Activation, x: &[f32]) -> Vec<f32> {
+    let mut out = vec![0f32; x.len()];
     match activation {
-        Activation::GeluTanh => x.iter().map(|&x| Activation::GeluTanh.value(x)).collect(),
-        Activation::Silu => x.iter().map(|&x| Activation::Silu.value(x)).collect(),
+        Activation::GeluTanh => {
+            for (y, &x) in out.iter_mut().zip(x) {
+                *y = Activation::GeluTanh.value(x);
+            }
+        }
+        Activation::Silu => {
+            for (y, &x) in out.iter_mut().zip(x) {
+                *y = Activation::Silu.value(x);
+            }
+        }
     }
+    out
 }
 
 /// `g * activation'(x)`, as `activate`.
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
 fn differentiate(activation: Activation, x: &[f32], g: &[f32]) -> Vec<f32> {
-    let pairs = x.iter().zip(g);
+    let mut out = vec![0f32; x.len().min(g.len())];
     match activation {
-        Activation::GeluTanh => pairs.map(|(&x, &g)| g * Activation::GeluTanh.derivative(x)).collect(),
-        Activation::Silu => pairs.map(|(&x, &g)| g * Activation::Silu.derivative(x)).collect(),
+        Activation::GeluTanh => {
+            for ((d, &x), &g) in out.iter_mut().zip(x).zip(g) {
+                *d = g * Activation::GeluTanh.derivative(x);
+            }
+        }
+        Activation::Silu => {
+            for ((d, &x), &g) in out.iter_mut().zip(x).zip(g) {
+                *d = g * Activation::Silu.derivative(x);
+            }
+        }
     }
+    out
 }
 
 /// GELU in its tanh form (candle's `gelu`), differentiable in one pass.

@@ -67,19 +67,26 @@ impl Sizes {
 impl GroupNormSilu {
     /// Mean and 1 / sigma of every (sample, group), sample-major.
     fn statistics(&self, x: &[f32], n: Sizes) -> Vec<(f32, f32)> {
-        let per_group = n.c / self.groups;
-        let count = (per_group * n.l) as f32;
-        (0..n.b * self.groups)
-            .map(|k| {
-                let (b, g) = (k / self.groups, k % self.groups);
-                let channels = g * per_group..(g + 1) * per_group;
-                let sum: f32 = channels.clone().map(|c| lanes::sum(&x[n.run(c, b)])).sum();
-                let mean = sum / count;
-                let squares: f32 = channels.map(|c| lanes::squared_deviations(&x[n.run(c, b)], mean)).sum();
-                (mean, 1.0 / (squares / count + self.eps).sqrt())
-            })
-            .collect()
+        group_statistics(x, n, self.groups, self.eps)
     }
+}
+
+/// `GroupNormSilu::statistics`, the whole pass compiled for AVX2 (a dispatched call per run
+/// of a channel's values cost more than the run in the U-Net, whose runs are 4 to 16 long).
+#[multiversion(targets("x86_64+avx+avx2+fma"))]
+fn group_statistics(x: &[f32], n: Sizes, groups: usize, eps: f32) -> Vec<(f32, f32)> {
+    let per_group = n.c / groups;
+    let count = (per_group * n.l) as f32;
+    (0..n.b * groups)
+        .map(|k| {
+            let (b, g) = (k / groups, k % groups);
+            let channels = g * per_group..(g + 1) * per_group;
+            let sum: f32 = channels.clone().map(|c| lanes::sum_inline(&x[n.run(c, b)])).sum();
+            let mean = sum / count;
+            let squares: f32 = channels.map(|c| lanes::squared_deviations_inline(&x[n.run(c, b)], mean)).sum();
+            (mean, 1.0 / (squares / count + eps).sqrt())
+        })
+        .collect()
 }
 
 impl CustomOp3 for GroupNormSilu {
@@ -99,14 +106,7 @@ impl CustomOp3 for GroupNormSilu {
         let (x, weight, bias) = three_contiguous_f32(self.name(), (s1, l1), (s2, l2), (s3, l3))?;
         let n = Sizes::of(l1.shape());
         let stats = self.statistics(x, n);
-        let per_group = n.c / self.groups;
-        let mut out = Vec::with_capacity(x.len());
-        for c in 0..n.c {
-            for b in 0..n.b {
-                let stats = stats[b * self.groups + c / per_group];
-                silu_of_affine(&x[n.run(c, b)], stats, (weight[c], bias[c]), &mut out);
-            }
-        }
+        let out = silu_of_affine(x, n, self.groups, &stats, (weight, bias));
         Ok((CpuStorage::F32(out), l1.shape().clone()))
     }
 
@@ -129,41 +129,88 @@ impl CustomOp3 for GroupNormSilu {
     }
 }
 
-/// `silu(weight (x - mean) / sigma + bias)` appended to `out` (centred first: folding the mean
-/// into the shift would cancel catastrophically where sigma is small).
+/// `silu(weight_c (x - mean) / sigma + bias_c)` of every value, the mean and sigma those of
+/// its (sample, group) in `stats` (centred first: folding the mean into the shift would
+/// cancel catastrophically where sigma is small).
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
-fn silu_of_affine(x: &[f32], (mean, inv_sigma): (f32, f32), (weight, bias): (f32, f32), out: &mut Vec<f32>) {
-    out.extend(x.iter().map(|&v| silu_value(weight * ((v - mean) * inv_sigma) + bias)));
+fn silu_of_affine(
+    x: &[f32],
+    n: Sizes,
+    groups: usize,
+    stats: &[(f32, f32)],
+    (weight, bias): (&[f32], &[f32]),
+) -> Vec<f32> {
+    let per_group = n.c / groups;
+    // loops over a zeroed buffer, not `extend(map)`: see `activation::activate`
+    let mut out = vec![0f32; x.len()];
+    for c in 0..n.c {
+        let (weight, bias) = (weight[c], bias[c]);
+        for b in 0..n.b {
+            let (mean, inv_sigma) = stats[b * groups + c / per_group];
+            let run = n.run(c, b);
+            for (y, &v) in out[run.clone()].iter_mut().zip(&x[run]) {
+                *y = silu_value(weight * ((v - mean) * inv_sigma) + bias);
+            }
+        }
+    }
+    out
 }
 
-/// For one channel of one sample: `xhat = (x - mean) / sigma` and the gradient `dz` of
-/// `z = weight xhat + bias` from the gradient `dy` of `silu(z)`.
+/// The backward pass over the whole input: the input's gradient, then the scale's and the
+/// shift's, in one vector (see `GroupNormSiluBackward`).
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
-fn silu_affine_gradient(
+fn silu_affine_backward(
     x: &[f32],
     dy: &[f32],
-    (mean, inv_sigma): (f32, f32),
-    (weight, bias): (f32, f32),
-    dz: &mut [f32],
-    xhat: &mut [f32],
-) {
-    for (((dz, xhat), &v), &g) in dz.iter_mut().zip(xhat.iter_mut()).zip(x).zip(dy) {
-        *xhat = (v - mean) * inv_sigma;
-        let z = weight * *xhat + bias;
-        *dz = g * silu_derivative(z);
+    n: Sizes,
+    groups: usize,
+    stats: &[(f32, f32)],
+    (weight, bias): (&[f32], &[f32]),
+) -> Vec<f32> {
+    let per_group = n.c / groups;
+    // dz (the gradient before SiLU) of every value, channel-major as x; per (sample, group)
+    // the sums of dxhat = weight dz and of dxhat xhat; per channel those of dz and dz xhat,
+    // over the samples in order
+    let mut dz = vec![0f32; x.len()];
+    let mut xhat = vec![0f32; n.l];
+    let mut group_sums = vec![(0f32, 0f32); n.b * groups];
+    let (mut dweight, mut dbias) = (vec![0f32; n.c], vec![0f32; n.c]);
+    for c in 0..n.c {
+        let (w, shift) = (weight[c], bias[c]);
+        for b in 0..n.b {
+            let (mean, inv_sigma) = stats[b * groups + c / per_group];
+            let run = n.run(c, b);
+            let dz = &mut dz[run.clone()];
+            for (((dz, xhat), &v), &g) in dz.iter_mut().zip(xhat.iter_mut()).zip(&x[run.clone()]).zip(&dy[run]) {
+                *xhat = (v - mean) * inv_sigma;
+                *dz = g * silu_derivative(w * *xhat + shift);
+            }
+            let (sum_dz, sum_dz_xhat) = (lanes::sum_inline(dz), lanes::centred_dot_inline(dz, &xhat, 0.0));
+            let group = &mut group_sums[b * groups + c / per_group];
+            group.0 += w * sum_dz;
+            group.1 += w * sum_dz_xhat;
+            dbias[c] += sum_dz;
+            dweight[c] += sum_dz_xhat;
+        }
     }
-}
-
-/// One sample's share of the backward pass.
-struct SampleGradients {
-    /// dz of every value, channel-major `(C, L)`.
-    dz: Vec<f32>,
-    /// xhat of every value, as `dz`.
-    xhat: Vec<f32>,
-    /// Per group: sums of weight dz and of weight dz xhat.
-    groups: Vec<(f32, f32)>,
-    /// Per channel: sums of dz and of dz xhat.
-    channels: Vec<(f32, f32)>,
+    let count = (per_group * n.l) as f32;
+    let mut out = vec![0f32; x.len() + 2 * n.c];
+    let (dx, parameters) = out.split_at_mut(x.len());
+    for c in 0..n.c {
+        let w = weight[c];
+        for b in 0..n.b {
+            let (mean, inv_sigma) = stats[b * groups + c / per_group];
+            let (sum, sum_xhat) = group_sums[b * groups + c / per_group];
+            let run = n.run(c, b);
+            for ((dx, &dz), &v) in dx[run.clone()].iter_mut().zip(&dz[run.clone()]).zip(&x[run]) {
+                let xhat = (v - mean) * inv_sigma;
+                *dx = inv_sigma * (w * dz - (sum + xhat * sum_xhat) / count);
+            }
+        }
+    }
+    parameters[..n.c].copy_from_slice(&dweight);
+    parameters[n.c..].copy_from_slice(&dbias);
+    out
 }
 
 /// The gradients of the input, the scale and the shift, packed into one vector in that order,
@@ -190,56 +237,8 @@ impl CustomOp3 for GroupNormSiluBackward {
             candle_core::bail!("group_norm_silu backward: {:?} input, {:?} gradient", l1.shape(), l2.shape());
         }
         let n = Sizes::of(l1.shape());
-        let (weight, bias) = parameters.split_at(n.c);
         let stats = op.statistics(x, n);
-        let per_group = n.c / op.groups;
-        // per sample: dz (the gradient before SiLU) and xhat of every value, sums of
-        // dxhat = weight dz and dxhat xhat per group, and of dz and dz xhat per channel
-        let per_sample: Vec<SampleGradients> = (0..n.b)
-            .map(|b| {
-                let mut sample = SampleGradients {
-                    dz: vec![0f32; n.c * n.l],
-                    xhat: vec![0f32; n.c * n.l],
-                    groups: vec![(0f32, 0f32); op.groups],
-                    channels: Vec::with_capacity(n.c),
-                };
-                for c in 0..n.c {
-                    let (mean, inv_sigma) = stats[b * op.groups + c / per_group];
-                    let (dz, xhat) = (&mut sample.dz[c * n.l..][..n.l], &mut sample.xhat[c * n.l..][..n.l]);
-                    let run = n.run(c, b);
-                    silu_affine_gradient(&x[run.clone()], &dy[run], (mean, inv_sigma), (weight[c], bias[c]), dz, xhat);
-                    let (sum_dz, sum_dz_xhat) = (lanes::sum(dz), lanes::dot(dz, xhat));
-                    let group = &mut sample.groups[c / per_group];
-                    group.0 += weight[c] * sum_dz;
-                    group.1 += weight[c] * sum_dz_xhat;
-                    sample.channels.push((sum_dz, sum_dz_xhat));
-                }
-                sample
-            })
-            .collect();
-        let count = (per_group * n.l) as f32;
-        let mut out = Vec::with_capacity(x.len() + 2 * n.c);
-        for c in 0..n.c {
-            for (b, sample) in per_sample.iter().enumerate() {
-                let (_, inv_sigma) = stats[b * op.groups + c / per_group];
-                let (sum, sum_xhat) = sample.groups[c / per_group];
-                let (dz, xhat) = (&sample.dz[c * n.l..][..n.l], &sample.xhat[c * n.l..][..n.l]);
-                let w = weight[c];
-                out.extend(
-                    dz.iter().zip(xhat).map(|(&dz, &xhat)| inv_sigma * (w * dz - (sum + xhat * sum_xhat) / count)),
-                );
-            }
-        }
-        // the scale's and shift's gradients: sums over the samples, in order
-        let (mut dweight, mut dbias) = (vec![0f32; n.c], vec![0f32; n.c]);
-        for sample in &per_sample {
-            for (c, &(dz, dz_xhat)) in sample.channels.iter().enumerate() {
-                dbias[c] += dz;
-                dweight[c] += dz_xhat;
-            }
-        }
-        out.extend(dweight);
-        out.extend(dbias);
+        let out = silu_affine_backward(x, dy, n, op.groups, &stats, parameters.split_at(n.c));
         Ok((CpuStorage::F32(out), Shape::from(x.len() + 2 * n.c)))
     }
 }

@@ -4,7 +4,9 @@
 //! reorder floating-point additions, so it runs at the adder's latency, one value every few
 //! cycles. Eight accumulators (value `i` into lane `i % 8`, the lanes added at the end in a
 //! fixed order) are one vector register's worth: the same result on every run, and the loop
-//! vectorises. Compiled for AVX2 as well and picked at run time.
+//! vectorises. Compiled for AVX2 as well and picked at run time. The loops are plain `for`
+//! loops: `map(..).sum()` runs through an out-of-line `fold` compiled for the baseline target,
+//! outside the AVX2 path.
 
 use multiversion::multiversion;
 
@@ -19,9 +21,18 @@ fn fold(lanes: [f32; LANES]) -> f32 {
 /// Sum of `values`.
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
 pub fn sum(values: &[f32]) -> f32 {
+    sum_inline(values)
+}
+
+/// `sum`, inlined into its caller (see `centred_dot_inline`).
+#[inline(always)]
+pub fn sum_inline(values: &[f32]) -> f32 {
     let mut lanes = [0f32; LANES];
     let chunks = values.chunks_exact(LANES);
-    let tail: f32 = chunks.remainder().iter().sum();
+    let mut tail = 0f32;
+    for &v in chunks.remainder() {
+        tail += v;
+    }
     for chunk in chunks {
         for (lane, &v) in lanes.iter_mut().zip(chunk) {
             *lane += v;
@@ -33,9 +44,18 @@ pub fn sum(values: &[f32]) -> f32 {
 /// Sum of `(v - mean)^2` over `values`.
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
 pub fn squared_deviations(values: &[f32], mean: f32) -> f32 {
+    squared_deviations_inline(values, mean)
+}
+
+/// `squared_deviations`, inlined into its caller (see `centred_dot_inline`).
+#[inline(always)]
+pub fn squared_deviations_inline(values: &[f32], mean: f32) -> f32 {
     let mut lanes = [0f32; LANES];
     let chunks = values.chunks_exact(LANES);
-    let tail: f32 = chunks.remainder().iter().map(|&v| (v - mean) * (v - mean)).sum();
+    let mut tail = 0f32;
+    for &v in chunks.remainder() {
+        tail += (v - mean) * (v - mean);
+    }
     for chunk in chunks {
         for (lane, &v) in lanes.iter_mut().zip(chunk) {
             *lane += (v - mean) * (v - mean);
@@ -59,7 +79,10 @@ pub fn centred_dot_inline(a: &[f32], b: &[f32], centre: f32) -> f32 {
     let (a, b) = (&a[..n], &b[..n]);
     let mut lanes = [0f32; LANES];
     let (chunks_a, chunks_b) = (a.chunks_exact(LANES), b.chunks_exact(LANES));
-    let tail: f32 = chunks_a.remainder().iter().zip(chunks_b.remainder()).map(|(&x, &y)| x * (y - centre)).sum();
+    let mut tail = 0f32;
+    for (&x, &y) in chunks_a.remainder().iter().zip(chunks_b.remainder()) {
+        tail += x * (y - centre);
+    }
     for (ca, cb) in chunks_a.zip(chunks_b) {
         for ((lane, &x), &y) in lanes.iter_mut().zip(ca).zip(cb) {
             *lane += x * (y - centre);
