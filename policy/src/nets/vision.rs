@@ -72,7 +72,7 @@ impl ViewEncoder {
     /// The features of a batch of images.
     pub fn forward(&self, images: &Tensor) -> Result<Tensor> {
         // channel-major inside (see `conv`): one matrix product per convolution
-        let mut x = ((images * 2.0)? - 1.0)?.transpose(0, 1)?;
+        let mut x = images.affine(2.0, -1.0)?.transpose(0, 1)?;
         for stage in &self.stages {
             x = stage.forward(&x)?;
         }
