@@ -16,7 +16,7 @@ pub mod norm;
 pub mod patches;
 pub mod row_bias;
 pub mod standardise;
-mod storage;
+pub(crate) mod storage;
 pub mod transformer;
 pub mod unet;
 pub mod vision;

@@ -1,7 +1,7 @@
 //! The f32 values behind the CPU storage that candle hands a custom op.
 
 use candle_core::backend::BackendStorage;
-use candle_core::{CpuStorage, Layout, Result};
+use candle_core::{CpuStorage, Layout, Result, Storage, Tensor};
 
 /// All f32 values of `storage`, or an error naming `op`.
 pub(crate) fn f32_values<'a>(storage: &'a CpuStorage, op: &str) -> Result<&'a [f32]> {
@@ -29,4 +29,14 @@ pub(crate) fn three_contiguous_f32<'a>(
     (s3, l3): (&'a CpuStorage, &Layout),
 ) -> Result<(&'a [f32], &'a [f32], &'a [f32])> {
     Ok((contiguous_f32(s1, l1, op)?, contiguous_f32(s2, l2, op)?, contiguous_f32(s3, l3, op)?))
+}
+
+/// Calls `f` with the f32 values of contiguous CPU tensor `t`, read in place, or fails naming
+/// `op`.
+pub(crate) fn with_contiguous_f32<R>(t: &Tensor, op: &str, f: impl FnOnce(&[f32]) -> R) -> Result<R> {
+    let (storage, layout) = t.storage_and_layout();
+    let Storage::Cpu(storage) = &*storage else {
+        candle_core::bail!("{op} runs on the CPU");
+    };
+    Ok(f(contiguous_f32(storage, layout, op)?))
 }

@@ -12,9 +12,11 @@
 
 use candle_core::backprop::GradStore;
 use candle_core::{Result, Tensor, Var};
+use multiversion::multiversion;
 use rayon::prelude::*;
 
 use crate::model::{DiffusionModel, ObsBatch};
+use crate::nets::storage::with_contiguous_f32;
 
 /// Samples per micro-batch of a batch of `batch`: 32 where that still leaves two
 /// micro-batches for two threads (from a batch of 64), 16 below. Measured on the shipped
@@ -52,21 +54,43 @@ pub fn loss_and_gradients(
             Ok((weighted.to_scalar::<f32>()?, weighted.backward()?))
         })
         .collect::<Result<Vec<_>>>()?;
-    let mut parts = results.into_iter();
-    let Some((mut loss, mut grads)) = parts.next() else {
+    let loss = results.iter().map(|(loss, _)| loss).sum();
+    // each variable's gradients summed over the micro-batches in their order, the variables
+    // on rayon's threads, in place (a tensor addition per micro-batch and variable allocated
+    // a new gradient each time, on one thread, 5 % of a two-thread U-Net step)
+    let sums = vars
+        .par_iter()
+        .map(|var| sum_in_order(results.iter().filter_map(|(_, grads)| grads.get(var))))
+        .collect::<Result<Vec<_>>>()?;
+    let Some((_, mut grads)) = results.into_iter().next() else {
         candle_core::bail!("a training batch needs at least one sample");
     };
-    for (part_loss, part_grads) in parts {
-        loss += part_loss;
-        for var in vars {
-            if let Some(g) = part_grads.get(var) {
-                let sum = match grads.get(var) {
-                    Some(total) => (total + g)?,
-                    None => g.clone(),
-                };
-                grads.insert(var, sum);
-            }
+    for (var, sum) in vars.iter().zip(sums) {
+        if let Some(sum) = sum {
+            grads.insert(var, sum);
         }
     }
     Ok((loss, grads))
+}
+
+/// The sum of `grads` (of one shape), added in order: `((g0 + g1) + g2) + ...`.
+fn sum_in_order<'a>(mut grads: impl Iterator<Item = &'a Tensor>) -> Result<Option<Tensor>> {
+    let Some(first) = grads.next() else { return Ok(None) };
+    let Some(second) = grads.next() else { return Ok(Some(first.clone())) };
+    let mut total = first.flatten_all()?.to_vec1::<f32>()?;
+    for grad in std::iter::once(second).chain(grads) {
+        if grad.dims() != first.dims() {
+            candle_core::bail!("micro-batch gradients of shapes {:?} and {:?}", first.dims(), grad.dims());
+        }
+        with_contiguous_f32(&grad.contiguous()?, "gradient sum", |values| add_into(&mut total, values))?;
+    }
+    Ok(Some(Tensor::from_vec(total, first.shape(), first.device())?))
+}
+
+/// `total += values`, value by value.
+#[multiversion(targets("x86_64+avx+avx2+fma"))]
+fn add_into(total: &mut [f32], values: &[f32]) {
+    for (t, &v) in total.iter_mut().zip(values) {
+        *t += v;
+    }
 }
