@@ -56,6 +56,12 @@ pub fn patches(x: &Tensor, geometry: PatchGeometry) -> Result<Tensor> {
     if geometry.kh.is_multiple_of(2) || geometry.kw.is_multiple_of(2) || geometry.stride == 0 {
         candle_core::bail!("patches need odd kernels and a positive stride, got {geometry:?}");
     }
+    if (geometry.kh, geometry.kw, geometry.stride) == (1, 1, 1) {
+        // a single tap that reads every pixel: the images themselves, without a copy where
+        // they are contiguous
+        let (c, b, h, w) = x.dims4()?;
+        return x.reshape((c, b * h * w));
+    }
     x.apply_op1(Patches(geometry))
 }
 
@@ -322,6 +328,7 @@ mod tests {
             (1, 5, 1, 1, 9),
             (1, 5, 2, 1, 2),
             (1, 3, 2, 1, 7),
+            (1, 1, 1, 3, 4),
         ];
         for (kh, kw, stride, h, w) in cases {
             let g = PatchGeometry { kh, kw, stride };
