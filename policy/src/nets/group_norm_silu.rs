@@ -64,29 +64,65 @@ impl Sizes {
     }
 }
 
-impl GroupNormSilu {
-    /// Mean and 1 / sigma of every (sample, group), sample-major.
-    fn statistics(&self, x: &[f32], n: Sizes) -> Vec<(f32, f32)> {
-        group_statistics(x, n, self.groups, self.eps)
+/// The mean and 1 / sigma of every (sample, group) of a channel-major activation.
+struct GroupStatistics {
+    n: Sizes,
+    groups: usize,
+    /// Sample-major: `(sample, group)` at `sample * groups + group`.
+    values: Vec<(f32, f32)>,
+}
+
+impl GroupStatistics {
+    /// Channels per group.
+    #[inline(always)]
+    fn per_group(&self) -> usize {
+        self.n.c / self.groups
+    }
+
+    /// Where the (sample, group) of channel `c` of sample `b` is in `values`.
+    #[inline(always)]
+    fn index(&self, c: usize, b: usize) -> usize {
+        b * self.groups + c / self.per_group()
+    }
+
+    /// Mean and 1 / sigma of channel `c` of sample `b`.
+    #[inline(always)]
+    fn of(&self, c: usize, b: usize) -> (f32, f32) {
+        self.values[self.index(c, b)]
     }
 }
 
-/// `GroupNormSilu::statistics`, the whole pass compiled for AVX2 (a dispatched call per run
-/// of a channel's values cost more than the run in the U-Net, whose runs are 4 to 16 long).
+impl GroupNormSilu {
+    /// The group statistics of `x` of sizes `n`.
+    fn statistics(&self, x: &[f32], n: Sizes) -> GroupStatistics {
+        GroupStatistics { n, groups: self.groups, values: group_statistics(x, n, self.groups, self.eps) }
+    }
+}
+
+/// Mean and 1 / sigma of every (sample, group), sample-major, the whole pass compiled for AVX2
+/// (a dispatched call per run of a channel's values cost more than the run in the U-Net,
+/// whose runs are 4 to 16 long).
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
 fn group_statistics(x: &[f32], n: Sizes, groups: usize, eps: f32) -> Vec<(f32, f32)> {
     let per_group = n.c / groups;
     let count = (per_group * n.l) as f32;
-    (0..n.b * groups)
-        .map(|k| {
-            let (b, g) = (k / groups, k % groups);
-            let channels = g * per_group..(g + 1) * per_group;
-            let sum: f32 = channels.clone().map(|c| lanes::sum_inline(&x[n.run(c, b)])).sum();
-            let mean = sum / count;
-            let squares: f32 = channels.map(|c| lanes::squared_deviations_inline(&x[n.run(c, b)], mean)).sum();
-            (mean, 1.0 / (squares / count + eps).sqrt())
-        })
-        .collect()
+    // plain loops: see `activation::activate`
+    let mut statistics = vec![(0f32, 0f32); n.b * groups];
+    for (k, statistic) in statistics.iter_mut().enumerate() {
+        let (b, g) = (k / groups, k % groups);
+        let channels = g * per_group..(g + 1) * per_group;
+        let mut sum = 0f32;
+        for c in channels.clone() {
+            sum += lanes::sum_inline(&x[n.run(c, b)]);
+        }
+        let mean = sum / count;
+        let mut squares = 0f32;
+        for c in channels {
+            squares += lanes::squared_deviations_inline(&x[n.run(c, b)], mean);
+        }
+        *statistic = (mean, 1.0 / (squares / count + eps).sqrt());
+    }
+    statistics
 }
 
 impl CustomOp3 for GroupNormSilu {
@@ -106,7 +142,7 @@ impl CustomOp3 for GroupNormSilu {
         let (x, weight, bias) = three_contiguous_f32(self.name(), (s1, l1), (s2, l2), (s3, l3))?;
         let n = Sizes::of(l1.shape());
         let stats = self.statistics(x, n);
-        let out = silu_of_affine(x, n, self.groups, &stats, (weight, bias));
+        let out = silu_of_affine(x, &stats, (weight, bias));
         Ok((CpuStorage::F32(out), l1.shape().clone()))
     }
 
@@ -133,20 +169,14 @@ impl CustomOp3 for GroupNormSilu {
 /// its (sample, group) in `stats` (centred first: folding the mean into the shift would
 /// cancel catastrophically where sigma is small).
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
-fn silu_of_affine(
-    x: &[f32],
-    n: Sizes,
-    groups: usize,
-    stats: &[(f32, f32)],
-    (weight, bias): (&[f32], &[f32]),
-) -> Vec<f32> {
-    let per_group = n.c / groups;
+fn silu_of_affine(x: &[f32], stats: &GroupStatistics, (weight, bias): (&[f32], &[f32])) -> Vec<f32> {
+    let n = stats.n;
     // loops over a zeroed buffer, not `extend(map)`: see `activation::activate`
     let mut out = vec![0f32; x.len()];
     for c in 0..n.c {
         let (weight, bias) = (weight[c], bias[c]);
         for b in 0..n.b {
-            let (mean, inv_sigma) = stats[b * groups + c / per_group];
+            let (mean, inv_sigma) = stats.of(c, b);
             let run = n.run(c, b);
             for (y, &v) in out[run.clone()].iter_mut().zip(&x[run]) {
                 *y = silu_value(weight * ((v - mean) * inv_sigma) + bias);
@@ -159,26 +189,19 @@ fn silu_of_affine(
 /// The backward pass over the whole input: the input's gradient, then the scale's and the
 /// shift's, in one vector (see `GroupNormSiluBackward`).
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
-fn silu_affine_backward(
-    x: &[f32],
-    dy: &[f32],
-    n: Sizes,
-    groups: usize,
-    stats: &[(f32, f32)],
-    (weight, bias): (&[f32], &[f32]),
-) -> Vec<f32> {
-    let per_group = n.c / groups;
+fn silu_affine_backward(x: &[f32], dy: &[f32], stats: &GroupStatistics, (weight, bias): (&[f32], &[f32])) -> Vec<f32> {
+    let n = stats.n;
     // dz (the gradient before SiLU) of every value, channel-major as x; per (sample, group)
     // the sums of dxhat = weight dz and of dxhat xhat; per channel those of dz and dz xhat,
     // over the samples in order
     let mut dz = vec![0f32; x.len()];
     let mut xhat = vec![0f32; n.l];
-    let mut group_sums = vec![(0f32, 0f32); n.b * groups];
+    let mut group_sums = vec![(0f32, 0f32); stats.values.len()];
     let (mut dweight, mut dbias) = (vec![0f32; n.c], vec![0f32; n.c]);
     for c in 0..n.c {
         let (w, shift) = (weight[c], bias[c]);
         for b in 0..n.b {
-            let (mean, inv_sigma) = stats[b * groups + c / per_group];
+            let (mean, inv_sigma) = stats.of(c, b);
             let run = n.run(c, b);
             let dz = &mut dz[run.clone()];
             for (((dz, xhat), &v), &g) in dz.iter_mut().zip(xhat.iter_mut()).zip(&x[run.clone()]).zip(&dy[run]) {
@@ -186,21 +209,21 @@ fn silu_affine_backward(
                 *dz = g * silu_derivative(w * *xhat + shift);
             }
             let (sum_dz, sum_dz_xhat) = (lanes::sum_inline(dz), lanes::centred_dot_inline(dz, &xhat, 0.0));
-            let group = &mut group_sums[b * groups + c / per_group];
+            let group = &mut group_sums[stats.index(c, b)];
             group.0 += w * sum_dz;
             group.1 += w * sum_dz_xhat;
             dbias[c] += sum_dz;
             dweight[c] += sum_dz_xhat;
         }
     }
-    let count = (per_group * n.l) as f32;
+    let count = (stats.per_group() * n.l) as f32;
     let mut out = vec![0f32; x.len() + 2 * n.c];
     let (dx, parameters) = out.split_at_mut(x.len());
     for c in 0..n.c {
         let w = weight[c];
         for b in 0..n.b {
-            let (mean, inv_sigma) = stats[b * groups + c / per_group];
-            let (sum, sum_xhat) = group_sums[b * groups + c / per_group];
+            let (mean, inv_sigma) = stats.of(c, b);
+            let (sum, sum_xhat) = group_sums[stats.index(c, b)];
             let run = n.run(c, b);
             for ((dx, &dz), &v) in dx[run.clone()].iter_mut().zip(&dz[run.clone()]).zip(&x[run]) {
                 let xhat = (v - mean) * inv_sigma;
@@ -238,7 +261,7 @@ impl CustomOp3 for GroupNormSiluBackward {
         }
         let n = Sizes::of(l1.shape());
         let stats = op.statistics(x, n);
-        let out = silu_affine_backward(x, dy, n, op.groups, &stats, parameters.split_at(n.c));
+        let out = silu_affine_backward(x, dy, &stats, parameters.split_at(n.c));
         Ok((CpuStorage::F32(out), Shape::from(x.len() + 2 * n.c)))
     }
 }
