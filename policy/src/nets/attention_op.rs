@@ -9,12 +9,12 @@
 //! `h d .. (h + 1) d` of each token), each sample and head one pass forward and one backward,
 //! on the calling thread (the trainer spreads micro-batches over the threads).
 
-use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Storage, Tensor};
+use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
 
 use multiversion::multiversion;
 
 use super::lanes;
-use super::storage::{contiguous_f32, three_contiguous_f32};
+use super::storage::{three_contiguous_f32, with_contiguous_f32};
 
 /// Attention of queries `q` `(B, N, W)` over keys `k` and values `v` `(B, M, W)` in `heads`
 /// heads of `W / heads` features, each weighted by `softmax(q k^T / sqrt(W / heads))`:
@@ -218,25 +218,22 @@ impl CustomOp3 for AttentionBackward {
     ) -> Result<(CpuStorage, Shape)> {
         let z = self.sizes;
         let (q, k, v) = three_contiguous_f32(self.name(), (s1, l1), (s2, l2), (s3, l3))?;
-        let (storage, layout) = self.grad.storage_and_layout();
-        let Storage::Cpu(grad_storage) = &*storage else {
-            candle_core::bail!("attention backward runs on the CPU");
-        };
-        let g = contiguous_f32(grad_storage, layout, self.name())?;
-        if g.len() != q.len() {
-            candle_core::bail!("attention backward: gradient {:?} for queries {:?}", layout.shape(), l1.shape());
-        }
-        let (queries, keys) = (q.len(), k.len());
-        let mut out = vec![0f32; queries + 2 * keys];
-        let (dq, rest) = out.split_at_mut(queries);
-        let (dk, dv) = rest.split_at_mut(keys);
-        let (mut p, mut ds) = (vec![0f32; z.n * z.m], vec![0f32; z.n * z.m]);
-        for bi in 0..z.b {
-            for h in 0..z.heads() {
-                backward_head(z, (q, k, v, g), (bi, h), (&mut p, &mut ds), (&mut *dq, &mut *dk, &mut *dv));
+        with_contiguous_f32(&self.grad, self.name(), |g| {
+            if g.len() != q.len() {
+                candle_core::bail!("attention backward: gradient {:?} for queries {:?}", self.grad.shape(), l1.shape());
             }
-        }
-        Ok((CpuStorage::F32(out), Shape::from(queries + 2 * keys)))
+            let (queries, keys) = (q.len(), k.len());
+            let mut out = vec![0f32; queries + 2 * keys];
+            let (dq, rest) = out.split_at_mut(queries);
+            let (dk, dv) = rest.split_at_mut(keys);
+            let (mut p, mut ds) = (vec![0f32; z.n * z.m], vec![0f32; z.n * z.m]);
+            for bi in 0..z.b {
+                for h in 0..z.heads() {
+                    backward_head(z, (q, k, v, g), (bi, h), (&mut p, &mut ds), (&mut *dq, &mut *dk, &mut *dv));
+                }
+            }
+            Ok((CpuStorage::F32(out), Shape::from(queries + 2 * keys)))
+        })?
     }
 }
 
