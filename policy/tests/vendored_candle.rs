@@ -30,3 +30,25 @@ fn transposed_views_copy_to_the_same_values_as_element_by_element() {
         assert_eq!(a, b, "{shape:?} transposed {swap:?}");
     }
 }
+
+#[test]
+fn products_of_transposed_views_have_the_gradients_of_products_of_copies() {
+    let device = Device::Cpu;
+    // a^T b^T for a (.., k, m) and b (.., n, k)
+    for (a_shape, b_shape) in [(vec![5, 6], vec![7, 5]), (vec![3, 5, 6], vec![3, 7, 5]), (vec![1, 4], vec![9, 1])] {
+        let a = candle_core::Var::randn(0f32, 1.0, a_shape.as_slice(), &device).unwrap();
+        let b = candle_core::Var::randn(0f32, 1.0, b_shape.as_slice(), &device).unwrap();
+        let (a_t, b_t) = (a.t().unwrap(), b.t().unwrap());
+        let projection = Tensor::randn(0f32, 1.0, a_t.matmul(&b_t).unwrap().dims(), &device).unwrap();
+        let gradients = |product: Tensor| (product * &projection).unwrap().sum_all().unwrap().backward().unwrap();
+        // the views themselves (the changed path), and their copies (candle's own)
+        let ours = gradients(a_t.matmul(&b_t).unwrap());
+        let theirs = gradients(a_t.contiguous().unwrap().matmul(&b_t.contiguous().unwrap()).unwrap());
+        for (name, var) in [("a", &a), ("b", &b)] {
+            let (g, reference) = (ours.get(var).unwrap(), theirs.get(var).unwrap());
+            assert!(g.is_contiguous(), "{a_shape:?} {b_shape:?}: {name}'s gradient is a strided view");
+            let gap = (g - reference).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+            assert!(gap < 1e-5, "{a_shape:?} {b_shape:?}: {name}'s gradients differ by {gap}");
+        }
+    }
+}
