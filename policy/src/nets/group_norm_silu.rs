@@ -9,6 +9,8 @@
 //! statistics, then the output) and the backward pass three times, on the calling thread
 //! (the trainer spreads micro-batches over the threads).
 
+use std::sync::OnceLock;
+
 use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
 use multiversion::multiversion;
 
@@ -32,14 +34,16 @@ pub fn group_norm_silu(x: &Tensor, weight: &Tensor, bias: &Tensor, groups: usize
             bias.dims()
         );
     }
-    let op = GroupNormSilu { groups, eps: eps as f32 };
+    let op = GroupNormSilu { groups, eps: eps as f32, forward_statistics: OnceLock::new() };
     x.contiguous()?.apply_op3(&weight.contiguous()?, &bias.contiguous()?, op)
 }
 
-#[derive(Clone, Copy)]
 struct GroupNormSilu {
     groups: usize,
     eps: f32,
+    /// The group statistics the forward pass computed, for the backward pass to reuse (the
+    /// same input gives the same values).
+    forward_statistics: OnceLock<Vec<(f32, f32)>>,
 }
 
 /// Sizes of a channel-major activation: channels, samples, values per sample and channel.
@@ -92,10 +96,10 @@ impl GroupStatistics {
     }
 }
 
-impl GroupNormSilu {
-    /// The group statistics of `x` of sizes `n`.
-    fn statistics(&self, x: &[f32], n: Sizes) -> GroupStatistics {
-        GroupStatistics { n, groups: self.groups, values: group_statistics(x, n, self.groups, self.eps) }
+impl GroupStatistics {
+    /// The statistics of `x` of sizes `n` in `groups` groups, `eps` added to each variance.
+    fn of_input(x: &[f32], n: Sizes, groups: usize, eps: f32) -> Self {
+        Self { n, groups, values: group_statistics(x, n, groups, eps) }
     }
 }
 
@@ -141,8 +145,10 @@ impl CustomOp3 for GroupNormSilu {
     ) -> Result<(CpuStorage, Shape)> {
         let (x, weight, bias) = three_contiguous_f32(self.name(), (s1, l1), (s2, l2), (s3, l3))?;
         let n = Sizes::of(l1.shape());
-        let stats = self.statistics(x, n);
+        let stats = GroupStatistics::of_input(x, n, self.groups, self.eps);
         let out = silu_of_affine(x, &stats, (weight, bias));
+        // kept for the backward pass (set once: each call of `group_norm_silu` is a new op)
+        let _ = self.forward_statistics.set(stats.values);
         Ok((CpuStorage::F32(out), l1.shape().clone()))
     }
 
@@ -155,7 +161,12 @@ impl CustomOp3 for GroupNormSilu {
         grad_res: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
         let grad = grad_res.contiguous()?;
-        let packed = x.apply_op3_no_bwd(&grad, &Tensor::stack(&[weight, bias], 0)?, &GroupNormSiluBackward(*self))?;
+        let backward = GroupNormSiluBackward {
+            groups: self.groups,
+            eps: self.eps,
+            statistics: self.forward_statistics.get().cloned(),
+        };
+        let packed = x.apply_op3_no_bwd(&grad, &Tensor::stack(&[weight, bias], 0)?, &backward)?;
         let (size, c) = (x.elem_count(), weight.dim(0)?);
         Ok((
             Some(packed.narrow(0, 0, size)?.reshape(x.dims())?),
@@ -238,7 +249,12 @@ fn silu_affine_backward(x: &[f32], dy: &[f32], stats: &GroupStatistics, (weight,
 
 /// The gradients of the input, the scale and the shift, packed into one vector in that order,
 /// from the input, the output's gradient and the stacked scale and shift.
-struct GroupNormSiluBackward(GroupNormSilu);
+struct GroupNormSiluBackward {
+    groups: usize,
+    eps: f32,
+    /// The forward pass's group statistics of the input, where it kept them.
+    statistics: Option<Vec<(f32, f32)>>,
+}
 
 impl CustomOp3 for GroupNormSiluBackward {
     fn name(&self) -> &'static str {
@@ -254,13 +270,17 @@ impl CustomOp3 for GroupNormSiluBackward {
         s3: &CpuStorage,
         l3: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        let op = self.0;
         let (x, dy, parameters) = three_contiguous_f32(self.name(), (s1, l1), (s2, l2), (s3, l3))?;
         if l1.shape() != l2.shape() {
             candle_core::bail!("group_norm_silu backward: {:?} input, {:?} gradient", l1.shape(), l2.shape());
         }
         let n = Sizes::of(l1.shape());
-        let stats = op.statistics(x, n);
+        let stats = match &self.statistics {
+            Some(values) if values.len() == n.b * self.groups => {
+                GroupStatistics { n, groups: self.groups, values: values.clone() }
+            }
+            _ => GroupStatistics::of_input(x, n, self.groups, self.eps),
+        };
         let out = silu_affine_backward(x, dy, &stats, parameters.split_at(n.c));
         Ok((CpuStorage::F32(out), Shape::from(x.len() + 2 * n.c)))
     }
