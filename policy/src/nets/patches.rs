@@ -216,35 +216,51 @@ fn shifted_planes<'a>(g: PatchGeometry, planes: impl Iterator<Item = &'a [f32]>,
 
 /// The adjoint of `shifted_planes`: each stride-1 patch row of `rows` `(C kh kw, B H W)`
 /// added back onto its channel's plane in `out` `(C, B, H, W)` by one shifted sum over the
-/// plane, the row's entries that read the padding zeroed first (in a copy) so that they add
-/// nothing; taps in order, as the general path adds them.
+/// plane, the row's entries that read the padding masked to zero as they are added (so that
+/// they add nothing); taps in order, as the general path adds them.
 fn add_shifted_rows(g: PatchGeometry, rows: &[f32], (b, h, w): (usize, usize, usize), out: &mut [f32]) {
     let plane = b * h * w;
     if plane == 0 {
         return;
     }
     let taps: Vec<Tap> = (0..g.kh * g.kw).map(|tap| Tap::new(g, tap, (h, w))).collect();
-    let mut masked = Vec::new();
     for (row_index, row) in rows.chunks_exact(plane).enumerate() {
         let tap = &taps[row_index % taps.len()];
-        let row = if tap.reads_only_inside {
-            row
-        } else {
-            masked.clear();
-            masked.extend_from_slice(row);
-            tap.zero_outside(&mut masked);
-            &masked[..]
-        };
         let dst = &mut out[row_index / taps.len() * plane..][..plane];
-        // dst[j + shift] += row[j] wherever j + shift is inside the plane
-        let skip = tap.shift.unsigned_abs().min(plane);
-        let (targets, values) = if tap.shift < 0 {
-            (&mut dst[..plane - skip], &row[skip..])
+        if tap.reads_only_inside {
+            // dst[j + shift] += row[j] wherever j + shift is inside the plane
+            let skip = tap.shift.unsigned_abs().min(plane);
+            let (targets, values) = if tap.shift < 0 {
+                (&mut dst[..plane - skip], &row[skip..])
+            } else {
+                (&mut dst[skip..], &row[..plane - skip])
+            };
+            for (pixel, &value) in targets.iter_mut().zip(values) {
+                *pixel += value;
+            }
         } else {
-            (&mut dst[skip..], &row[..plane - skip])
-        };
-        for (pixel, &value) in targets.iter_mut().zip(values) {
-            *pixel += value;
+            add_shifted_masked(dst, row, tap.shift, &tap.inside);
+        }
+    }
+}
+
+/// `dst[j + shift] += row[j] & inside[j % image]` for every `j` of `row` whose target is in
+/// `dst` (`row` and `dst` the same length, `inside` one image long): one pass, image by image.
+#[multiversion(targets("x86_64+avx+avx2+fma"))]
+fn add_shifted_masked(dst: &mut [f32], row: &[f32], shift: isize, inside: &[u32]) {
+    let image = inside.len();
+    let len = row.len() as isize;
+    // the positions j with 0 <= j + shift < len
+    let (first, end) = ((-shift).clamp(0, len) as usize, (len - shift).clamp(0, len) as usize);
+    for start in (0..row.len()).step_by(image) {
+        let (a, b) = (start.max(first), (start + image).min(end));
+        if a >= b {
+            continue;
+        }
+        let targets = &mut dst[a.wrapping_add_signed(shift)..b.wrapping_add_signed(shift)];
+        // plain loops: see `activation::activate`
+        for ((pixel, &value), &mask) in targets.iter_mut().zip(&row[a..b]).zip(&inside[a - start..b - start]) {
+            *pixel += f32::from_bits(value.to_bits() & mask);
         }
     }
 }
