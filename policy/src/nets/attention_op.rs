@@ -1,5 +1,6 @@
-//! Multi-head scaled dot-product attention as one candle op, with a backward pass that
-//! recomputes the attention weights instead of keeping them.
+//! Multi-head scaled dot-product attention as one candle op, with a backward pass that reuses
+//! the attention weights of the forward pass (kept in the op: a few hundred kilobytes a layer
+//! at the policies' sizes).
 //!
 //! Written with tensor ops, each attention splits the heads of its queries, keys and values
 //! into contiguous copies, transposes the keys into another, takes two batched products of
@@ -8,6 +9,8 @@
 //! allocations and copies per layer. Here the heads are read in place (head `h` is columns
 //! `h d .. (h + 1) d` of each token), each sample and head one pass forward and one backward,
 //! on the calling thread (the trainer spreads micro-batches over the threads).
+
+use std::sync::{Arc, OnceLock};
 
 use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
 
@@ -30,7 +33,7 @@ pub fn scaled_dot_product_attention(q: &Tensor, k: &Tensor, v: &Tensor, heads: u
             v.dims()
         );
     }
-    let op = Attention { sizes: Sizes { b, n, m, w, d: w / heads } };
+    let op = Attention { sizes: Sizes { b, n, m, w, d: w / heads }, forward_weights: OnceLock::new() };
     q.contiguous()?.apply_op3(&k.contiguous()?, &v.contiguous()?, op)
 }
 
@@ -51,6 +54,12 @@ impl Sizes {
 
     fn scale(&self) -> f32 {
         1.0 / (self.d as f32).sqrt()
+    }
+
+    /// Where the `(N, M)` weights of sample `bi` and head `h` are among all of them.
+    fn weights_of(&self, bi: usize, h: usize) -> std::ops::Range<usize> {
+        let start = (bi * self.heads() + h) * self.n * self.m;
+        start..start + self.n * self.m
     }
 
     /// Head `h` of token `t` of sample `bi` in a `(B, T, W)` tensor of `tokens` per sample.
@@ -83,8 +92,7 @@ fn weights(z: Sizes, q: &[f32], k: &[f32], (bi, h): (usize, usize), p: &mut [f32
     }
 }
 
-/// One sample's and head's output, added into `out` `(B, N, W)`; `p` is scratch for the
-/// weights.
+/// One sample's and head's output, added into `out` `(B, N, W)`, and its weights, into `p`.
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
 fn forward_head(
     z: Sizes,
@@ -102,18 +110,17 @@ fn forward_head(
     }
 }
 
-/// One sample's and head's share of the gradients (see `AttentionBackward`), added into
-/// `dq`, `dk` and `dv`; `p` and `ds` are scratch for the weights and the scores' gradient.
+/// One sample's and head's share of the gradients (see `AttentionBackward`) from its weights
+/// `p`, added into `dq`, `dk` and `dv`; `ds` is scratch for the scores' gradient.
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
 fn backward_head(
     z: Sizes,
     (q, k, v, g): (&[f32], &[f32], &[f32], &[f32]),
     (bi, h): (usize, usize),
-    (p, ds): (&mut [f32], &mut [f32]),
+    (p, ds): (&[f32], &mut [f32]),
     (dq, dk, dv): (&mut [f32], &mut [f32], &mut [f32]),
 ) {
     let scale = z.scale();
-    weights(z, q, k, (bi, h), p);
     for (i, (weights, scores)) in p.chunks_exact(z.m).zip(ds.chunks_exact_mut(z.m)).enumerate() {
         let grad = &g[z.head(z.n, bi, i, h)];
         let mut weighted = 0f32;
@@ -146,6 +153,8 @@ fn add_scaled(into: &mut [f32], weight: f32, values: &[f32]) {
 
 struct Attention {
     sizes: Sizes,
+    /// The weights of every sample and head from the forward pass, for the backward pass.
+    forward_weights: OnceLock<Arc<Vec<f32>>>,
 }
 
 impl CustomOp3 for Attention {
@@ -165,12 +174,14 @@ impl CustomOp3 for Attention {
         let z = self.sizes;
         let (q, k, v) = three_contiguous_f32(self.name(), (s1, l1), (s2, l2), (s3, l3))?;
         let mut out = vec![0f32; z.b * z.n * z.w];
-        let mut p = vec![0f32; z.n * z.m];
+        let mut p = vec![0f32; z.b * z.heads() * z.n * z.m];
         for bi in 0..z.b {
             for h in 0..z.heads() {
-                forward_head(z, (q, k, v), (bi, h), &mut p, &mut out);
+                forward_head(z, (q, k, v), (bi, h), &mut p[z.weights_of(bi, h)], &mut out);
             }
         }
+        // kept for the backward pass (set once: each call of the attention is a new op)
+        let _ = self.forward_weights.set(Arc::new(p));
         Ok((CpuStorage::F32(out), l1.shape().clone()))
     }
 
@@ -182,7 +193,11 @@ impl CustomOp3 for Attention {
         _res: &Tensor,
         grad_res: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
-        let backward = AttentionBackward { sizes: self.sizes, grad: grad_res.contiguous()? };
+        let backward = AttentionBackward {
+            sizes: self.sizes,
+            grad: grad_res.contiguous()?,
+            weights: self.forward_weights.get().cloned(),
+        };
         let packed = q.apply_op3_no_bwd(k, v, &backward)?;
         let (queries, keys) = (q.elem_count(), k.elem_count());
         Ok((
@@ -200,6 +215,8 @@ impl CustomOp3 for Attention {
 struct AttentionBackward {
     sizes: Sizes,
     grad: Tensor,
+    /// The forward pass's weights, where it kept them (else they are computed again).
+    weights: Option<Arc<Vec<f32>>>,
 }
 
 impl CustomOp3 for AttentionBackward {
@@ -226,10 +243,18 @@ impl CustomOp3 for AttentionBackward {
             let mut out = vec![0f32; queries + 2 * keys];
             let (dq, rest) = out.split_at_mut(queries);
             let (dk, dv) = rest.split_at_mut(keys);
-            let (mut p, mut ds) = (vec![0f32; z.n * z.m], vec![0f32; z.n * z.m]);
+            let kept = self.weights.as_deref().filter(|all| all.len() == z.b * z.heads() * z.n * z.m);
+            let (mut computed, mut ds) = (vec![0f32; z.n * z.m], vec![0f32; z.n * z.m]);
             for bi in 0..z.b {
                 for h in 0..z.heads() {
-                    backward_head(z, (q, k, v, g), (bi, h), (&mut p, &mut ds), (&mut *dq, &mut *dk, &mut *dv));
+                    let p = match kept {
+                        Some(all) => &all[z.weights_of(bi, h)],
+                        None => {
+                            weights(z, q, k, (bi, h), &mut computed);
+                            &computed[..]
+                        }
+                    };
+                    backward_head(z, (q, k, v, g), (bi, h), (p, &mut ds), (&mut *dq, &mut *dk, &mut *dv));
                 }
             }
             Ok((CpuStorage::F32(out), Shape::from(queries + 2 * keys)))
