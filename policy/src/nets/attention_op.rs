@@ -1,6 +1,6 @@
 //! Multi-head scaled dot-product attention as one candle op, with a backward pass that reuses
-//! the attention weights of the forward pass (kept in the op: a few hundred kilobytes a layer
-//! at the policies' sizes).
+//! the attention weights of the forward pass (kept in the op: about 150 KB a layer for 32
+//! samples of the transformer config).
 //!
 //! Written with tensor ops, each attention splits the heads of its queries, keys and values
 //! into contiguous copies, transposes the keys into another, takes two batched products of
