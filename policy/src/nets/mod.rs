@@ -14,6 +14,7 @@ mod lanes;
 pub mod linear;
 pub mod norm;
 pub mod patches;
+mod phase_planes;
 pub mod row_bias;
 pub mod standardise;
 pub(crate) mod storage;

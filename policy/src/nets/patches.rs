@@ -8,12 +8,14 @@
 //! copy and one strided copy per tap forward, and backward a zero-filled padded image per tap
 //! plus their sum: most of a training step of the small image encoders. candle has no im2col
 //! with a backward pass (its `conv2d` backward runs through its own convolution kernels), so
-//! this one is written here. Both directions run on the calling thread (the trainer spreads
-//! micro-batches over the threads).
+//! this one is written here. At stride 1 each patch row is a shifted copy of a channel plane,
+//! at stride 2 one of a phase plane (`phase_planes`). Both directions run on the calling thread
+//! (the trainer spreads micro-batches over the threads).
 
 use candle_core::{CpuStorage, CustomOp1, Layout, Result, Shape, Tensor};
 use multiversion::multiversion;
 
+use super::phase_planes::{Stride2Sizes, stride2_patch_adjoint, stride2_patches};
 use super::storage::{contiguous_f32, f32_values};
 
 /// The kernel and stride of a patch extraction, padding `kernel / 2` before each axis.
@@ -85,6 +87,11 @@ impl CustomOp1 for Patches {
         }
         let (ho, wo) = (g.out(h), g.out(w));
         let columns = b * ho * wo;
+        if g.stride == 2 && sx == 1 && columns > 0 {
+            let sizes = Stride2Sizes { b, h, w, ho, wo };
+            let out = stride2_patches(g, src, (offset, sc, sb, sy), c, sizes);
+            return Ok((CpuStorage::F32(out), Shape::from((c * g.kh * g.kw, columns))));
+        }
         let mut out = vec![0f32; c * g.kh * g.kw * columns];
         if columns == 0 {
             return Ok((CpuStorage::F32(out), Shape::from((c * g.kh * g.kw, columns))));
@@ -145,6 +152,10 @@ impl CustomOp1 for PatchAdjoint {
             add_shifted_rows(g, src, (b, h, w), &mut out);
             return Ok((CpuStorage::F32(out), Shape::from((c, b, h, w))));
         }
+        if g.stride == 2 {
+            let out = stride2_patch_adjoint(g, src, c, Stride2Sizes { b, h, w, ho, wo });
+            return Ok((CpuStorage::F32(out), Shape::from((c, b, h, w))));
+        }
         for (ci, dst) in out.chunks_mut(plane.max(1)).enumerate() {
             for tap in 0..g.kh * g.kw {
                 let (dy, dx) = (tap / g.kw, tap % g.kw);
@@ -199,19 +210,25 @@ fn shifted_planes<'a>(g: PatchGeometry, planes: impl Iterator<Item = &'a [f32]>,
         out.reserve(taps.len() * plane);
         for tap in &taps {
             let start = out.len();
-            // row[j] = channel[j + shift] wherever that is inside the plane
-            let skip = tap.shift.unsigned_abs().min(plane);
-            if tap.shift < 0 {
-                out.resize(start + skip, 0.0);
-                out.extend_from_slice(&channel[..plane - skip]);
-            } else {
-                out.extend_from_slice(&channel[skip..]);
-                out.resize(start + plane, 0.0);
-            }
+            push_shifted(&mut out, channel, tap.shift);
             tap.zero_outside(&mut out[start..]);
         }
     }
     out
+}
+
+/// Appends to `out` the row `row[j] = plane[j + shift]` (zero where `j + shift` is outside the
+/// plane), as long as the plane.
+pub(super) fn push_shifted(out: &mut Vec<f32>, plane: &[f32], shift: isize) {
+    let (start, len) = (out.len(), plane.len());
+    let skip = shift.unsigned_abs().min(len);
+    if shift < 0 {
+        out.resize(start + skip, 0.0);
+        out.extend_from_slice(&plane[..len - skip]);
+    } else {
+        out.extend_from_slice(&plane[skip..]);
+        out.resize(start + len, 0.0);
+    }
 }
 
 /// The adjoint of `shifted_planes`: each stride-1 patch row of `rows` `(C kh kw, B H W)`
@@ -228,26 +245,29 @@ fn add_shifted_rows(g: PatchGeometry, rows: &[f32], (b, h, w): (usize, usize, us
         let tap = &taps[row_index % taps.len()];
         let dst = &mut out[row_index / taps.len() * plane..][..plane];
         if tap.reads_only_inside {
-            // dst[j + shift] += row[j] wherever j + shift is inside the plane
-            let skip = tap.shift.unsigned_abs().min(plane);
-            let (targets, values) = if tap.shift < 0 {
-                (&mut dst[..plane - skip], &row[skip..])
-            } else {
-                (&mut dst[skip..], &row[..plane - skip])
-            };
-            for (pixel, &value) in targets.iter_mut().zip(values) {
-                *pixel += value;
-            }
+            add_shifted(dst, row, tap.shift);
         } else {
             add_shifted_masked(dst, row, tap.shift, &tap.inside);
         }
     }
 }
 
+/// `dst[j + shift] += row[j]` for every `j` of `row` whose target is in `dst` (the two the same
+/// length).
+pub(super) fn add_shifted(dst: &mut [f32], row: &[f32], shift: isize) {
+    let len = dst.len();
+    let skip = shift.unsigned_abs().min(len);
+    let (targets, values) =
+        if shift < 0 { (&mut dst[..len - skip], &row[skip..]) } else { (&mut dst[skip..], &row[..len - skip]) };
+    for (pixel, &value) in targets.iter_mut().zip(values) {
+        *pixel += value;
+    }
+}
+
 /// `dst[j + shift] += row[j] & inside[j % image]` for every `j` of `row` whose target is in
 /// `dst` (`row` and `dst` the same length, `inside` one image long): one pass, image by image.
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
-fn add_shifted_masked(dst: &mut [f32], row: &[f32], shift: isize, inside: &[u32]) {
+pub(super) fn add_shifted_masked(dst: &mut [f32], row: &[f32], shift: isize, inside: &[u32]) {
     let image = inside.len();
     let len = row.len() as isize;
     // the positions j with 0 <= j + shift < len
@@ -300,7 +320,7 @@ impl Tap {
 /// `value & mask` for each value of each image of `row`, `mask` one image long: the value
 /// itself or +0.
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
-fn mask_images(row: &mut [f32], mask: &[u32]) {
+pub(super) fn mask_images(row: &mut [f32], mask: &[u32]) {
     for image in row.chunks_exact_mut(mask.len()) {
         for (value, &mask) in image.iter_mut().zip(mask) {
             *value = f32::from_bits(value.to_bits() & mask);
@@ -345,6 +365,8 @@ mod tests {
             (1, 5, 2, 1, 2),
             (1, 3, 2, 1, 7),
             (1, 1, 1, 3, 4),
+            (3, 3, 3, 7, 8),
+            (5, 3, 2, 6, 9),
         ];
         for (kh, kw, stride, h, w) in cases {
             let g = PatchGeometry { kh, kw, stride };
