@@ -287,13 +287,13 @@ pub(super) fn add_shifted_masked(dst: &mut [f32], row: &[f32], shift: isize, ins
 
 /// One kernel tap at stride 1 over images `h` by `w`: the offset from an output position to
 /// the pixel it reads, and which positions of an image read inside it.
-struct Tap {
-    shift: isize,
+pub(super) struct Tap {
+    pub(super) shift: isize,
     /// Per position of an image: all ones where it reads inside, zero where it reads the
     /// padding (a bit mask, so that masking is one AND per value and vectorises).
-    inside: Vec<u32>,
+    pub(super) inside: Vec<u32>,
     /// Every position reads inside (no masking needed).
-    reads_only_inside: bool,
+    pub(super) reads_only_inside: bool,
 }
 
 impl Tap {
@@ -304,12 +304,17 @@ impl Tap {
         let shift = (dy as isize - (g.kh / 2) as isize) * w as isize + dx as isize - (g.kw / 2) as isize;
         let inside =
             (0..h * w).map(|p| if lines.contains(&(p / w)) && xs.contains(&(p % w)) { u32::MAX } else { 0 }).collect();
-        let reads_only_inside = lines.len() == h && xs.len() == w;
+        Self::with_mask(shift, inside)
+    }
+
+    /// A tap with `shift` whose positions read inside where `inside` is all ones.
+    pub(super) fn with_mask(shift: isize, inside: Vec<u32>) -> Self {
+        let reads_only_inside = inside.iter().all(|&m| m != 0);
         Self { shift, inside, reads_only_inside }
     }
 
     /// Zeroes the entries of a patch row `(B H W)` that read outside their image.
-    fn zero_outside(&self, row: &mut [f32]) {
+    pub(super) fn zero_outside(&self, row: &mut [f32]) {
         if self.reads_only_inside || self.inside.is_empty() {
             return;
         }
@@ -320,7 +325,7 @@ impl Tap {
 /// `value & mask` for each value of each image of `row`, `mask` one image long: the value
 /// itself or +0.
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
-pub(super) fn mask_images(row: &mut [f32], mask: &[u32]) {
+fn mask_images(row: &mut [f32], mask: &[u32]) {
     for image in row.chunks_exact_mut(mask.len()) {
         for (value, &mask) in image.iter_mut().zip(mask) {
             *value = f32::from_bits(value.to_bits() & mask);

@@ -9,7 +9,7 @@
 //! each row back onto its phase plane in the same order and interleaves the planes into the
 //! image, so values and sums are those of the line-by-line path.
 
-use super::patches::{PatchGeometry, add_shifted, add_shifted_masked, mask_images, push_shifted};
+use super::patches::{PatchGeometry, Tap, add_shifted, add_shifted_masked, push_shifted};
 
 /// Where a kernel tap `d` of a `k`-long axis reads at stride 2: the input's parity and the
 /// shift, in outputs, within that phase.
@@ -18,16 +18,12 @@ fn phase_and_shift(d: usize, k: usize) -> (usize, isize) {
     (offset.rem_euclid(2) as usize, offset.div_euclid(2))
 }
 
-/// One tap of a stride-2 kernel over outputs `ho` by `wo`: its phase plane, the shift into it,
-/// and which output positions of an image read inside it.
+/// One tap of a stride-2 kernel over outputs `ho` by `wo`: its phase plane, and the shift into
+/// it with the output positions that read inside (`Tap`).
 struct PhaseTap {
     /// Row parity, column parity.
     phase: (usize, usize),
-    shift: isize,
-    /// Per output position of an image: all ones where it reads inside, zero where it reads the
-    /// padding.
-    inside: Vec<u32>,
-    reads_only_inside: bool,
+    tap: Tap,
 }
 
 impl PhaseTap {
@@ -35,10 +31,13 @@ impl PhaseTap {
         let (dy, dx) = (tap / g.kw, tap % g.kw);
         let ((pr, qy), (pc, qx)) = (phase_and_shift(dy, g.kh), phase_and_shift(dx, g.kw));
         let reads = |i: usize, q: isize, n: usize| (0..n as isize).contains(&(i as isize + q));
-        let inside: Vec<u32> =
+        let inside =
             (0..ho * wo).map(|p| if reads(p / wo, qy, ho) && reads(p % wo, qx, wo) { u32::MAX } else { 0 }).collect();
-        let reads_only_inside = inside.iter().all(|&m| m != 0);
-        Self { phase: (pr, pc), shift: qy * wo as isize + qx, inside, reads_only_inside }
+        Self { phase: (pr, pc), tap: Tap::with_mask(qy * wo as isize + qx, inside) }
+    }
+
+    fn plane_index(&self) -> usize {
+        self.phase.0 * 2 + self.phase.1
     }
 }
 
@@ -94,10 +93,8 @@ pub(crate) fn stride2_patches(
         let phases = phase_planes(src, offset + ci * sc, (sb, sy), n);
         for tap in &taps {
             let start = out.len();
-            push_shifted(&mut out, &phases[tap.phase.0 * 2 + tap.phase.1], tap.shift);
-            if !tap.reads_only_inside && !tap.inside.is_empty() {
-                mask_images(&mut out[start..], &tap.inside);
-            }
+            push_shifted(&mut out, &phases[tap.plane_index()], tap.tap.shift);
+            tap.tap.zero_outside(&mut out[start..]);
         }
     }
     out
@@ -117,7 +114,7 @@ pub(crate) fn stride2_patch_adjoint(g: PatchGeometry, rows: &[f32], c: usize, n:
         let mut phases: [Vec<f32>; 4] = std::array::from_fn(|_| vec![0f32; plane]);
         for (t, tap) in taps.iter().enumerate() {
             let row = &rows[(ci * taps.len() + t) * plane..][..plane];
-            let dst = &mut phases[tap.phase.0 * 2 + tap.phase.1];
+            let (dst, tap) = (&mut phases[tap.plane_index()], &tap.tap);
             if tap.reads_only_inside {
                 add_shifted(dst, row, tap.shift);
             } else {
