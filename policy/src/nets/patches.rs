@@ -285,8 +285,9 @@ pub(super) fn add_shifted_masked(dst: &mut [f32], row: &[f32], shift: isize, ins
     }
 }
 
-/// One kernel tap at stride 1 over images `h` by `w`: the offset from an output position to
-/// the pixel it reads, and which positions of an image read inside it.
+/// One kernel tap over planes of images `h` by `w` (at stride 1 the channel planes, at stride 2
+/// the phase planes of `phase_planes`): the offset from an output position to the value it
+/// reads, and which positions of an image read inside it.
 pub(super) struct Tap {
     pub(super) shift: isize,
     /// Per position of an image: all ones where it reads inside, zero where it reads the
