@@ -209,9 +209,7 @@ fn shifted_planes<'a>(g: PatchGeometry, planes: impl Iterator<Item = &'a [f32]>,
         let plane = channel.len();
         out.reserve(taps.len() * plane);
         for tap in &taps {
-            let start = out.len();
-            push_shifted(&mut out, channel, tap.shift);
-            tap.zero_outside(&mut out[start..]);
+            tap.push_row(&mut out, channel);
         }
     }
     out
@@ -219,7 +217,7 @@ fn shifted_planes<'a>(g: PatchGeometry, planes: impl Iterator<Item = &'a [f32]>,
 
 /// Appends to `out` the row `row[j] = plane[j + shift]` (zero where `j + shift` is outside the
 /// plane), as long as the plane.
-pub(super) fn push_shifted(out: &mut Vec<f32>, plane: &[f32], shift: isize) {
+fn push_shifted(out: &mut Vec<f32>, plane: &[f32], shift: isize) {
     let (start, len) = (out.len(), plane.len());
     let skip = shift.unsigned_abs().min(len);
     if shift < 0 {
@@ -244,17 +242,13 @@ fn add_shifted_rows(g: PatchGeometry, rows: &[f32], (b, h, w): (usize, usize, us
     for (row_index, row) in rows.chunks_exact(plane).enumerate() {
         let tap = &taps[row_index % taps.len()];
         let dst = &mut out[row_index / taps.len() * plane..][..plane];
-        if tap.reads_only_inside {
-            add_shifted(dst, row, tap.shift);
-        } else {
-            add_shifted_masked(dst, row, tap.shift, &tap.inside);
-        }
+        tap.add_row(dst, row);
     }
 }
 
 /// `dst[j + shift] += row[j]` for every `j` of `row` whose target is in `dst` (the two the same
 /// length).
-pub(super) fn add_shifted(dst: &mut [f32], row: &[f32], shift: isize) {
+fn add_shifted(dst: &mut [f32], row: &[f32], shift: isize) {
     let len = dst.len();
     let skip = shift.unsigned_abs().min(len);
     let (targets, values) =
@@ -267,7 +261,7 @@ pub(super) fn add_shifted(dst: &mut [f32], row: &[f32], shift: isize) {
 /// `dst[j + shift] += row[j] & inside[j % image]` for every `j` of `row` whose target is in
 /// `dst` (`row` and `dst` the same length, `inside` one image long): one pass, image by image.
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
-pub(super) fn add_shifted_masked(dst: &mut [f32], row: &[f32], shift: isize, inside: &[u32]) {
+fn add_shifted_masked(dst: &mut [f32], row: &[f32], shift: isize, inside: &[u32]) {
     let image = inside.len();
     let len = row.len() as isize;
     // the positions j with 0 <= j + shift < len
@@ -289,12 +283,12 @@ pub(super) fn add_shifted_masked(dst: &mut [f32], row: &[f32], shift: isize, ins
 /// the phase planes of `phase_planes`): the offset from an output position to the value it
 /// reads, and which positions of an image read inside it.
 pub(super) struct Tap {
-    pub(super) shift: isize,
+    shift: isize,
     /// Per position of an image: all ones where it reads inside, zero where it reads the
     /// padding (a bit mask, so that masking is one AND per value and vectorises).
-    pub(super) inside: Vec<u32>,
+    inside: Vec<u32>,
     /// Every position reads inside (no masking needed).
-    pub(super) reads_only_inside: bool,
+    reads_only_inside: bool,
 }
 
 impl Tap {
@@ -314,12 +308,24 @@ impl Tap {
         Self { shift, inside, reads_only_inside }
     }
 
-    /// Zeroes the entries of a patch row `(B H W)` that read outside their image.
-    pub(super) fn zero_outside(&self, row: &mut [f32]) {
-        if self.reads_only_inside || self.inside.is_empty() {
-            return;
+    /// Appends to `out` this tap's patch row of `plane`: the plane shifted, the entries that read
+    /// outside their image zeroed.
+    pub(super) fn push_row(&self, out: &mut Vec<f32>, plane: &[f32]) {
+        let start = out.len();
+        push_shifted(out, plane, self.shift);
+        if !self.reads_only_inside && !self.inside.is_empty() {
+            mask_images(&mut out[start..], &self.inside);
         }
-        mask_images(row, &self.inside);
+    }
+
+    /// The adjoint of `push_row`: adds this tap's patch row `row` back onto `plane`, the entries
+    /// that read outside their image masked to zero.
+    pub(super) fn add_row(&self, plane: &mut [f32], row: &[f32]) {
+        if self.reads_only_inside {
+            add_shifted(plane, row, self.shift);
+        } else {
+            add_shifted_masked(plane, row, self.shift, &self.inside);
+        }
     }
 }
 

@@ -9,7 +9,7 @@
 //! each row back onto its phase plane in the same order and interleaves the planes into the
 //! image, so values and sums are those of the line-by-line path.
 
-use super::patches::{PatchGeometry, Tap, add_shifted, add_shifted_masked, push_shifted};
+use super::patches::{PatchGeometry, Tap};
 
 /// Where a kernel tap `d` of a `k`-long axis reads at stride 2: the input's parity and the
 /// shift, in outputs, within that phase.
@@ -37,8 +37,13 @@ impl PhaseTap {
     }
 
     fn plane_index(&self) -> usize {
-        self.phase.0 * 2 + self.phase.1
+        phase_index(self.phase.0, self.phase.1)
     }
+}
+
+/// Where the phase plane of row parity `pr` and column parity `pc` is among the four.
+fn phase_index(pr: usize, pc: usize) -> usize {
+    pr * 2 + pc
 }
 
 /// The sizes of a stride-2 patch extraction: images, input rows and columns, output rows and
@@ -67,7 +72,7 @@ fn phase_planes(src: &[f32], first: usize, (sb, sy): (usize, usize), n: Stride2S
             let row = &src[first + bi * sb + y * sy..][..n.w];
             let target = (bi * n.ho + y / 2) * n.wo;
             for pc in 0..2 {
-                let plane = &mut planes[(y % 2) * 2 + pc];
+                let plane = &mut planes[phase_index(y % 2, pc)];
                 for (value, &pixel) in plane[target..target + n.wo].iter_mut().zip(row.iter().skip(pc).step_by(2)) {
                     *value = pixel;
                 }
@@ -92,9 +97,7 @@ pub(crate) fn stride2_patches(
     for ci in 0..c {
         let phases = phase_planes(src, offset + ci * sc, (sb, sy), n);
         for tap in &taps {
-            let start = out.len();
-            push_shifted(&mut out, &phases[tap.plane_index()], tap.tap.shift);
-            tap.tap.zero_outside(&mut out[start..]);
+            tap.tap.push_row(&mut out, &phases[tap.plane_index()]);
         }
     }
     out
@@ -110,16 +113,11 @@ pub(crate) fn stride2_patch_adjoint(g: PatchGeometry, rows: &[f32], c: usize, n:
     if plane == 0 {
         return out;
     }
-    for (ci, channel) in out.chunks_exact_mut(image_plane.max(1)).enumerate().take(c) {
+    for (ci, channel) in out.chunks_exact_mut(image_plane).enumerate() {
         let mut phases: [Vec<f32>; 4] = std::array::from_fn(|_| vec![0f32; plane]);
         for (t, tap) in taps.iter().enumerate() {
             let row = &rows[(ci * taps.len() + t) * plane..][..plane];
-            let (dst, tap) = (&mut phases[tap.plane_index()], &tap.tap);
-            if tap.reads_only_inside {
-                add_shifted(dst, row, tap.shift);
-            } else {
-                add_shifted_masked(dst, row, tap.shift, &tap.inside);
-            }
+            tap.tap.add_row(&mut phases[tap.plane_index()], row);
         }
         // interleave the phases back into the images
         for bi in 0..n.b {
@@ -127,7 +125,7 @@ pub(crate) fn stride2_patch_adjoint(g: PatchGeometry, rows: &[f32], c: usize, n:
                 let line = &mut channel[(bi * n.h + y) * n.w..][..n.w];
                 let source = (bi * n.ho + y / 2) * n.wo;
                 for pc in 0..2 {
-                    let phase = &phases[(y % 2) * 2 + pc][source..source + n.wo];
+                    let phase = &phases[phase_index(y % 2, pc)][source..source + n.wo];
                     for (pixel, &value) in line.iter_mut().skip(pc).step_by(2).zip(phase) {
                         *pixel = value;
                     }
