@@ -60,6 +60,14 @@ pub(crate) fn silu_derivative(x: f32) -> f32 {
     s * (1.0 + x * (1.0 - s))
 }
 
+/// SiLU and its derivative at `x`, the sigmoid computed once: the same values as `silu_value`
+/// and `silu_derivative`.
+#[inline(always)]
+pub(crate) fn silu_value_and_derivative(x: f32) -> (f32, f32) {
+    let s = sigmoid(x);
+    (x * s, s * (1.0 + x * (1.0 - s)))
+}
+
 /// sqrt(2 / pi), GELU's tanh-form scale.
 const GELU_SCALE: f32 = 0.797_884_6;
 /// GELU's cubic coefficient.

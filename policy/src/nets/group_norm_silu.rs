@@ -1,6 +1,8 @@
 //! GroupNorm, its per-channel scale and shift, and SiLU as one candle op over channel-major
 //! activations `(C, B, L)`, the layout the convolutions produce and take, with a two-pass
-//! backward that gives the gradients of the input, the scale and the shift at once.
+//! backward that gives the gradients of the input, the scale and the shift at once. Where a
+//! gradient will be asked for, the forward pass keeps SiLU's derivative at every value, so the
+//! backward pass does not evaluate the sigmoid again (its rational tanh is most of the pass).
 //!
 //! Written with tensor ops, each normalised convolution of the image encoders and the U-Net
 //! cost two transposes, the seven passes of the standardisation, a product, a sum and the
@@ -9,12 +11,12 @@
 //! statistics, then the output) and the backward pass three times, on the calling thread
 //! (the trainer spreads micro-batches over the threads).
 
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
 use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
 use multiversion::multiversion;
 
-use super::activation::{silu_derivative, silu_value};
+use super::activation::{silu_derivative, silu_value, silu_value_and_derivative};
 use super::lanes;
 use super::storage::three_contiguous_f32;
 
@@ -34,16 +36,26 @@ pub fn group_norm_silu(x: &Tensor, weight: &Tensor, bias: &Tensor, groups: usize
             bias.dims()
         );
     }
-    let op = GroupNormSilu { groups, eps: eps as f32, forward_statistics: OnceLock::new() };
+    let op = GroupNormSilu {
+        groups,
+        eps: eps as f32,
+        keep_derivatives: [x, weight, bias].iter().any(|t| t.track_op()),
+        forward_statistics: OnceLock::new(),
+        forward_derivatives: OnceLock::new(),
+    };
     x.contiguous()?.apply_op3(&weight.contiguous()?, &bias.contiguous()?, op)
 }
 
 struct GroupNormSilu {
     groups: usize,
     eps: f32,
+    /// Whether the forward pass keeps SiLU's derivatives (where a gradient can be asked for).
+    keep_derivatives: bool,
     /// The group statistics the forward pass computed, for the backward pass to reuse (the
     /// same input gives the same values).
     forward_statistics: OnceLock<Vec<(f32, f32)>>,
+    /// SiLU's derivative at every value of the forward pass, where kept.
+    forward_derivatives: OnceLock<Arc<Vec<f32>>>,
 }
 
 /// Sizes of a channel-major activation: channels, samples, values per sample and channel.
@@ -146,9 +158,12 @@ impl CustomOp3 for GroupNormSilu {
         let (x, weight, bias) = three_contiguous_f32(self.name(), (s1, l1), (s2, l2), (s3, l3))?;
         let n = Sizes::of(l1.shape());
         let stats = GroupStatistics::of_input(x, n, self.groups, self.eps);
-        let out = silu_of_affine(x, &stats, (weight, bias));
+        let (out, derivatives) = silu_of_affine(x, &stats, (weight, bias), self.keep_derivatives);
         // kept for the backward pass (set once: each call of `group_norm_silu` is a new op)
         let _ = self.forward_statistics.set(stats.values);
+        if self.keep_derivatives {
+            let _ = self.forward_derivatives.set(Arc::new(derivatives));
+        }
         Ok((CpuStorage::F32(out), l1.shape().clone()))
     }
 
@@ -165,6 +180,7 @@ impl CustomOp3 for GroupNormSilu {
             groups: self.groups,
             eps: self.eps,
             statistics: self.forward_statistics.get().cloned(),
+            derivatives: self.forward_derivatives.get().cloned(),
         };
         let packed = x.apply_op3_no_bwd(&grad, &Tensor::stack(&[weight, bias], 0)?, &backward)?;
         let (size, c) = (x.elem_count(), weight.dim(0)?);
@@ -178,46 +194,79 @@ impl CustomOp3 for GroupNormSilu {
 
 /// `silu(weight_c (x - mean) / sigma + bias_c)` of every value, the mean and sigma those of
 /// its (sample, group) in `stats` (centred first: folding the mean into the shift would
-/// cancel catastrophically where sigma is small).
+/// cancel catastrophically where sigma is small), and SiLU's derivative at every value where
+/// `keep_derivatives` (else no derivatives).
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
-fn silu_of_affine(x: &[f32], stats: &GroupStatistics, (weight, bias): (&[f32], &[f32])) -> Vec<f32> {
+fn silu_of_affine(
+    x: &[f32],
+    stats: &GroupStatistics,
+    (weight, bias): (&[f32], &[f32]),
+    keep_derivatives: bool,
+) -> (Vec<f32>, Vec<f32>) {
     let n = stats.n;
     // loops over a zeroed buffer, not `extend(map)`: see `activation::activate`
     let mut out = vec![0f32; x.len()];
+    let mut derivatives = vec![0f32; if keep_derivatives { x.len() } else { 0 }];
     for c in 0..n.c {
         let (weight, bias) = (weight[c], bias[c]);
         for b in 0..n.b {
             let (mean, inv_sigma) = stats.of(c, b);
             let run = n.run(c, b);
-            for (y, &v) in out[run.clone()].iter_mut().zip(&x[run]) {
-                *y = silu_value(weight * ((v - mean) * inv_sigma) + bias);
+            if keep_derivatives {
+                let values = out[run.clone()].iter_mut().zip(&mut derivatives[run.clone()]);
+                for ((y, d), &v) in values.zip(&x[run]) {
+                    (*y, *d) = silu_value_and_derivative(weight * ((v - mean) * inv_sigma) + bias);
+                }
+            } else {
+                for (y, &v) in out[run.clone()].iter_mut().zip(&x[run]) {
+                    *y = silu_value(weight * ((v - mean) * inv_sigma) + bias);
+                }
             }
         }
     }
-    out
+    (out, derivatives)
 }
 
 /// The backward pass over the whole input: the input's gradient, then the scale's and the
-/// shift's, in one vector (see `GroupNormSiluBackward`).
+/// shift's, in one vector (see `GroupNormSiluBackward`), with SiLU's derivatives from the
+/// forward pass where it kept them.
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
-fn silu_affine_backward(x: &[f32], dy: &[f32], stats: &GroupStatistics, (weight, bias): (&[f32], &[f32])) -> Vec<f32> {
+fn silu_affine_backward(
+    x: &[f32],
+    dy: &[f32],
+    stats: &GroupStatistics,
+    (weight, bias): (&[f32], &[f32]),
+    derivatives: Option<&[f32]>,
+) -> Vec<f32> {
     let n = stats.n;
-    // dz (the gradient before SiLU) of every value, channel-major as x; per (sample, group)
-    // the sums of dxhat = weight dz and of dxhat xhat; per channel those of dz and dz xhat,
-    // over the samples in order
-    let mut dz = vec![0f32; x.len()];
+    let mut out = vec![0f32; x.len() + 2 * n.c];
+    let (dx, parameters) = out.split_at_mut(x.len());
+    let (dweight, dbias) = parameters.split_at_mut(n.c);
+    // first pass: dz (the gradient before SiLU) of every value, where dx goes; per (sample,
+    // group) the sums of dxhat = weight dz and of dxhat xhat; per channel those of dz and dz
+    // xhat, over the samples in order
     let mut xhat = vec![0f32; n.l];
     let mut group_sums = vec![(0f32, 0f32); stats.values.len()];
-    let (mut dweight, mut dbias) = (vec![0f32; n.c], vec![0f32; n.c]);
     for c in 0..n.c {
         let (w, shift) = (weight[c], bias[c]);
         for b in 0..n.b {
             let (mean, inv_sigma) = stats.of(c, b);
             let run = n.run(c, b);
-            let dz = &mut dz[run.clone()];
-            for (((dz, xhat), &v), &g) in dz.iter_mut().zip(xhat.iter_mut()).zip(&x[run.clone()]).zip(&dy[run]) {
-                *xhat = (v - mean) * inv_sigma;
-                *dz = g * silu_derivative(w * *xhat + shift);
+            let dz = &mut dx[run.clone()];
+            let values = dz.iter_mut().zip(xhat.iter_mut()).zip(&x[run.clone()]).zip(&dy[run.clone()]);
+            match derivatives {
+                Some(derivatives) => {
+                    for ((((dz, xhat), &v), &g), &d) in values.zip(&derivatives[run]) {
+                        *xhat = (v - mean) * inv_sigma;
+                        *dz = g * d;
+                    }
+                }
+                None => {
+                    for (((dz, xhat), &v), &g) in values {
+                        *xhat = (v - mean) * inv_sigma;
+                        *dz = g * silu_derivative(w * *xhat + shift);
+                    }
+                }
             }
             let (sum_dz, sum_dz_xhat) = (lanes::sum_inline(dz), lanes::centred_dot_inline(dz, &xhat, 0.0));
             let group = &mut group_sums[stats.index(c, b)];
@@ -227,23 +276,20 @@ fn silu_affine_backward(x: &[f32], dy: &[f32], stats: &GroupStatistics, (weight,
             dweight[c] += sum_dz_xhat;
         }
     }
+    // second pass, in place: dz to dx
     let count = (stats.per_group() * n.l) as f32;
-    let mut out = vec![0f32; x.len() + 2 * n.c];
-    let (dx, parameters) = out.split_at_mut(x.len());
     for c in 0..n.c {
         let w = weight[c];
         for b in 0..n.b {
             let (mean, inv_sigma) = stats.of(c, b);
             let (sum, sum_xhat) = group_sums[stats.index(c, b)];
             let run = n.run(c, b);
-            for ((dx, &dz), &v) in dx[run.clone()].iter_mut().zip(&dz[run.clone()]).zip(&x[run]) {
+            for (dx, &v) in dx[run.clone()].iter_mut().zip(&x[run]) {
                 let xhat = (v - mean) * inv_sigma;
-                *dx = inv_sigma * (w * dz - (sum + xhat * sum_xhat) / count);
+                *dx = inv_sigma * (w * *dx - (sum + xhat * sum_xhat) / count);
             }
         }
     }
-    parameters[..n.c].copy_from_slice(&dweight);
-    parameters[n.c..].copy_from_slice(&dbias);
     out
 }
 
@@ -254,6 +300,8 @@ struct GroupNormSiluBackward {
     eps: f32,
     /// The forward pass's group statistics of the input, where it kept them.
     statistics: Option<Vec<(f32, f32)>>,
+    /// The forward pass's SiLU derivatives, where it kept them.
+    derivatives: Option<Arc<Vec<f32>>>,
 }
 
 impl CustomOp3 for GroupNormSiluBackward {
@@ -281,7 +329,8 @@ impl CustomOp3 for GroupNormSiluBackward {
             }
             _ => GroupStatistics::of_input(x, n, self.groups, self.eps),
         };
-        let out = silu_affine_backward(x, dy, &stats, parameters.split_at(n.c));
+        let derivatives = self.derivatives.as_deref().map(Vec::as_slice).filter(|d| d.len() == x.len());
+        let out = silu_affine_backward(x, dy, &stats, parameters.split_at(n.c), derivatives);
         Ok((CpuStorage::F32(out), Shape::from(x.len() + 2 * n.c)))
     }
 }
@@ -330,6 +379,31 @@ mod tests {
                 assert!(gap(a, b) < 1e-4, "{shape:?}: {name} gradients differ by {}", gap(a, b));
             }
         }
+    }
+
+    #[test]
+    fn kept_and_recomputed_derivatives_give_the_same_values_bit_for_bit() {
+        let device = Device::Cpu;
+        let (shape, groups) = ([8, 3, 5, 4], 4);
+        let x = Var::from_tensor(&Tensor::randn(0.5f32, 2.0, &shape, &device).unwrap()).unwrap();
+        let weight = Var::randn(1f32, 0.5, 8, &device).unwrap();
+        let bias = Var::randn(0f32, 0.5, 8, &device).unwrap();
+        let tracked = group_norm_silu(&x, &weight, &bias, groups, 1e-5).unwrap();
+        // plain tensors: nothing asks for a gradient, so no derivatives are kept
+        let plain = [x.as_tensor(), weight.as_tensor(), bias.as_tensor()].map(|t| t.detach());
+        let untracked = group_norm_silu(&plain[0], &plain[1], &plain[2], groups, 1e-5).unwrap();
+        let values = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        assert_eq!(values(&tracked), values(&untracked));
+        // the backward pass with the kept derivatives (through the graph) and without them
+        let grad = Tensor::randn(0f32, 1.0, &shape, &device).unwrap();
+        let grads = (&tracked * &grad).unwrap().sum_all().unwrap().backward().unwrap();
+        let stacked = Tensor::stack(&[weight.as_tensor(), bias.as_tensor()], 0).unwrap();
+        let recompute = GroupNormSiluBackward { groups, eps: 1e-5, statistics: None, derivatives: None };
+        let packed = values(&plain[0].apply_op3_no_bwd(&grad, &stacked, &recompute).unwrap());
+        let size = x.elem_count();
+        assert_eq!(values(grads.get(&x).unwrap()), packed[..size]);
+        assert_eq!(values(grads.get(&weight).unwrap()), packed[size..size + 8]);
+        assert_eq!(values(grads.get(&bias).unwrap()), packed[size + 8..]);
     }
 
     #[test]
