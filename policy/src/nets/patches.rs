@@ -80,7 +80,9 @@ impl CustomOp1 for Patches {
         let (c, b, h, w) = layout.shape().dims4()?;
         let &[sc, sb, sy, sx] = layout.stride() else { candle_core::bail!("patches take 4-D images") };
         let offset = layout.start_offset();
-        if g.stride == 1 && sx == 1 && sy == w && sb == h * w {
+        // contiguous planes (a single row's stride is whatever the view says: sequences come
+        // in as (C, B, 1, L) views)
+        if g.stride == 1 && sx == 1 && (sy == w || h == 1) && sb == h * w {
             let planes = (0..c).map(|ci| &src[offset + ci * sc..][..b * h * w]);
             let out = shifted_planes(g, planes, (h, w));
             return Ok((CpuStorage::F32(out), Shape::from((c * g.kh * g.kw, b * h * w))));
@@ -202,12 +204,17 @@ fn gather(out: &mut [f32], line: &[f32], step: usize) {
 /// channel's plane shifted by the tap's offset (one copy of the whole plane), then the
 /// entries that read across an image's edge zeroed. Row by row and line by line, as the
 /// general path goes, images of a few pixels a side cost a short copy per line.
-fn shifted_planes<'a>(g: PatchGeometry, planes: impl Iterator<Item = &'a [f32]>, (h, w): (usize, usize)) -> Vec<f32> {
+fn shifted_planes<'a>(
+    g: PatchGeometry,
+    planes: impl ExactSizeIterator<Item = &'a [f32]>,
+    (h, w): (usize, usize),
+) -> Vec<f32> {
     let taps: Vec<Tap> = (0..g.kh * g.kw).map(|tap| Tap::new(g, tap, (h, w))).collect();
-    let mut out = Vec::new();
+    // all of it at once: growing by a channel at a time copied what was there
+    let (channels, mut planes) = (planes.len(), planes.peekable());
+    let plane = planes.peek().map_or(0, |p| p.len());
+    let mut out = Vec::with_capacity(channels * taps.len() * plane);
     for channel in planes {
-        let plane = channel.len();
-        out.reserve(taps.len() * plane);
         for tap in &taps {
             tap.push_row(&mut out, channel);
         }
