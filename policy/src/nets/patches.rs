@@ -209,10 +209,11 @@ fn shifted_planes<'a>(
     planes: impl ExactSizeIterator<Item = &'a [f32]>,
     (h, w): (usize, usize),
 ) -> Vec<f32> {
-    let taps: Vec<Tap> = (0..g.kh * g.kw).map(|tap| Tap::new(g, tap, (h, w))).collect();
     // all of it at once: growing by a channel at a time copied what was there
     let (channels, mut planes) = (planes.len(), planes.peekable());
     let plane = planes.peek().map_or(0, |p| p.len());
+    let images = plane / (h * w).max(1);
+    let taps: Vec<Tap> = (0..g.kh * g.kw).map(|tap| Tap::new(g, tap, (h, w)).over_images(images)).collect();
     let mut out = Vec::with_capacity(channels * taps.len() * plane);
     for channel in planes {
         for tap in &taps {
@@ -245,7 +246,7 @@ fn add_shifted_rows(g: PatchGeometry, rows: &[f32], (b, h, w): (usize, usize, us
     if plane == 0 {
         return;
     }
-    let taps: Vec<Tap> = (0..g.kh * g.kw).map(|tap| Tap::new(g, tap, (h, w))).collect();
+    let taps: Vec<Tap> = (0..g.kh * g.kw).map(|tap| Tap::new(g, tap, (h, w)).over_images(b)).collect();
     for (row_index, row) in rows.chunks_exact(plane).enumerate() {
         let tap = &taps[row_index % taps.len()];
         let dst = &mut out[row_index / taps.len() * plane..][..plane];
@@ -286,6 +287,10 @@ fn add_shifted_masked(dst: &mut [f32], row: &[f32], shift: isize, inside: &[u32]
     }
 }
 
+/// Images of fewer values than this have their taps' masks repeated over a whole row
+/// (`Tap::over_images`).
+const SHORT_IMAGE: usize = 64;
+
 /// One kernel tap over planes of images `h` by `w` (at stride 1 the channel planes, at stride 2
 /// the phase planes of `phase_planes`): the offset from an output position to the value it
 /// reads, and which positions of an image read inside it.
@@ -313,6 +318,17 @@ impl Tap {
     pub(super) fn with_mask(shift: isize, inside: Vec<u32>) -> Self {
         let reads_only_inside = inside.iter().all(|&m| m != 0);
         Self { shift, inside, reads_only_inside }
+    }
+
+    /// The same tap for rows of `images` consecutive images: where one image is shorter than
+    /// `SHORT_IMAGE` values, its mask repeated over all of them, so that the masked loops run
+    /// once over a row instead of once per image (a row of 16 action sequences 8 steps long
+    /// cost 16 loops of 8, most of the U-Net's patches and their adjoint).
+    pub(super) fn over_images(mut self, images: usize) -> Self {
+        if !self.reads_only_inside && self.inside.len() < SHORT_IMAGE && images > 0 {
+            self.inside = self.inside.repeat(images);
+        }
+        self
     }
 
     /// Appends to `out` this tap's patch row of `plane`: the plane shifted, the entries that read

@@ -27,13 +27,14 @@ struct PhaseTap {
 }
 
 impl PhaseTap {
-    fn new(g: PatchGeometry, tap: usize, (ho, wo): (usize, usize)) -> Self {
+    /// The tap for `images` images of outputs `ho` by `wo`.
+    fn new(g: PatchGeometry, tap: usize, (ho, wo): (usize, usize), images: usize) -> Self {
         let (dy, dx) = (tap / g.kw, tap % g.kw);
         let ((pr, qy), (pc, qx)) = (phase_and_shift(dy, g.kh), phase_and_shift(dx, g.kw));
         let reads = |i: usize, q: isize, n: usize| (0..n as isize).contains(&(i as isize + q));
         let inside =
             (0..ho * wo).map(|p| if reads(p / wo, qy, ho) && reads(p % wo, qx, wo) { u32::MAX } else { 0 }).collect();
-        Self { phase: (pr, pc), tap: Tap::with_mask(qy * wo as isize + qx, inside) }
+        Self { phase: (pr, pc), tap: Tap::with_mask(qy * wo as isize + qx, inside).over_images(images) }
     }
 
     fn plane_index(&self) -> usize {
@@ -91,7 +92,7 @@ pub(crate) fn stride2_patches(
     c: usize,
     n: Stride2Sizes,
 ) -> Vec<f32> {
-    let taps: Vec<PhaseTap> = (0..g.kh * g.kw).map(|tap| PhaseTap::new(g, tap, (n.ho, n.wo))).collect();
+    let taps: Vec<PhaseTap> = (0..g.kh * g.kw).map(|tap| PhaseTap::new(g, tap, (n.ho, n.wo), n.b)).collect();
     let plane = n.phase_len();
     let mut out = Vec::with_capacity(c * taps.len() * plane);
     for ci in 0..c {
@@ -106,7 +107,7 @@ pub(crate) fn stride2_patches(
 /// The adjoint of `stride2_patches`: patch rows `(C kh kw, B Ho Wo)` summed back onto
 /// contiguous channel-major images `(C, B, H, W)`.
 pub(crate) fn stride2_patch_adjoint(g: PatchGeometry, rows: &[f32], c: usize, n: Stride2Sizes) -> Vec<f32> {
-    let taps: Vec<PhaseTap> = (0..g.kh * g.kw).map(|tap| PhaseTap::new(g, tap, (n.ho, n.wo))).collect();
+    let taps: Vec<PhaseTap> = (0..g.kh * g.kw).map(|tap| PhaseTap::new(g, tap, (n.ho, n.wo), n.b)).collect();
     let plane = n.phase_len();
     let image_plane = n.b * n.h * n.w;
     let mut out = vec![0f32; c * image_plane];
