@@ -5,8 +5,12 @@
 //! `tanh` and `exp` by scalar libm calls. Here the forward pass is one loop over the values
 //! and the backward pass one loop over the input and the incoming gradient, with `tanh` by a
 //! rational approximation that the compiler vectorises. Values agree with candle's to a few
-//! units in the last place (tested). The loops run on the calling thread: the trainer
-//! spreads its micro-batches over the threads instead (`train::micro_batch`).
+//! units in the last place (tested). Where a gradient can be asked for, the forward pass keeps
+//! the derivative at every value (the same tanh serves both), and the backward pass is one
+//! product. The loops run on the calling thread: the trainer spreads its micro-batches over
+//! the threads instead (`train::micro_batch`).
+
+use std::sync::{Arc, OnceLock};
 
 use candle_core::{CpuStorage, CustomOp1, CustomOp2, Layout, Result, Shape, Tensor};
 use multiversion::multiversion;
@@ -91,15 +95,22 @@ impl Activation {
         }
     }
 
+    /// `value` and `derivative` at `x` at once, the same values as each.
     #[inline(always)]
-    fn derivative(self, x: f32) -> f32 {
+    fn value_and_derivative(self, x: f32) -> (f32, f32) {
         match self {
             Self::GeluTanh => {
                 let t = tanh(GELU_SCALE * (x + GELU_CUBIC * x * x * x));
-                0.5 * (1.0 + t) + 0.5 * x * (1.0 - t * t) * GELU_SCALE * (1.0 + 3.0 * GELU_CUBIC * x * x)
+                let value = 0.5 * x * (1.0 + t);
+                (value, 0.5 * (1.0 + t) + 0.5 * x * (1.0 - t * t) * GELU_SCALE * (1.0 + 3.0 * GELU_CUBIC * x * x))
             }
-            Self::Silu => silu_derivative(x),
+            Self::Silu => silu_value_and_derivative(x),
         }
+    }
+
+    #[inline(always)]
+    fn derivative(self, x: f32) -> f32 {
+        self.value_and_derivative(x).1
     }
 }
 
@@ -126,6 +137,36 @@ fn activate(activation: Activation, x: &[f32]) -> Vec<f32> {
     out
 }
 
+/// `activation(x)` and `activation'(x)`, as `activate`.
+#[multiversion(targets("x86_64+avx+avx2+fma"))]
+fn activate_and_differentiate(activation: Activation, x: &[f32]) -> (Vec<f32>, Vec<f32>) {
+    let (mut out, mut derivatives) = (vec![0f32; x.len()], vec![0f32; x.len()]);
+    let values = out.iter_mut().zip(derivatives.iter_mut()).zip(x);
+    match activation {
+        Activation::GeluTanh => {
+            for ((y, d), &x) in values {
+                (*y, *d) = Activation::GeluTanh.value_and_derivative(x);
+            }
+        }
+        Activation::Silu => {
+            for ((y, d), &x) in values {
+                (*y, *d) = Activation::Silu.value_and_derivative(x);
+            }
+        }
+    }
+    (out, derivatives)
+}
+
+/// `g * d`, value by value, as `activate`.
+#[multiversion(targets("x86_64+avx+avx2+fma"))]
+fn scale(g: &[f32], d: &[f32]) -> Vec<f32> {
+    let mut out = vec![0f32; g.len().min(d.len())];
+    for ((y, &g), &d) in out.iter_mut().zip(g).zip(d) {
+        *y = g * d;
+    }
+    out
+}
+
 /// `g * activation'(x)`, as `activate`.
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
 fn differentiate(activation: Activation, x: &[f32], g: &[f32]) -> Vec<f32> {
@@ -147,19 +188,32 @@ fn differentiate(activation: Activation, x: &[f32], g: &[f32]) -> Vec<f32> {
 
 /// GELU in its tanh form (candle's `gelu`), differentiable in one pass.
 pub fn gelu(x: &Tensor) -> Result<Tensor> {
-    x.contiguous()?.apply_op1(Forward(Activation::GeluTanh))
+    Forward::apply(Activation::GeluTanh, x)
 }
 
 /// SiLU (x sigmoid(x)), differentiable in one pass.
 pub fn silu(x: &Tensor) -> Result<Tensor> {
-    x.contiguous()?.apply_op1(Forward(Activation::Silu))
+    Forward::apply(Activation::Silu, x)
 }
 
-struct Forward(Activation);
+struct Forward {
+    activation: Activation,
+    /// Whether to keep the derivatives (where a gradient can be asked for).
+    keep_derivatives: bool,
+    /// The derivative at every input value, where kept.
+    derivatives: OnceLock<Arc<Vec<f32>>>,
+}
+
+impl Forward {
+    fn apply(activation: Activation, x: &Tensor) -> Result<Tensor> {
+        let op = Self { activation, keep_derivatives: x.track_op(), derivatives: OnceLock::new() };
+        x.contiguous()?.apply_op1(op)
+    }
+}
 
 impl CustomOp1 for Forward {
     fn name(&self) -> &'static str {
-        match self.0 {
+        match self.activation {
             Activation::GeluTanh => "gelu-tanh",
             Activation::Silu => "silu",
         }
@@ -167,11 +221,41 @@ impl CustomOp1 for Forward {
 
     fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
         let x = contiguous_f32(storage, layout, self.name())?;
-        Ok((CpuStorage::F32(activate(self.0, x)), layout.shape().clone()))
+        let out = if self.keep_derivatives {
+            let (out, derivatives) = activate_and_differentiate(self.activation, x);
+            // set once: each call of `gelu` or `silu` is a new op
+            let _ = self.derivatives.set(Arc::new(derivatives));
+            out
+        } else {
+            activate(self.activation, x)
+        };
+        Ok((CpuStorage::F32(out), layout.shape().clone()))
     }
 
     fn bwd(&self, arg: &Tensor, _res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
-        Ok(Some(arg.apply_op2_no_bwd(&grad_res.contiguous()?, &Backward(self.0))?))
+        let grad = grad_res.contiguous()?;
+        Ok(Some(match self.derivatives.get() {
+            Some(derivatives) => grad.apply_op1_no_bwd(&ScaleByKept(derivatives.clone()))?,
+            None => arg.apply_op2_no_bwd(&grad, &Backward(self.activation))?,
+        }))
+    }
+}
+
+/// The input's gradient from the derivatives the forward pass kept: the incoming gradient
+/// times them.
+struct ScaleByKept(Arc<Vec<f32>>);
+
+impl CustomOp1 for ScaleByKept {
+    fn name(&self) -> &'static str {
+        "activation-backward-kept"
+    }
+
+    fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
+        let grad = contiguous_f32(storage, layout, self.name())?;
+        if grad.len() != self.0.len() {
+            candle_core::bail!("activation backward: {:?} gradient for {} values", layout.shape(), self.0.len());
+        }
+        Ok((CpuStorage::F32(scale(grad, &self.0)), layout.shape().clone()))
     }
 }
 
@@ -218,6 +302,21 @@ mod tests {
         assert!(worst < 4e-7, "largest error {worst:e}");
         assert_eq!(tanh(40.0), 1.0);
         assert_eq!(tanh(-40.0), -1.0);
+    }
+
+    #[test]
+    fn kept_and_recomputed_derivatives_give_the_same_values_bit_for_bit() {
+        let x = Var::from_tensor(&seeded_normal(5, 3.0, &[4, 97])).unwrap();
+        let grad = seeded_normal(6, 1.0, &[4, 97]);
+        let values = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        for activation in [Activation::GeluTanh, Activation::Silu] {
+            let tracked = Forward::apply(activation, x.as_tensor()).unwrap();
+            let untracked = Forward::apply(activation, &x.as_tensor().detach()).unwrap();
+            assert_eq!(values(&tracked), values(&untracked), "{activation:?}");
+            let kept = (&tracked * &grad).unwrap().sum_all().unwrap().backward().unwrap();
+            let recomputed = x.as_tensor().detach().apply_op2_no_bwd(&grad, &Backward(activation)).unwrap();
+            assert_eq!(values(kept.get(&x).unwrap()), values(&recomputed), "{activation:?}");
+        }
     }
 
     #[test]
