@@ -1,13 +1,14 @@
 //! The networks of the policies, in candle: a per-view conv encoder with GroupNorm, attention
 //! blocks, the diffusion-step embedding, M4Diffuser's transformer (encoder and cross-attention
 //! denoiser) and Diffusion Policy's 1-D conditional U-Net; and the fused ops they train with
-//! (im2col, activations, attention, row bias, layer norm, GroupNorm with SiLU), each with its own backward.
+//! (im2col, activations, attention, row bias, FiLM, layer norm, GroupNorm with SiLU), each with its own backward.
 
 pub mod activation;
 pub mod attention;
 pub mod attention_op;
 pub mod conv;
 pub mod embedding;
+pub mod film;
 pub mod group_norm_silu;
 pub mod keypose;
 mod lanes;

@@ -16,6 +16,7 @@ use super::norm::{GroupNorm, group_norm};
 
 use super::activation::silu;
 use super::embedding::StepEmbedding;
+use super::film::film;
 use crate::config::DiffusionConfig;
 
 /// Convolution, GroupNorm, SiLU.
@@ -46,7 +47,6 @@ struct ResidualBlock {
     second: ConvBlock,
     film: Linear,
     skip: Option<ConvSeq>,
-    channels: usize,
 }
 
 impl ResidualBlock {
@@ -57,18 +57,15 @@ impl ResidualBlock {
             second: ConvBlock::new(output, output, groups, vb.pp("second"))?,
             film: linear(cond, 2 * output, vb.pp("film"))?,
             skip,
-            channels: output,
         })
     }
 
     /// Channel-major `(C, B, L)` in and out, conditioned on `(B, cond)`.
     fn forward(&self, x: &Tensor, cond: &Tensor) -> Result<Tensor> {
         let h = self.first.forward(x)?;
-        // (2 C, B, 1): per channel and sample
-        let film = self.film.forward(&silu(cond)?)?.t()?.unsqueeze(2)?;
-        let scale = film.narrow(0, 0, self.channels)?;
-        let bias = film.narrow(0, self.channels, self.channels)?;
-        let h = self.second.forward(&(h.broadcast_mul(&(scale + 1.0)?)?.broadcast_add(&bias)?))?;
+        // (B, 2 C): a scale and a shift per channel and sample
+        let modulation = self.film.forward(&silu(cond)?)?;
+        let h = self.second.forward(&film(&h, &modulation)?)?;
         let residual = match &self.skip {
             Some(skip) => skip.forward_channel_major(x)?,
             None => x.clone(),
