@@ -1,7 +1,8 @@
 //! The networks of the policies, in candle: a per-view conv encoder with GroupNorm, attention
 //! blocks, the diffusion-step embedding, M4Diffuser's transformer (encoder and cross-attention
 //! denoiser) and Diffusion Policy's 1-D conditional U-Net; and the fused ops they train with
-//! (im2col, activations, attention, row bias, FiLM, layer norm, GroupNorm with SiLU), each with its own backward.
+//! (im2col, activations, attention, row bias, FiLM, layer norm, GroupNorm with SiLU, spatial
+//! softmax), each with its own backward.
 
 pub mod activation;
 pub mod attention;
@@ -17,6 +18,7 @@ pub mod norm;
 pub mod patches;
 mod phase_planes;
 pub mod row_bias;
+pub mod spatial_softmax;
 pub mod standardise;
 pub(crate) mod storage;
 pub mod transformer;

@@ -5,12 +5,13 @@
 //! kernel equals the stride. A global average pool would throw away where things are in the
 //! image, which is what a policy needs most.
 
-use candle_core::{D, Device, Module, Result, Tensor};
-use candle_nn::{VarBuilder, ops::softmax};
+use candle_core::{Module, Result, Tensor};
+use candle_nn::VarBuilder;
 
 use super::conv::{Conv1x1, Conv3x3, conv1x1, conv3x3};
 use super::linear::{Linear, linear};
 use super::norm::{GroupNorm, group_norm};
+use super::spatial_softmax::spatial_softmax;
 
 /// One stage: a stride-2 convolution and a stride-1 convolution, each with GroupNorm and SiLU.
 #[derive(Debug, Clone)]
@@ -46,12 +47,6 @@ pub struct ViewEncoder {
     out: Linear,
 }
 
-/// Pixel-centre coordinates in [-1, 1] of a `size`-long axis.
-fn axis(size: usize, device: &Device) -> Result<Tensor> {
-    let values: Vec<f32> = (0..size).map(|i| (2.0 * i as f32 + 1.0) / size as f32 - 1.0).collect();
-    Tensor::from_vec(values, size, device)
-}
-
 impl ViewEncoder {
     /// An encoder with one stage per entry of `channels` and `keypoints` spatial-softmax
     /// keypoints.
@@ -76,12 +71,8 @@ impl ViewEncoder {
         for stage in &self.stages {
             x = stage.forward(&x)?;
         }
-        let maps = self.keypoints.forward_channel_major(&x)?.transpose(0, 1)?;
-        let (b, k, h, w) = maps.dims4()?;
-        let attention = softmax(&maps.reshape((b, k, h * w))?, D::Minus1)?.reshape((b, k, h, w))?;
-        let device = images.device();
-        let expected_x = attention.sum(2)?.broadcast_mul(&axis(w, device)?)?.sum(D::Minus1)?;
-        let expected_y = attention.sum(3)?.broadcast_mul(&axis(h, device)?)?.sum(D::Minus1)?;
-        self.out.forward(&Tensor::cat(&[expected_x, expected_y], 1)?)
+        // (B, 2 K): each keypoint's expected x, then each one's expected y
+        let expected = spatial_softmax(&self.keypoints.forward_channel_major(&x)?)?;
+        self.out.forward(&expected)
     }
 }
