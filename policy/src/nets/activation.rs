@@ -60,8 +60,7 @@ pub(crate) fn silu_value(x: f32) -> f32 {
 /// SiLU's derivative at `x`: sigmoid(x) (1 + x (1 - sigmoid(x))).
 #[inline(always)]
 pub(crate) fn silu_derivative(x: f32) -> f32 {
-    let s = sigmoid(x);
-    s * (1.0 + x * (1.0 - s))
+    silu_value_and_derivative(x).1
 }
 
 /// SiLU and its derivative at `x`, the sigmoid computed once: the same values as `silu_value`

@@ -30,11 +30,6 @@ pub fn film(h: &Tensor, film: &Tensor) -> Result<Tensor> {
 
 struct Film;
 
-/// Channels, samples and values per sample and channel of `h`.
-fn sizes(layout: &Layout) -> Result<(usize, usize, usize)> {
-    layout.shape().dims3()
-}
-
 impl CustomOp2 for Film {
     fn name(&self) -> &'static str {
         "film"
@@ -42,7 +37,7 @@ impl CustomOp2 for Film {
 
     fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
         let (h, film) = (contiguous_f32(s1, l1, self.name())?, contiguous_f32(s2, l2, self.name())?);
-        let (c, b, l) = sizes(l1)?;
+        let (c, b, l) = l1.shape().dims3()?;
         let mut out = Vec::with_capacity(h.len());
         for (k, run) in h.chunks_exact(l.max(1)).take(c * b).enumerate() {
             let (channel, sample) = (k / b, k % b);
@@ -84,7 +79,7 @@ impl CustomOp2 for FilmBackward {
         if l1.shape() != l2.shape() {
             candle_core::bail!("film backward: {:?} activations, {:?} gradient", l1.shape(), l2.shape());
         }
-        let (c, b, l) = sizes(l1)?;
+        let (c, b, l) = l1.shape().dims3()?;
         let film = self.film.flatten_all()?.to_vec1::<f32>()?;
         let mut out = vec![0f32; h.len() + film.len()];
         let (dh, dfilm) = out.split_at_mut(h.len());

@@ -1,7 +1,7 @@
 //! GroupNorm, its per-channel scale and shift, and SiLU as one candle op over channel-major
 //! activations `(C, B, L)`, the layout the convolutions produce and take, with a two-pass
 //! backward that gives the gradients of the input, the scale and the shift at once. Where a
-//! gradient will be asked for, the forward pass keeps SiLU's derivative at every value, so the
+//! gradient can be asked for, the forward pass keeps SiLU's derivative at every value, so the
 //! backward pass does not evaluate the sigmoid again (its rational tanh is most of the pass).
 //!
 //! Written with tensor ops, each normalised convolution of the image encoders and the U-Net

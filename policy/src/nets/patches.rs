@@ -406,8 +406,13 @@ mod tests {
         for (kh, kw, stride, h, w) in cases {
             let g = PatchGeometry { kh, kw, stride };
             let x = Var::randn(0f32, 1.0, (2, 3, h, w), &device).unwrap();
-            // a transposed view too: the op reads any strides
-            for input in [x.as_tensor().clone(), x.as_tensor().transpose(0, 1).unwrap()] {
+            // a transposed view too: the op reads any strides; and sequences as the 1-D
+            // convolutions pass them, a (C, B, 1, L) view of (C, B, L) (its row stride is 1)
+            let mut inputs = vec![x.as_tensor().clone(), x.as_tensor().transpose(0, 1).unwrap()];
+            if h == 1 {
+                inputs.push(x.as_tensor().squeeze(2).unwrap().unsqueeze(2).unwrap());
+            }
+            for input in inputs {
                 let (ours, reference) = (patches(&input, g).unwrap(), by_narrows(&input, g));
                 assert_eq!(ours.dims(), reference.dims(), "{g:?}");
                 let gap = (&ours - &reference).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
