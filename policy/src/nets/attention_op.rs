@@ -17,7 +17,7 @@ use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
 use multiversion::multiversion;
 
 use super::lanes;
-use super::storage::{three_contiguous_f32, with_contiguous_f32};
+use super::storage::{three_contiguous_f32, unpack_gradients, with_contiguous_f32};
 
 /// Attention of queries `q` `(B, N, W)` over keys `k` and values `v` `(B, M, W)` in `heads`
 /// heads of `W / heads` features, each weighted by `softmax(q k^T / sqrt(W / heads))`:
@@ -199,12 +199,8 @@ impl CustomOp3 for Attention {
             weights: self.forward_weights.get().cloned(),
         };
         let packed = q.apply_op3_no_bwd(k, v, &backward)?;
-        let (queries, keys) = (q.elem_count(), k.elem_count());
-        Ok((
-            Some(packed.narrow(0, 0, queries)?.reshape(q.dims())?),
-            Some(packed.narrow(0, queries, keys)?.reshape(k.dims())?),
-            Some(packed.narrow(0, queries + keys, keys)?.reshape(v.dims())?),
-        ))
+        let [dq, dk, dv] = unpack_gradients(&packed, [q.dims(), k.dims(), v.dims()])?;
+        Ok((dq, dk, dv))
     }
 }
 

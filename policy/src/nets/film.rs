@@ -9,9 +9,9 @@
 //! pass over `h`, and the backward pass one pass over `h` and the incoming gradient that
 //! gives both gradients.
 
-use candle_core::{CpuStorage, CustomOp2, Layout, Result, Shape, Tensor};
+use candle_core::{CpuStorage, CustomOp2, CustomOp3, Layout, Result, Shape, Tensor};
 
-use super::storage::contiguous_f32;
+use super::storage::{contiguous_f32, three_contiguous_f32, unpack_gradients};
 
 /// `h[c, b, l] * (1 + film[b, c]) + film[b, C + c]` for channel-major `h` `(C, B, L)` and
 /// the FiLM layer's output `film` `(B, 2 C)` (the scales, then the shifts, of each sample).
@@ -54,33 +54,38 @@ impl CustomOp2 for Film {
         _res: &Tensor,
         grad_res: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>)> {
-        let packed = h.apply_op2_no_bwd(&grad_res.contiguous()?, &FilmBackward { film: film.clone() })?;
-        let size = h.elem_count();
-        Ok((
-            Some(packed.narrow(0, 0, size)?.reshape(h.dims())?),
-            Some(packed.narrow(0, size, film.elem_count())?.reshape(film.dims())?),
-        ))
+        let packed = h.apply_op3_no_bwd(&grad_res.contiguous()?, film, &FilmBackward)?;
+        let [dh, dfilm] = unpack_gradients(&packed, [h.dims(), film.dims()])?;
+        Ok((dh, dfilm))
     }
 }
 
 /// The gradients of `h` and of the FiLM output, packed into one vector in that order, from
-/// `h` and the output's gradient.
-struct FilmBackward {
-    film: Tensor,
-}
+/// `h`, the output's gradient and the FiLM output.
+struct FilmBackward;
 
-impl CustomOp2 for FilmBackward {
+impl CustomOp3 for FilmBackward {
     fn name(&self) -> &'static str {
         "film-backward"
     }
 
-    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
-        let (h, grad) = (contiguous_f32(s1, l1, self.name())?, contiguous_f32(s2, l2, self.name())?);
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+        s3: &CpuStorage,
+        l3: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (h, grad, film) = three_contiguous_f32(self.name(), (s1, l1), (s2, l2), (s3, l3))?;
         if l1.shape() != l2.shape() {
             candle_core::bail!("film backward: {:?} activations, {:?} gradient", l1.shape(), l2.shape());
         }
         let (c, b, l) = l1.shape().dims3()?;
-        let film = self.film.flatten_all()?.to_vec1::<f32>()?;
+        if film.len() != b * 2 * c {
+            candle_core::bail!("film backward: {:?} modulation for activations {:?}", l3.shape(), l1.shape());
+        }
         let mut out = vec![0f32; h.len() + film.len()];
         let (dh, dfilm) = out.split_at_mut(h.len());
         for k in 0..c * b {

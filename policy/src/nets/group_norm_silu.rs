@@ -18,7 +18,7 @@ use multiversion::multiversion;
 
 use super::activation::{silu_derivative, silu_value, silu_value_and_derivative};
 use super::lanes;
-use super::storage::three_contiguous_f32;
+use super::storage::{three_contiguous_f32, unpack_gradients};
 
 /// `silu(weight_c * groupnorm(x)_c + bias_c)` of channel-major `x` `(C, B, ...)` in `groups`
 /// groups of consecutive channels, `eps` added to each group's variance; same shape out.
@@ -183,12 +183,8 @@ impl CustomOp3 for GroupNormSilu {
             derivatives: self.forward_derivatives.get().cloned(),
         };
         let packed = x.apply_op3_no_bwd(&grad, &Tensor::stack(&[weight, bias], 0)?, &backward)?;
-        let (size, c) = (x.elem_count(), weight.dim(0)?);
-        Ok((
-            Some(packed.narrow(0, 0, size)?.reshape(x.dims())?),
-            Some(packed.narrow(0, size, c)?),
-            Some(packed.narrow(0, size + c, c)?),
-        ))
+        let [dx, dweight, dbias] = unpack_gradients(&packed, [x.dims(), weight.dims(), bias.dims()])?;
+        Ok((dx, dweight, dbias))
     }
 }
 

@@ -212,8 +212,7 @@ fn shifted_planes<'a>(
     // all of it at once: growing by a channel at a time copied what was there
     let (channels, mut planes) = (planes.len(), planes.peekable());
     let plane = planes.peek().map_or(0, |p| p.len());
-    let images = plane / (h * w).max(1);
-    let taps: Vec<Tap> = (0..g.kh * g.kw).map(|tap| Tap::new(g, tap, (h, w)).over_images(images)).collect();
+    let taps = Tap::all(g, (h, w), plane / (h * w).max(1));
     let mut out = Vec::with_capacity(channels * taps.len() * plane);
     for channel in planes {
         for tap in &taps {
@@ -246,7 +245,7 @@ fn add_shifted_rows(g: PatchGeometry, rows: &[f32], (b, h, w): (usize, usize, us
     if plane == 0 {
         return;
     }
-    let taps: Vec<Tap> = (0..g.kh * g.kw).map(|tap| Tap::new(g, tap, (h, w)).over_images(b)).collect();
+    let taps = Tap::all(g, (h, w), b);
     for (row_index, row) in rows.chunks_exact(plane).enumerate() {
         let tap = &taps[row_index % taps.len()];
         let dst = &mut out[row_index / taps.len() * plane..][..plane];
@@ -312,6 +311,11 @@ impl Tap {
         let inside =
             (0..h * w).map(|p| if lines.contains(&(p / w)) && xs.contains(&(p % w)) { u32::MAX } else { 0 }).collect();
         Self::with_mask(shift, inside)
+    }
+
+    /// The kernel's taps in order over rows of `images` images `h` by `w` (`over_images`).
+    fn all(g: PatchGeometry, (h, w): (usize, usize), images: usize) -> Vec<Self> {
+        (0..g.kh * g.kw).map(|tap| Self::new(g, tap, (h, w)).over_images(images)).collect()
     }
 
     /// A tap with `shift` whose positions read inside where `inside` is all ones.

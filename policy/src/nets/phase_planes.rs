@@ -37,6 +37,11 @@ impl PhaseTap {
         Self { phase: (pr, pc), tap: Tap::with_mask(qy * wo as isize + qx, inside).over_images(images) }
     }
 
+    /// The kernel's taps in order for the sizes `n`.
+    fn all(g: PatchGeometry, n: Stride2Sizes) -> Vec<Self> {
+        (0..g.kh * g.kw).map(|tap| Self::new(g, tap, (n.ho, n.wo), n.b)).collect()
+    }
+
     fn plane_index(&self) -> usize {
         phase_index(self.phase.0, self.phase.1)
     }
@@ -92,7 +97,7 @@ pub(crate) fn stride2_patches(
     c: usize,
     n: Stride2Sizes,
 ) -> Vec<f32> {
-    let taps: Vec<PhaseTap> = (0..g.kh * g.kw).map(|tap| PhaseTap::new(g, tap, (n.ho, n.wo), n.b)).collect();
+    let taps = PhaseTap::all(g, n);
     let plane = n.phase_len();
     let mut out = Vec::with_capacity(c * taps.len() * plane);
     for ci in 0..c {
@@ -107,7 +112,7 @@ pub(crate) fn stride2_patches(
 /// The adjoint of `stride2_patches`: patch rows `(C kh kw, B Ho Wo)` summed back onto
 /// contiguous channel-major images `(C, B, H, W)`.
 pub(crate) fn stride2_patch_adjoint(g: PatchGeometry, rows: &[f32], c: usize, n: Stride2Sizes) -> Vec<f32> {
-    let taps: Vec<PhaseTap> = (0..g.kh * g.kw).map(|tap| PhaseTap::new(g, tap, (n.ho, n.wo), n.b)).collect();
+    let taps = PhaseTap::all(g, n);
     let plane = n.phase_len();
     let image_plane = n.b * n.h * n.w;
     let mut out = vec![0f32; c * image_plane];

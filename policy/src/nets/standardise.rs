@@ -15,7 +15,7 @@ use candle_core::{CpuStorage, CustomOp1, CustomOp2, CustomOp3, Layout, Result, S
 
 use super::lanes;
 use super::row_bias::ColumnSums;
-use super::storage::contiguous_f32;
+use super::storage::{contiguous_f32, unpack_gradients};
 
 /// `x` with its last axis shifted to zero mean and scaled to unit (biased) variance, `eps`
 /// added to the variance.
@@ -142,18 +142,14 @@ impl CustomOp3 for LayerNormOp {
         &self,
         x: &Tensor,
         weight: &Tensor,
-        _bias: &Tensor,
+        bias: &Tensor,
         _res: &Tensor,
         grad_res: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
         let backward = LayerNormBackward { eps: self.eps };
         let packed = x.apply_op3_no_bwd(weight, &grad_res.contiguous()?, &backward)?;
-        let (size, n) = (x.elem_count(), weight.dim(0)?);
-        Ok((
-            Some(packed.narrow(0, 0, size)?.reshape(x.dims())?),
-            Some(packed.narrow(0, size, n)?),
-            Some(packed.narrow(0, size + n, n)?),
-        ))
+        let [dx, dweight, dbias] = unpack_gradients(&packed, [x.dims(), weight.dims(), bias.dims()])?;
+        Ok((dx, dweight, dbias))
     }
 }
 

@@ -31,6 +31,19 @@ pub(crate) fn three_contiguous_f32<'a>(
     Ok((contiguous_f32(s1, l1, op)?, contiguous_f32(s2, l2, op)?, contiguous_f32(s3, l3, op)?))
 }
 
+/// The gradients a backward op packed into one vector, in order, split off and shaped as
+/// `shapes` (one per gradient).
+pub(crate) fn unpack_gradients<const N: usize>(packed: &Tensor, shapes: [&[usize]; N]) -> Result<[Option<Tensor>; N]> {
+    let mut start = 0;
+    let mut gradients = Vec::with_capacity(N);
+    for shape in shapes {
+        let len = shape.iter().product();
+        gradients.push(Some(packed.narrow(0, start, len)?.reshape(shape)?));
+        start += len;
+    }
+    Ok(gradients.try_into().expect("one gradient per shape"))
+}
+
 /// Calls `f` with the f32 values of contiguous CPU tensor `t`, read in place, or fails naming
 /// `op`.
 pub(crate) fn with_contiguous_f32<R>(t: &Tensor, op: &str, f: impl FnOnce(&[f32]) -> R) -> Result<R> {
