@@ -147,10 +147,9 @@ fn micro_batched_gradients_equal_the_whole_batch_and_do_not_depend_on_the_thread
         let (varmap, model) = model(&config);
         let vars = varmap.all_vars();
         // three micro-batches, the last one short
-        let images_per_sample = config.obs_steps * config.views.len();
-        let size = micro_batch_size(35, images_per_sample);
+        let size = micro_batch_size(35);
         let batch = 2 * size + 3;
-        assert_eq!(micro_batch_size(batch, images_per_sample), size);
+        assert_eq!(micro_batch_size(batch), size);
         let images =
             Tensor::rand(0f32, 1.0, blank_obs(&config, batch, &device).unwrap().images.dims(), &device).unwrap();
         let proprio = Tensor::randn(0f32, 1.0, (batch, config.obs_steps, config.proprio_dim), &device).unwrap();

@@ -18,21 +18,20 @@ use rayon::prelude::*;
 use crate::model::{DiffusionModel, ObsBatch};
 use crate::nets::storage::with_contiguous_f32;
 
-/// Images a micro-batch holds, about: 32 samples of the transformer config's three views,
-/// 16 of the U-Net config's two steps of three. Measured at batch 256 on two threads, this
-/// size trains fastest on both shipped configs: with more, the two threads' activations
-/// crowd each other out of the shared cache (the U-Net ran 1.13 times faster at 16 samples
-/// than at 32, and 0.85 times as fast at 8); with fewer, the matrix products get too small
-/// and there are more gradients to sum. (On one thread the U-Net is 5 % faster at 32.)
-const IMAGES_PER_MICRO_BATCH: usize = 96;
+/// Samples a micro-batch holds. The image encoders take a micro-batch's images a few at a
+/// time (`ViewEncoder`), so its size no longer sets their working set, only the denoiser's
+/// and how many gradients there are to sum. Measured at batch 256: the U-Net config trains
+/// 1.05 to 1.09 times faster on one thread and 1.07 to 1.11 on two with 32 samples than with
+/// 16 (the transformer config already ran 32); with 64, both ran 0.6 to 0.8 times as fast on
+/// two threads.
+const SAMPLES_PER_MICRO_BATCH: usize = 32;
 
-/// Samples per micro-batch of a batch of `batch` samples of `images_per_sample` camera
-/// images each: `IMAGES_PER_MICRO_BATCH` images' worth (between 8 and 32 samples), halved
-/// where that would leave fewer than two micro-batches for two threads. The size depends on
-/// the batch and the config alone, never on the thread count, so a step is the same on any.
-pub fn micro_batch_size(batch: usize, images_per_sample: usize) -> usize {
-    let size = (IMAGES_PER_MICRO_BATCH / images_per_sample.max(1)).clamp(8, 32);
-    if batch >= 2 * size { size } else { (size / 2).max(8) }
+/// Samples per micro-batch of a batch of `batch` samples: `SAMPLES_PER_MICRO_BATCH`, halved
+/// where that would leave fewer than two micro-batches for two threads.
+/// The size depends on the batch alone, never on the thread count, so a step is the same on
+/// any.
+pub fn micro_batch_size(batch: usize) -> usize {
+    if batch >= 2 * SAMPLES_PER_MICRO_BATCH { SAMPLES_PER_MICRO_BATCH } else { SAMPLES_PER_MICRO_BATCH / 2 }
 }
 
 /// The mean loss of the batch and its gradients with respect to `vars`.
@@ -45,10 +44,7 @@ pub fn loss_and_gradients(
     noise: &Tensor,
 ) -> Result<(f32, GradStore)> {
     let batch = steps.len();
-    let &[_, obs_steps, views, ..] = obs.images.dims() else {
-        candle_core::bail!("observation images of shape {:?}: expected (B, T, V, 3, H, W)", obs.images.dims());
-    };
-    let size = micro_batch_size(batch, obs_steps * views);
+    let size = micro_batch_size(batch);
     let parts: Vec<(usize, usize)> = (0..batch).step_by(size).map(|start| (start, size.min(batch - start))).collect();
     let results = parts
         .par_iter()
@@ -111,16 +107,12 @@ mod tests {
     use super::micro_batch_size;
 
     #[test]
-    fn micro_batches_hold_about_96_images_and_come_at_least_two_to_a_batch() {
-        // the shipped transformer config (3 images a sample) and U-Net config (6)
-        assert_eq!(micro_batch_size(256, 3), 32);
-        assert_eq!(micro_batch_size(256, 6), 16);
-        assert_eq!(micro_batch_size(32, 3), 16);
-        assert_eq!(micro_batch_size(32, 6), 16);
-        assert_eq!(micro_batch_size(16, 6), 8);
-        // one image a sample, or very many: the size stays between 8 and 32
-        assert_eq!(micro_batch_size(256, 1), 32);
-        assert_eq!(micro_batch_size(256, 40), 8);
-        assert_eq!(micro_batch_size(4, 40), 8);
+    fn micro_batches_hold_32_samples_and_come_at_least_two_to_a_batch() {
+        assert_eq!(micro_batch_size(256), 32);
+        assert_eq!(micro_batch_size(64), 32);
+        assert_eq!(micro_batch_size(63), 16);
+        assert_eq!(micro_batch_size(32), 16);
+        assert_eq!(micro_batch_size(16), 16);
+        assert_eq!(micro_batch_size(4), 16);
     }
 }
