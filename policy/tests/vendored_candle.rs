@@ -52,3 +52,27 @@ fn products_of_transposed_views_have_the_gradients_of_products_of_copies() {
         }
     }
 }
+
+#[test]
+fn small_wide_factors_get_the_gradient_of_the_plain_product() {
+    let device = Device::Cpu;
+    // (rows, columns, rhs columns): convolution kernels (O, 9 C) against patch matrices, and a
+    // tall factor and one over 2^17 values, which keep candle's own order
+    for (rows, columns, n) in [(8, 72, 300), (3, 40, 7), (1, 5, 9), (40, 3, 11), (128, 1100, 4)] {
+        let lhs = candle_core::Var::randn(0f32, 1.0, (rows, columns), &device).unwrap();
+        let rhs = Tensor::randn(0f32, 1.0, (columns, n), &device).unwrap();
+        let rhs = candle_core::Var::from_tensor(&rhs).unwrap();
+        let projection = Tensor::randn(0f32, 1.0, (rows, n), &device).unwrap();
+        let product = lhs.matmul(&rhs).unwrap();
+        let grads = (product * &projection).unwrap().sum_all().unwrap().backward().unwrap();
+        // the gradients written out: projection x rhs^T and lhs^T x projection
+        let expected_lhs = projection.matmul(&rhs.t().unwrap()).unwrap();
+        let expected_rhs = lhs.t().unwrap().matmul(&projection).unwrap();
+        for (name, var, expected) in [("lhs", &lhs, &expected_lhs), ("rhs", &rhs, &expected_rhs)] {
+            let g = grads.get(var).unwrap();
+            assert_eq!(g.dims(), expected.dims(), "{rows}x{columns}: {name}");
+            let gap = (g - expected).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+            assert!(gap < 1e-4, "{rows}x{columns} by {n}: {name}'s gradients differ by {gap}");
+        }
+    }
+}
