@@ -71,8 +71,15 @@ fn small_wide_factors_get_the_gradient_of_the_plain_product() {
         for (name, var, expected) in [("lhs", &lhs, &expected_lhs), ("rhs", &rhs, &expected_rhs)] {
             let g = grads.get(var).unwrap();
             assert_eq!(g.dims(), expected.dims(), "{rows}x{columns}: {name}");
-            let gap = (g - expected).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
-            assert!(gap < 1e-4, "{rows}x{columns} by {n}: {name}'s gradients differ by {gap}");
+            // the same sums in the same order: the same values, bit for bit
+            let (g, expected) = (
+                g.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
+                expected.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
+            );
+            assert!(
+                g.iter().zip(&expected).all(|(a, b)| a.to_bits() == b.to_bits()),
+                "{rows}x{columns} by {n}: {name}'s gradients differ"
+            );
         }
     }
 }
