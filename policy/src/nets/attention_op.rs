@@ -16,6 +16,7 @@ use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
 
 use multiversion::multiversion;
 
+use super::exponential::exp_nonpositive;
 use super::lanes;
 use super::storage::{three_contiguous_f32, unpack_gradients, with_contiguous_f32};
 
@@ -81,13 +82,12 @@ fn weights(z: Sizes, q: &[f32], k: &[f32], (bi, h): (usize, usize), p: &mut [f32
             *score = lanes::centred_dot_inline(query, &k[z.head(z.m, bi, j, h)], 0.0) * scale;
             max = max.max(*score);
         }
-        let mut sum = 0f32;
         for score in row.iter_mut() {
-            *score = (*score - max).exp();
-            sum += *score;
+            *score = exp_nonpositive(*score - max);
         }
+        let scale = 1.0 / lanes::sum_inline(row);
         for score in row.iter_mut() {
-            *score /= sum;
+            *score *= scale;
         }
     }
 }

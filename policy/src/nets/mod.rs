@@ -9,6 +9,7 @@ pub mod attention;
 pub mod attention_op;
 pub mod conv;
 pub mod embedding;
+mod exponential;
 pub mod film;
 pub mod group_norm_silu;
 pub mod keypose;

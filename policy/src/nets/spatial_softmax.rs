@@ -6,12 +6,17 @@
 //! division, two sums over non-trailing axes (index arithmetic on candle's CPU backend), two
 //! products, two sums and a concatenation, and about as many ops again backward, over maps of
 //! 16 pixels. Here the forward pass is one pass over the maps, which keeps the probabilities,
-//! and the backward pass one pass over them.
+//! and the backward pass one pass over them, both compiled for AVX2 with a vectorised `exp`
+//! (`exponential`).
 
 use std::sync::{Arc, OnceLock};
 
 use candle_core::{CpuStorage, CustomOp1, Layout, Result, Shape, Tensor};
 
+use multiversion::multiversion;
+
+use super::exponential::exp_nonpositive;
+use super::lanes;
 use super::storage::contiguous_f32;
 
 /// The expected pixel-centre coordinates (in [-1, 1], x along the width) under the softmax of
@@ -42,6 +47,71 @@ impl Sizes {
     }
 }
 
+/// The pixel-centre coordinates of every pixel of a map, row by row.
+struct Coordinates {
+    x: Vec<f32>,
+    y: Vec<f32>,
+}
+
+impl Coordinates {
+    fn of(h: usize, w: usize) -> Self {
+        let pixels = 0..h * w;
+        Self {
+            x: pixels.clone().map(|i| Sizes::coordinate(i % w, w)).collect(),
+            y: pixels.map(|i| Sizes::coordinate(i / w, h)).collect(),
+        }
+    }
+}
+
+/// The softmax of every map of `maps` `(K, B, H W)` into `probabilities` and the expected
+/// coordinates under them into `expected` `(B, 2 K)`, the whole pass compiled for AVX2 (a
+/// dispatched call per map of 16 pixels would cost about as much as the map).
+#[multiversion(targets("x86_64+avx+avx2+fma"))]
+fn expectations(maps: &[f32], probabilities: &mut [f32], expected: &mut [f32], Sizes { k, b, h, w }: Sizes) {
+    let coordinates = Coordinates::of(h, w);
+    let pixels = h * w;
+    for (run, (values, p)) in maps.chunks_exact(pixels).zip(probabilities.chunks_exact_mut(pixels)).enumerate() {
+        let (keypoint, sample) = (run / b, run % b);
+        let mut max = f32::NEG_INFINITY;
+        for &v in values {
+            max = max.max(v);
+        }
+        // plain loops: see `activation::activate`
+        for (p, &v) in p.iter_mut().zip(values) {
+            *p = exp_nonpositive(v - max);
+        }
+        let scale = 1.0 / lanes::sum_inline(p);
+        for p in p.iter_mut() {
+            *p *= scale;
+        }
+        expected[sample * 2 * k + keypoint] = lanes::centred_dot_inline(p, &coordinates.x, 0.0);
+        expected[sample * 2 * k + k + keypoint] = lanes::centred_dot_inline(p, &coordinates.y, 0.0);
+    }
+}
+
+/// The maps' gradient into `out` `(K, B, H W)` from their `probabilities`, the output's
+/// gradient `grad` and the `expected` coordinates (both `(B, 2 K)`): `p_i (dx (x_i - x) + dy
+/// (y_i - y))` for pixel `i` of a map with expectations `x`, `y`.
+#[multiversion(targets("x86_64+avx+avx2+fma"))]
+fn maps_gradient(
+    out: &mut [f32],
+    probabilities: &[f32],
+    (grad, expected): (&[f32], &[f32]),
+    Sizes { k, b, h, w }: Sizes,
+) {
+    let coordinates = Coordinates::of(h, w);
+    let pixels = h * w;
+    for (run, (d, p)) in out.chunks_exact_mut(pixels).zip(probabilities.chunks_exact(pixels)).enumerate() {
+        let (keypoint, sample) = (run / b, run % b);
+        let (ix, iy) = (sample * 2 * k + keypoint, sample * 2 * k + k + keypoint);
+        let (dx, dy, x, y) = (grad[ix], grad[iy], expected[ix], expected[iy]);
+        let values = d.iter_mut().zip(p).zip(&coordinates.x).zip(&coordinates.y);
+        for (((d, &p), &cx), &cy) in values {
+            *d = p * (dx * (cx - x) + dy * (cy - y));
+        }
+    }
+}
+
 /// What the forward pass keeps for the backward pass: the probabilities of every map
 /// (`(K, B, H W)`) and the expected coordinates (the output).
 struct Kept {
@@ -61,27 +131,10 @@ impl CustomOp1 for SpatialSoftmax {
 
     fn cpu_fwd(&self, storage: &CpuStorage, layout: &Layout) -> Result<(CpuStorage, Shape)> {
         let maps = contiguous_f32(storage, layout, self.name())?;
-        let Sizes { k, b, h, w } = self.sizes;
-        let pixels = h * w;
+        let Sizes { k, b, .. } = self.sizes;
         let mut probabilities = vec![0f32; maps.len()];
         let mut expected = vec![0f32; b * 2 * k];
-        for (run, (values, p)) in maps.chunks_exact(pixels).zip(probabilities.chunks_exact_mut(pixels)).enumerate() {
-            let (keypoint, sample) = (run / b, run % b);
-            let max = values.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-            let mut total = 0f32;
-            for (p, &v) in p.iter_mut().zip(values) {
-                *p = (v - max).exp();
-                total += *p;
-            }
-            let (mut x, mut y) = (0f32, 0f32);
-            for (i, p) in p.iter_mut().enumerate() {
-                *p /= total;
-                x += *p * Sizes::coordinate(i % w, w);
-                y += *p * Sizes::coordinate(i / w, h);
-            }
-            expected[sample * 2 * k + keypoint] = x;
-            expected[sample * 2 * k + k + keypoint] = y;
-        }
+        expectations(maps, &mut probabilities, &mut expected, self.sizes);
         let out = expected.clone();
         // set once: each call of `spatial_softmax` is a new op
         let _ = self.forward.set(Arc::new(Kept { probabilities, expected }));
@@ -119,16 +172,8 @@ impl CustomOp1 for SpatialSoftmaxBackward {
             );
         }
         let Kept { probabilities, expected } = &*self.kept;
-        let pixels = h * w;
         let mut out = vec![0f32; probabilities.len()];
-        for (run, (d, p)) in out.chunks_exact_mut(pixels).zip(probabilities.chunks_exact(pixels)).enumerate() {
-            let (keypoint, sample) = (run / b, run % b);
-            let (ix, iy) = (sample * 2 * k + keypoint, sample * 2 * k + k + keypoint);
-            let (dx, dy, x, y) = (grad[ix], grad[iy], expected[ix], expected[iy]);
-            for (i, (d, &p)) in d.iter_mut().zip(p).enumerate() {
-                *d = p * (dx * (Sizes::coordinate(i % w, w) - x) + dy * (Sizes::coordinate(i / w, h) - y));
-            }
-        }
+        maps_gradient(&mut out, probabilities, (grad, expected), self.sizes);
         Ok((CpuStorage::F32(out), Shape::from((k, b, h, w))))
     }
 }
