@@ -83,3 +83,20 @@ fn small_wide_factors_get_the_gradient_of_the_plain_product() {
         }
     }
 }
+
+#[test]
+fn large_elementwise_ops_on_rayon_workers_give_the_calling_threads_values() {
+    use rayon::prelude::*;
+    let device = Device::Cpu;
+    // past candle's threshold for its own thread pool (64 Ki values), which rayon's workers
+    // now leave alone
+    let (x, y) =
+        (Tensor::randn(0f32, 1.0, 1 << 17, &device).unwrap(), Tensor::randn(0f32, 1.0, 1 << 17, &device).unwrap());
+    let op = || (&x * &y).unwrap().exp().unwrap().to_vec1::<f32>().unwrap();
+    let reference = op();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let on_workers: Vec<Vec<f32>> = pool.install(|| (0..4).into_par_iter().map(|_| op()).collect());
+    for values in on_workers {
+        assert_eq!(values, reference);
+    }
+}

@@ -22,8 +22,10 @@ use crate::nets::storage::with_contiguous_f32;
 /// time (`ViewEncoder`), so its size no longer sets their working set, only the denoiser's
 /// and how many gradients there are to sum. Measured at batch 256: the U-Net config trains
 /// 1.05 to 1.09 times faster on one thread and 1.07 to 1.11 on two with 32 samples than with
-/// 16 (the transformer config already ran 32); with 64, both ran 0.6 to 0.8 times as fast on
-/// two threads.
+/// 16 (the transformer config already ran 32). With 64, both ran 0.67 to 0.77 times as fast
+/// on two threads while candle's own thread pool competed with rayon's for the cores; with
+/// that fixed (`vendor/README.md`), 64 came out 1.1 to 1.3 times faster on two threads in two
+/// rounds on a shared machine, not yet measured enough to change the size.
 const SAMPLES_PER_MICRO_BATCH: usize = 32;
 
 /// Samples per micro-batch of a batch of `batch` samples: `SAMPLES_PER_MICRO_BATCH`, halved
