@@ -29,9 +29,8 @@ use crate::nets::storage::with_contiguous_f32;
 const SAMPLES_PER_MICRO_BATCH: usize = 32;
 
 /// Samples per micro-batch of a batch of `batch` samples: `SAMPLES_PER_MICRO_BATCH`, halved
-/// where that would leave fewer than two micro-batches for two threads.
-/// The size depends on the batch alone, never on the thread count, so a step is the same on
-/// any.
+/// where that would leave fewer than two micro-batches for two threads. The size depends on
+/// the batch alone, never on the thread count, so a step is the same on any.
 pub fn micro_batch_size(batch: usize) -> usize {
     if batch >= 2 * SAMPLES_PER_MICRO_BATCH { SAMPLES_PER_MICRO_BATCH } else { SAMPLES_PER_MICRO_BATCH / 2 }
 }
