@@ -85,9 +85,9 @@ fn weights(z: Sizes, q: &[f32], k: &[f32], (bi, h): (usize, usize), p: &mut [f32
         for score in row.iter_mut() {
             *score = exp_nonpositive(*score - max);
         }
-        let scale = 1.0 / lanes::sum_inline(row);
+        let inverse_sum = 1.0 / lanes::sum_inline(row);
         for score in row.iter_mut() {
-            *score *= scale;
+            *score *= inverse_sum;
         }
     }
 }

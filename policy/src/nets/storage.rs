@@ -34,14 +34,14 @@ pub(crate) fn three_contiguous_f32<'a>(
 /// The gradients a backward op packed into one vector, in order, split off and shaped as
 /// `shapes` (one per gradient).
 pub(crate) fn unpack_gradients<const N: usize>(packed: &Tensor, shapes: [&[usize]; N]) -> Result<[Option<Tensor>; N]> {
+    let mut gradients: [Option<Tensor>; N] = std::array::from_fn(|_| None);
     let mut start = 0;
-    let mut gradients = Vec::with_capacity(N);
-    for shape in shapes {
+    for (gradient, shape) in gradients.iter_mut().zip(shapes) {
         let len = shape.iter().product();
-        gradients.push(Some(packed.narrow(0, start, len)?.reshape(shape)?));
+        *gradient = Some(packed.narrow(0, start, len)?.reshape(shape)?);
         start += len;
     }
-    Ok(gradients.try_into().expect("one gradient per shape"))
+    Ok(gradients)
 }
 
 /// Calls `f` with the f32 values of contiguous CPU tensor `t`, read in place, or fails naming
