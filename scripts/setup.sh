@@ -8,13 +8,14 @@ root=$(pwd)
 
 MUJOCO_VERSION=3.17.0
 SYSTEM_PACKAGES=(libegl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 python3-venv pkg-config libfontconfig1-dev fonts-dejavu-core
-    libudev-dev libxkbcommon-x11-0 libxcursor1 libxrandr2 libxi6 libx11-xcb1 xvfb xdotool)
+    libudev-dev libxkbcommon-x11-0 libxcursor1 libxrandr2 libxi6 libx11-xcb1 xvfb xdotool strace)
 
 say() { printf '\033[1m[setup]\033[0m %s\n' "$*"; }
 
 # 1. System packages (EGL with Mesa's software device, OSMesa, venv support, fonts for plots;
 #    for teleoperation: libudev for the SpaceMouse and gamepads, the X11 libraries the viewer
-#    window loads, and Xvfb with xdotool for its tests).
+#    window loads, and Xvfb with xdotool for its tests; strace for the test that counts what a
+#    policy episode opens).
 missing=()
 for package in "${SYSTEM_PACKAGES[@]}"; do
     dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed" || missing+=("$package")
