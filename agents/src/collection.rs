@@ -186,6 +186,11 @@ impl Collector {
         Ok(Self { task: parsed.task, object: parsed.object, spec, dataset, env, driver })
     }
 
+    /// The settings it records with.
+    pub fn spec(&self) -> &CollectionSpec {
+        &self.spec
+    }
+
     /// What every episode of the dataset shares.
     pub fn dataset_spec(&self) -> &DatasetSpec {
         &self.dataset

@@ -1,11 +1,14 @@
 //! `m4d collect`: record demonstrations of a task, one safetensors file per episode plus a
 //! dataset index, resumable.
 
+use std::num::NonZeroUsize;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc;
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use m4d_agents::{CollectionSpec, Collector};
+use m4d_agents::{CollectionSpec, Collector, RecordedEpisode};
 use m4d_policy::dataset::DatasetWriter;
 
 /// Arguments of `m4d collect`.
@@ -59,6 +62,11 @@ pub struct Args {
     /// Carry on the collection in --out: finished episodes are kept and not redone.
     #[arg(long)]
     pub resume: bool,
+    /// Worker threads, each recording episodes in an env of its own (default: one per core).
+    /// The episode files and the index are the same whatever the number: an episode depends
+    /// only on its seed, and one writer adds them.
+    #[arg(long)]
+    pub jobs: Option<NonZeroUsize>,
 }
 
 impl Args {
@@ -94,15 +102,17 @@ pub fn run(args: Args) -> Result<()> {
             u64::MAX
         )
     })?;
-    let mut collector = Collector::new(args.spec()).context("cannot set up the collection")?;
-    let mut writer = DatasetWriter::open(&args.out, collector.dataset_spec().clone(), args.resume)?;
+    let spec = args.spec();
+    // the first worker's collector is built here, so that a bad option fails before --out is made
+    let first = Collector::new(spec.clone()).context("cannot set up the collection")?;
+    let mut writer = DatasetWriter::open(&args.out, first.dataset_spec().clone(), args.resume)?;
     let seeds: Vec<u64> = (args.seed..=last_seed).filter(|s| !writer.has(*s)).collect();
     let done = args.episodes - seeds.len() as u64;
     let bar = ProgressBar::new(args.episodes).with_position(done);
     bar.set_style(ProgressStyle::with_template("{bar:30} {pos}/{len} episodes {elapsed} eta {eta} {msg}")?);
+    let jobs = args.jobs.map_or_else(default_jobs, NonZeroUsize::get).min(seeds.len().max(1));
     let (mut written, mut failed) = (0, 0);
-    for seed in seeds {
-        let episode = collector.record(seed).with_context(|| format!("episode seed {seed}"))?;
+    record_in_parallel(first, &seeds, jobs, |seed, episode| {
         if episode.keep {
             writer.add(&episode.data)?;
             written += 1;
@@ -111,7 +121,8 @@ pub fn run(args: Args) -> Result<()> {
         }
         bar.set_message(format!("seed {seed}: {}", if episode.outcome.success { "success" } else { "failure" }));
         bar.inc(1);
-    }
+        Ok(())
+    })?;
     bar.finish();
     let index = writer.index();
     println!(
@@ -120,4 +131,61 @@ pub fn run(args: Args) -> Result<()> {
         index.episodes.len()
     );
     Ok(())
+}
+
+/// One worker per core, as far as the process may use them.
+fn default_jobs() -> usize {
+    std::thread::available_parallelism().map_or(1, NonZeroUsize::get)
+}
+
+/// Records `seeds` with `jobs` collectors, each with an env of its own: `first` on the calling
+/// thread and one built from its spec on each of `jobs - 1` worker threads (an env's GL
+/// context stays on the thread that made it). Every episode is handed to `keep` on the calling
+/// thread as it finishes. The first error, from a worker or from `keep`, stops every collector
+/// from starting new episodes and is returned.
+fn record_in_parallel(
+    mut first: Collector,
+    seeds: &[u64],
+    jobs: usize,
+    mut keep: impl FnMut(u64, RecordedEpisode) -> Result<()>,
+) -> Result<()> {
+    let spec: CollectionSpec = first.spec().clone();
+    let next = AtomicUsize::new(0);
+    let stop = AtomicBool::new(false);
+    let claim =
+        || if stop.load(Ordering::Relaxed) { None } else { seeds.get(next.fetch_add(1, Ordering::Relaxed)).copied() };
+    std::thread::scope(|scope| {
+        let (sender, receiver) = mpsc::channel::<Result<(u64, RecordedEpisode)>>();
+        for _ in 1..jobs {
+            let (sender, spec, claim) = (sender.clone(), &spec, &claim);
+            scope.spawn(move || {
+                let mut collector = match Collector::new(spec.clone()).context("cannot set up the collection") {
+                    Ok(collector) => collector,
+                    Err(error) => return drop(sender.send(Err(error))),
+                };
+                while let Some(seed) = claim() {
+                    let episode = collector.record(seed).with_context(|| format!("episode seed {seed}"));
+                    if sender.send(episode.map(|e| (seed, e))).is_err() {
+                        break;
+                    }
+                }
+            });
+        }
+        drop(sender);
+        let mut outcome = Ok(());
+        let mut take = |message: Result<(u64, RecordedEpisode)>| {
+            if outcome.is_ok() {
+                outcome = message.and_then(|(seed, episode)| keep(seed, episode));
+                if outcome.is_err() {
+                    stop.store(true, Ordering::Relaxed);
+                }
+            }
+        };
+        while let Some(seed) = claim() {
+            take(first.record(seed).with_context(|| format!("episode seed {seed}")).map(|e| (seed, e)));
+            receiver.try_iter().for_each(&mut take);
+        }
+        receiver.into_iter().for_each(&mut take);
+        outcome
+    })
 }
