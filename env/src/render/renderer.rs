@@ -1,5 +1,7 @@
 //! Rendering a set of cameras from one physics state.
 
+use std::sync::{Mutex, MutexGuard};
+
 use mujoco_rs::prelude::*;
 use mujoco_rs::wrappers::mj_model::traits::ModelType;
 
@@ -41,6 +43,22 @@ pub struct Renderer {
     rgb_scratch: Vec<u8>,
     depth_scratch: Vec<f32>,
     gl: GlContext,
+    /// The process's OpenGL lock ([`gl_lock`]), held from the start of `Drop` until every field
+    /// above has dropped (fields drop in order).
+    teardown: Option<MutexGuard<'static, ()>>,
+}
+
+/// Serialises every renderer's use of OpenGL across the process: making, drawing and
+/// teardown. All contexts of the process share one Mesa screen (one EGL display), and the
+/// software rasteriser of the Mesa release this runs on (llvmpipe) is not safe when two threads
+/// draw through it at once: a two-job collection died with SIGSEGV inside llvmpipe under
+/// `mjr_render`, the other worker waiting on a lock of the same screen in the same call (from
+/// the core dump). MuJoCo also reloads its process-wide table of OpenGL functions with every
+/// `mjr_makeContext`. Physics, control and policies run outside the lock.
+fn gl_lock() -> MutexGuard<'static, ()> {
+    static GL: Mutex<()> = Mutex::new(());
+    // the lock guards no data, so a panic while it was held leaves nothing inconsistent
+    GL.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
 impl std::fmt::Debug for Renderer {
@@ -82,12 +100,14 @@ impl Renderer {
                 expected: format!("an offscreen buffer of at most {MAX_OFFSCREEN} px a side"),
             });
         }
+        let making = gl_lock();
         let gl = GlContext::new(backend, max_width, max_height)?;
         // SAFETY: `GlContext::new` made a context current on this thread; the context outlives
         // the MjrContext (field order) and `Drop` makes it current again before both are freed.
         let mut context = unsafe { MjrContext::new(model) };
         context.offscreen();
         gl.release()?;
+        drop(making);
         let map = &model.vis().map;
         let extent = model.stat().extent as f32;
         Ok(Self {
@@ -103,6 +123,7 @@ impl Renderer {
             rgb_scratch: vec![0; width * height * 3],
             depth_scratch: if depth { vec![0.0; width * height] } else { Vec::new() },
             gl,
+            teardown: None,
         })
     }
 
@@ -119,6 +140,7 @@ impl Renderer {
     /// Renders every camera from the current state of `data` (no physics happens in between).
     /// The context is current only while it renders (see [`GlContext::release`]).
     pub fn render<M: ModelType>(&mut self, data: &mut MjData<M>) -> Result<Vec<CameraImage>> {
+        let _drawing = gl_lock();
         self.gl.make_current()?;
         let images = self.render_cameras(data);
         self.gl.release()?;
@@ -151,6 +173,7 @@ impl Renderer {
 
 impl Drop for Renderer {
     fn drop(&mut self) {
+        self.teardown = Some(gl_lock());
         // MuJoCo frees its GPU resources in the current context; the fields drop after this.
         let _ = self.gl.make_current();
     }
