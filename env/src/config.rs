@@ -181,6 +181,13 @@ impl EnvConfig {
         if self.cameras.is_empty() && self.render {
             return invalid("cameras", "[]".into(), "expected at least one camera when render = true");
         }
+        if let Some(twice) = self.cameras.iter().enumerate().find(|(k, c)| self.cameras[..*k].contains(c)) {
+            return invalid(
+                "cameras",
+                format!("{:?}", self.cameras),
+                &format!("expected each camera once; '{}' is listed twice", twice.1),
+            );
+        }
         if self.image_width == 0 || self.image_height == 0 {
             return invalid(
                 "image_width/image_height",

@@ -79,6 +79,12 @@ fn unknown_cameras_and_names_list_the_valid_ones() {
     let config = EnvConfig { cameras: vec!["top".into()], ..common::small_config(GlBackend::Egl) };
     let error = Env::new(config).unwrap_err().to_string();
     assert!(error.contains("unknown camera 'top'") && error.contains("wrist"), "{error}");
+    let config = EnvConfig {
+        cameras: vec!["wrist".into(), "front".into(), "wrist".into()],
+        ..common::small_config(GlBackend::Egl)
+    };
+    let error = Env::new(config).unwrap_err().to_string();
+    assert!(error.contains("cameras") && error.contains("'wrist' is listed twice"), "{error}");
     let error = m4d_env::SceneId::parse("garage").unwrap_err().to_string();
     assert!(error.contains("two_table, kitchen"), "{error}");
     let error = m4d_env::ObjectKind::parse("apple").unwrap_err().to_string();
