@@ -52,16 +52,25 @@ fn collect_train_resume_and_evaluate_a_policy() {
         .collect();
     assert_eq!(evals.iter().map(|e| e["step"].as_u64().unwrap()).collect::<Vec<_>>(), [10, 20]);
     assert!(evals.iter().all(|e| e["task"] == "reach-easy" && e["trials"] == 1));
+    // each point of the curve has its replay error and a copy of its checkpoint
+    assert!(evals.iter().all(|e| e["replay_error"].as_f64().is_some_and(|r| r.is_finite() && r > 0.0)), "{evals:?}");
+    assert!(dir.path().join("run/snapshots/step-10/model.safetensors").is_file());
     assert!(dir.path().join("run/evals/step-20-reach-easy/results.jsonl").is_file());
     let again = train("run", &[]);
     assert!(!again.status.success() && text(&again).contains("--resume"), "{}", text(&again));
     // a longer budget is another recipe (the learning-rate schedule stretches with it)
     let mismatched = train("run", &["--train-steps", "30", "--resume"]);
     assert!(!mismatched.status.success() && text(&mismatched).contains("another config"), "{}", text(&mismatched));
+    assert!(text(&mismatched).contains("train_steps: 20 -> 30"), "{}", text(&mismatched));
     let zero = train("zero", &["--train-steps", "0"]);
     assert!(!zero.status.success() && text(&zero).contains("train_steps"), "{}", text(&zero));
+    // a finished run resumed trains nothing and rewrites nothing
+    let state_before = std::fs::read(path("run/train_state.json")).unwrap();
     let resumed = train("run", &["--resume"]);
-    assert!(resumed.status.success() && text(&resumed).contains("0 steps"), "{}", text(&resumed));
+    assert!(resumed.status.success() && text(&resumed).contains("nothing to train"), "{}", text(&resumed));
+    assert_eq!(std::fs::read(path("run/train_state.json")).unwrap(), state_before);
+    let behind = train("run", &["--resume", "--stop-at", "12"]);
+    assert!(!behind.status.success() && text(&behind).contains("already at step 20"), "{}", text(&behind));
 
     // a run stopped part-way through its schedule, then carried on to its end
     let step_of = |run: &str| -> u64 {

@@ -248,7 +248,10 @@ impl Sweep {
             let before: SweepSpec =
                 serde_json::from_str(&text).map_err(|source| AgentError::Json { path: spec_path.clone(), source })?;
             if before != self.spec {
-                return folder(format!("was run with {before:?}; this run asks for {:?}", self.spec));
+                return folder(format!(
+                    "was run with other settings than this sweep's ({}); sweep into another folder",
+                    m4d_policy::differences::describe_differences(&before, &self.spec)
+                ));
             }
         } else if holds_run && !spec_path.exists() {
             return folder(format!("holds files but no {SPEC_FILE}: it is not a sweep to resume"));

@@ -7,6 +7,7 @@
 pub mod atomic;
 pub mod config;
 pub mod dataset;
+pub mod differences;
 pub mod ema;
 pub mod error;
 pub mod inference;

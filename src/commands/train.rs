@@ -77,10 +77,20 @@ struct EvalLine {
     trials: usize,
     success_percent: f64,
     collision_percent: f64,
+    /// Mean open-loop replay error of the step's checkpoint on the training windows
+    /// (normalised units, as `m4d dataset replay` reports it).
+    replay_error: f64,
 }
 
 /// Rolls the checkpoint in `run` out `trials` times in the dataset's task and variant.
-fn evaluate(run: &std::path::Path, spec: &DatasetSpec, step: u64, trials: u64, jobs: usize) -> Result<EvalLine> {
+fn evaluate(
+    run: &std::path::Path,
+    spec: &DatasetSpec,
+    step: u64,
+    trials: u64,
+    jobs: usize,
+    replay_error: f64,
+) -> Result<EvalLine> {
     let task = m4d_env::TaskId::parse(&spec.task)?;
     let agent = run.display().to_string();
     let sweep = Sweep {
@@ -119,11 +129,16 @@ fn evaluate(run: &std::path::Path, spec: &DatasetSpec, step: u64, trials: u64, j
         trials: records.len(),
         success_percent: share(|r| r.outcome.success),
         collision_percent: share(|r| r.outcome.collided),
+        replay_error,
     })
 }
 
+/// The folder under a run where each evaluated step's checkpoint is kept (`step-<N>/`), so that
+/// any point of a learning curve can be rolled out again.
+const SNAPSHOTS_DIR: &str = "snapshots";
+
 /// The files a run writes into its folder (the checkpoint, the training state, evaluations).
-const RUN_FILES: [&str; 7] = [
+const RUN_FILES: [&str; 8] = [
     checkpoint::MODEL_FILE,
     checkpoint::CONFIG_FILE,
     checkpoint::NORMALIZER_FILE,
@@ -131,6 +146,7 @@ const RUN_FILES: [&str; 7] = [
     checkpoint::STATE_JSON,
     "evals.jsonl",
     "evals",
+    SNAPSHOTS_DIR,
 ];
 
 /// What a run does with its `--out` folder.
@@ -232,7 +248,12 @@ pub fn run(args: Args) -> Result<()> {
         (_, true) => {
             let (saved, normalizers) = checkpoint::load_meta(&args.out)?;
             if saved != config {
-                bail!("{} was trained with another config than {}", args.out.display(), args.config.display());
+                bail!(
+                    "{} was trained with another config than {} ({}); --train-steps sets the schedule's length too",
+                    args.out.display(),
+                    args.config.display(),
+                    m4d_policy::differences::describe_differences(&saved, &config)
+                );
             }
             Some(normalizers)
         }
@@ -251,6 +272,21 @@ pub fn run(args: Args) -> Result<()> {
         }
         (None, false) => Trainer::new(&config, &device)?,
     };
+    if trainer.step() > end {
+        bail!(
+            "--stop-at {end}: {} is already at step {} (of train_steps {total}); expected a step after it",
+            args.out.display(),
+            trainer.step()
+        );
+    }
+    if trainer.step() == end {
+        // a finished run resumed: nothing to train, and nothing is rewritten
+        println!(
+            "{}: already at step {end} of {total}; nothing to train, the checkpoint is unchanged",
+            args.out.display()
+        );
+        return Ok(());
+    }
     if folder == OutFolder::Overwrite {
         clear_run_files(&args.out, &RUN_FILES)?;
     }
@@ -289,7 +325,7 @@ pub fn run(args: Args) -> Result<()> {
             }
         }
         if eval_now {
-            bar.suspend(|| report_evals(&args, &specs, step))?;
+            bar.suspend(|| report_evals(&args, &specs, &data, step))?;
         }
     }
     trainer.save(&args.out, &normalizers, loss)?;
@@ -304,7 +340,7 @@ pub fn run(args: Args) -> Result<()> {
     );
     super::dataset::print_replay(&Checkpoint::load(&args.out, &device)?, &data, REPLAY_WINDOWS)?;
     if args.eval_every > 0 {
-        report_evals(&args, &specs, trainer.step())?;
+        report_evals(&args, &specs, &data, trainer.step())?;
     }
     Ok(())
 }
@@ -334,18 +370,41 @@ fn initial_normalizers(dir: &Path, config: &DiffusionConfig, config_file: &Path)
     Ok(normalizers)
 }
 
-/// Evaluates the run at `step` in the task of every dataset, prints the rates and appends them
-/// to `evals.jsonl`.
-fn report_evals(args: &Args, specs: &[&DatasetSpec], step: u64) -> Result<()> {
+/// Evaluates the run at `step` in the task (and variant) of every dataset, once each, prints
+/// the rates and appends them with the checkpoint's replay error to `evals.jsonl`; the step's
+/// checkpoint is kept under `snapshots/step-<N>/`.
+fn report_evals(args: &Args, specs: &[&DatasetSpec], data: &TrainingData, step: u64) -> Result<()> {
     use std::io::Write;
+    let checkpoint = Checkpoint::load(&args.out, &Device::Cpu)?;
+    let errors = m4d_policy::train::replay_errors(&checkpoint.model, data, REPLAY_WINDOWS, checkpoint.config.seed)?;
+    let replay_error = errors.iter().sum::<f64>() / errors.len().max(1) as f64;
+    keep_snapshot(&args.out, step)?;
+    let mut evaluated: Vec<(&str, &str, &str, &str)> = Vec::new();
     for spec in specs {
-        let line = evaluate(&args.out, spec, step, args.eval_trials, args.eval_jobs as usize)?;
+        let variant = (spec.task.as_str(), spec.controller.as_str(), spec.object.as_str(), spec.placement.as_str());
+        if evaluated.contains(&variant) {
+            continue;
+        }
+        evaluated.push(variant);
+        let line = evaluate(&args.out, spec, step, args.eval_trials, args.eval_jobs as usize, replay_error)?;
         println!(
-            "step {step}: {} success {:.0} %, collisions {:.0} % over {} episodes",
+            "step {step}: {} success {:.0} %, collisions {:.0} % over {} episodes; replay error {replay_error:.4}",
             line.task, line.success_percent, line.collision_percent, line.trials
         );
         let mut file = std::fs::OpenOptions::new().create(true).append(true).open(args.out.join("evals.jsonl"))?;
         writeln!(file, "{}", serde_json::to_string(&line)?)?;
+    }
+    Ok(())
+}
+
+/// Copies the checkpoint files of the run in `out` to `out/snapshots/step-<step>/`.
+fn keep_snapshot(out: &Path, step: u64) -> Result<()> {
+    let dir = out.join(SNAPSHOTS_DIR).join(format!("step-{step}"));
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    for name in [checkpoint::MODEL_FILE, checkpoint::CONFIG_FILE, checkpoint::NORMALIZER_FILE] {
+        let bytes =
+            std::fs::read(out.join(name)).with_context(|| format!("cannot read {}", out.join(name).display()))?;
+        crate::output::write_atomic(&dir.join(name), &bytes)?;
     }
     Ok(())
 }

@@ -225,7 +225,10 @@ impl DatasetWriter {
         if index.spec != spec {
             return Err(PolicyError::DatasetFolder {
                 dir: dir.to_owned(),
-                problem: format!("was collected with {:?}; this run asks for {:?}", index.spec, spec),
+                problem: format!(
+                    "was collected with other settings than this run's ({}); collect into another folder",
+                    crate::differences::describe_differences(&index.spec, &spec)
+                ),
             });
         }
         // reconcile the index with the files: an indexed episode whose file is missing or no
