@@ -5,8 +5,10 @@ M4D := target/release/m4d
 DEMO_OUT := out/demo
 # the first evaluation seed of Table III's sweeps
 DEMO_SEED := 100000
+# where `make wheel` puts the Python package's wheel
+WHEEL_DIR ?= target/wheels
 
-.PHONY: setup demo test test-rust test-python lint bench bench-train fmt clean
+.PHONY: setup demo test test-rust test-python lint bench bench-train wheel fmt clean
 
 setup:
 	bash scripts/setup.sh
@@ -42,6 +44,12 @@ bench: setup
 bench-train: setup
 	scripts/setup_bench.sh
 	.venv-bench/bin/python python/bench/train_vs_torch.py
+
+# The Python package as a wheel that installs anywhere: it depends on the mujoco wheel whose
+# libmujoco it links and carries no path of this machine (no auditwheel repair, which would copy
+# libmujoco into it: a process importing mujoco too would then hold two copies).
+wheel: setup
+	cd python && ../.venv/bin/maturin build --release --auditwheel skip --compatibility linux --out "$(abspath $(WHEEL_DIR))"
 
 fmt:
 	cargo fmt --all

@@ -4,6 +4,8 @@ The environments, controllers and policies are implemented in Rust (``m4diffuser
 this package wraps them as Gymnasium environments registered as ``m4diffuser/<Name>-v0``.
 """
 
+# first: loads the installed mujoco package's libmujoco, which the extension links
+from m4diffuser import _mujoco_library  # noqa: F401
 from m4diffuser._core import __version__, controller_presets, run_wbc_episode, scenes
 from m4diffuser.agents import POLICY_AGENTS, TABLE_III_TASKS, Agent, PolicyAgent, evaluate, make_agent
 from m4diffuser.env import M4DEnv

@@ -23,8 +23,25 @@ BUILTIN_AGENTS = tuple(_core.builtin_agents())
 #: The trained policies of the paper's Table III, shipped under ``checkpoints/<name>``.
 POLICY_AGENTS = tuple(_core.policy_agents())
 
-#: The checkpoints shipped with the source tree (used when ``M4D_CHECKPOINTS`` is not set).
-_SHIPPED_CHECKPOINTS = Path(__file__).resolve().parents[2] / "checkpoints"
+#: The checkpoints of the source tree, for a package installed from it in editable mode (used
+#: when ``M4D_CHECKPOINTS`` is not set).
+_SOURCE_TREE_CHECKPOINTS = Path(__file__).resolve().parents[2] / "checkpoints"
+
+
+def checkpoint_root() -> Path:
+    """Where policy names are looked up: ``M4D_CHECKPOINTS`` when it is set, else the
+    ``checkpoints/`` folder of the source tree the package was installed from in editable
+    mode. A package installed from a wheel has no source tree: :class:`ConfigError` then names
+    both places."""
+    if "M4D_CHECKPOINTS" in os.environ:
+        return Path(os.environ["M4D_CHECKPOINTS"])
+    if _SOURCE_TREE_CHECKPOINTS.is_dir():
+        return _SOURCE_TREE_CHECKPOINTS
+    raise ConfigError(
+        f"no folder of trained policies: M4D_CHECKPOINTS is not set and {_SOURCE_TREE_CHECKPOINTS} does not exist "
+        "(an installed package has no source tree); set M4D_CHECKPOINTS to the repository's checkpoints/ folder "
+        "(or one laid out like it: <policy>/<task>/config.json), or pass a checkpoint path instead of a name"
+    )
 
 
 def resolve_agent(name: str, task: str | None = None) -> str:
@@ -34,8 +51,8 @@ def resolve_agent(name: str, task: str | None = None) -> str:
     task, the path is that of the checkpoint acting in it (a policy may have one per task)."""
     if name in BUILTIN_AGENTS:
         return name
-    if name in POLICY_AGENTS and "M4D_CHECKPOINTS" not in os.environ:
-        name = str(_SHIPPED_CHECKPOINTS / name)
+    if name in POLICY_AGENTS:
+        name = str(checkpoint_root() / name)
     return str(_core.checkpoint_dir(name, task))
 
 
@@ -167,10 +184,9 @@ def make_agent(name: str, env: gymnasium.Env) -> Agent | PolicyAgent:
 
 
 def _agent_paths(agents: Iterable[str]) -> dict[str, str]:
-    """The name the Rust sweep gets for each agent: policy names as the path of their shipped
-    checkpoints unless ``M4D_CHECKPOINTS`` is set, every other name as it is."""
-    shipped = "M4D_CHECKPOINTS" not in os.environ
-    return {agent: str(_SHIPPED_CHECKPOINTS / agent) if shipped and agent in POLICY_AGENTS else agent for agent in agents}
+    """The name the Rust sweep gets for each agent: policy names as the path of their folder
+    under :func:`checkpoint_root`, every other name as it is."""
+    return {agent: str(checkpoint_root() / agent) if agent in POLICY_AGENTS else agent for agent in agents}
 
 
 def _finish_sweep(
