@@ -1,0 +1,97 @@
+"""The row command of Table III (`scripts/table3.py`) on a tiny recipe: it collects, trains,
+evaluates and writes the row; run again it reuses every cached stage and writes the same row;
+a dataset whose verification fails is collected again; bad input names what is wrong."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+SCRIPT = ROOT / "scripts" / "table3.py"
+
+RECIPE = {
+    "image_size": 32,
+    "point_clouds": 0,
+    "demonstrations": [
+        {"name": "clean", "first_seed": 0, "episodes": 2, "goal_noise": 0.0},
+        {"name": "noise3", "first_seed": 2, "episodes": 1, "goal_noise": 0.03},
+    ],
+    "budget_samples": 64,
+    "agents": {
+        "m4diffuser": {"config": "configs/m4diffuser-pick-place.json", "eval_points": 2},
+        "dp-single": {"config": "configs/dp-single.json", "data": ["clean"]},
+    },
+    "eval": {"trials": 1, "seed_blocks": [100000], "curve_trials": 1},
+}
+
+
+@pytest.fixture
+def row_env(tmp_path):
+    recipe = tmp_path / "recipe.json"
+    recipe.write_text(json.dumps(RECIPE))
+    env = dict(os.environ, M4D_CACHE=str(tmp_path / "cache"), M4D_CHECKPOINTS=str(tmp_path / "checkpoints"))
+
+    def run(*args: str) -> subprocess.CompletedProcess:
+        command = [sys.executable, str(SCRIPT), *args]
+        if args and not args[0].startswith("--"):
+            command += ["--recipe", str(recipe), "--jobs", "1", "--agents", "m4diffuser,dp-single"]
+        return subprocess.run(command, env=env, capture_output=True, text=True, timeout=900)
+
+    return run, tmp_path
+
+
+def test_a_row_is_made_then_reused_stage_by_stage(row_env):
+    run, tmp = row_env
+    first = run("reach-easy")
+    assert first.returncode == 0, first.stdout + first.stderr
+    assert "plan for reach-easy" in first.stdout
+    row_file = tmp / "checkpoints" / "table3" / "reach-easy.json"
+    row = json.loads(row_file.read_text())
+    assert set(row["agents"]) == {"m4diffuser", "dp-single"}
+    for entry in row["agents"].values():
+        block = entry["blocks"]["100000"]
+        assert block["episodes"] == 1 and 0 <= block["success_percent"] <= 100
+        assert entry["budget"] == {"train_steps": 2, "batch_size": 32, "samples": 64}
+        assert entry["training"]["steps"] == 2 and entry["training"]["samples_per_s"] > 0
+    # the learning curve's points, each with its rollouts and replay error
+    curve = row["agents"]["m4diffuser"]["curve"]
+    assert [p["step"] for p in curve] == [1, 2] and all(p["replay_error"] > 0 for p in curve)
+    for agent in ("m4diffuser", "dp-single"):
+        assert (tmp / "checkpoints" / agent / "reach-easy" / "model.safetensors").is_file()
+
+    # everything is cached: nothing is collected, trained or rolled out again
+    second = run("reach-easy")
+    assert second.returncode == 0, second.stdout + second.stderr
+    assert second.stdout.count("cached and verified") == 2, second.stdout
+    assert second.stdout.count("finished (2 steps)") == 2, second.stdout
+    assert "the sweep of seeds from 100000 is done" in second.stdout
+    assert "0.00 M samples" in second.stdout and "--episodes 2" not in second.stdout, second.stdout
+    assert json.loads(row_file.read_text()) == row
+
+    # a dataset that no longer verifies is collected again (resuming what is whole)
+    clean = next((tmp / "cache" / "datasets" / "reach-easy").glob("clean-*"))
+    episode = sorted(clean.glob("episode_*.safetensors"))[0]
+    episode.write_bytes(episode.read_bytes()[:100])
+    third = run("reach-easy", "--stages", "data")
+    assert third.returncode == 0, third.stdout + third.stderr
+    assert "does not verify" in third.stdout and "--resume" in third.stdout, third.stdout
+    assert episode.stat().st_size > 100
+
+    table = run("--table")
+    assert table.returncode == 0 and "DP single-view" in table.stdout and "| reach-easy |" in table.stdout
+
+
+def test_bad_input_names_what_is_wrong(row_env):
+    run, _ = row_env
+    for args, message in (
+        (["kitchen-sink"], "task 'kitchen-sink': expected one of reach-easy"),
+        (["reach-easy", "--stages", "data,bake"], "--stages data,bake: expected some of data, train, eval, row"),
+    ):
+        done = subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True)
+        assert done.returncode == 1 and message in done.stderr, done.stderr

@@ -1,0 +1,649 @@
+#!/usr/bin/env python3
+"""One row of Table III, resumable: demonstrations, the five agents' training, their sweeps.
+
+    scripts/table3.py TASK [--stages data,train,eval,row] [--agents a,b] [--jobs N] [--plan]
+    scripts/table3.py --table          # the README's Table III from the committed row files
+
+The recipe is `configs/table3.json` (the same for every agent: one demonstration set, one
+budget of training samples). Datasets, runs and sweeps live in a cache outside the work tree,
+`M4D_CACHE` (default `~/.cache/m4diffuser`), under keys made of everything that determines them,
+so that nothing stale is reused; whatever is missing is rebuilt, deterministically. A dataset's
+key includes the digest of its first episode as the simulator and expert record it now, so a
+change to the dynamics, the expert or the rendering collects anew. Each stage resumes where an
+interrupted one stopped. Finished checkpoints are installed under `checkpoints/<agent>/<task>/`
+and the row is written to `checkpoints/table3/<task>.json`, from which `--table` prints the
+README's table. Before it starts, the command prints what each stage will cost on this machine,
+from the throughput it measured last time (`<cache>/throughput.json`) or from the recipe's
+reference figures.
+
+Standard library only, so any Python 3.10+ runs it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+RECIPE = ROOT / "configs" / "table3.json"
+# where checkpoints are installed and the rows written, as m4d looks policies up
+CHECKPOINTS = Path(os.environ.get("M4D_CHECKPOINTS") or ROOT / "checkpoints")
+ROWS = CHECKPOINTS / "table3"
+AGENTS = ["m4diffuser", "dp-multi-remqp", "dp-multi", "dp-single", "homer"]
+LABELS = {
+    "m4diffuser": "M4Diffuser (ours)",
+    "dp-multi-remqp": "DP multi-view + ReM-QP",
+    "dp-multi": "DP multi-view",
+    "dp-single": "DP single-view",
+    "homer": "HoMeR",
+}
+STAGES = ["data", "train", "eval", "row"]
+# The paper's Table III (success %, collision %), per task and agent.
+PAPER = {
+    "reach-easy": {
+        "dp-single": (32, 34),
+        "dp-multi": (68, 20),
+        "dp-multi-remqp": (82, 6),
+        "homer": (82, 8),
+        "m4diffuser": (90, 4),
+    },
+    "reach-kitchen": {
+        "dp-single": (28, 38),
+        "dp-multi": (60, 22),
+        "dp-multi-remqp": (76, 8),
+        "homer": (74, 14),
+        "m4diffuser": (84, 6),
+    },
+    "pick-place-easy": {
+        "dp-single": (30, 36),
+        "dp-multi": (66, 18),
+        "dp-multi-remqp": (80, 10),
+        "homer": (76, 10),
+        "m4diffuser": (86, 6),
+    },
+    "pick-place-kitchen": {
+        "dp-single": (24, 40),
+        "dp-multi": (58, 24),
+        "dp-multi-remqp": (76, 12),
+        "homer": (72, 12),
+        "m4diffuser": (82, 8),
+    },
+    "open-door-kitchen": {
+        "dp-single": (20, 42),
+        "dp-multi": (44, 20),
+        "dp-multi-remqp": (62, 12),
+        "homer": (58, 16),
+        "m4diffuser": (70, 10),
+    },
+}
+# Throughput measured on the reference machine (2 cores), used until this machine has measured
+# its own: seconds per collected episode on one job, training samples/s on both cores,
+# seconds per evaluated episode on one job.
+REFERENCE_THROUGHPUT = {
+    "collect_s_per_episode": 1.6,
+    "train_samples_per_s": {"transformer": 1800.0, "unet": 800.0},
+    "keypose_steps_per_s": 20.0,
+    "eval_s_per_episode": 6.0,
+}
+
+
+def say(message: str) -> None:
+    print(f"[table3] {message}", flush=True)
+
+
+class Failure(Exception):
+    """A stage that cannot go on; the message says what and where."""
+
+
+def cache_root() -> Path:
+    return Path(os.environ.get("M4D_CACHE") or Path.home() / ".cache" / "m4diffuser")
+
+
+def binary() -> Path:
+    path = Path(os.environ.get("M4D") or ROOT / "target" / "release" / "m4d")
+    if not path.is_file():
+        raise Failure(f"{path}: no m4d binary; run `make setup` (or set M4D to one)")
+    return path
+
+
+def digest(value: object, length: int = 12) -> str:
+    text = json.dumps(value, sort_keys=True) if not isinstance(value, bytes) else None
+    data = value if isinstance(value, bytes) else text.encode()
+    return hashlib.sha256(data).hexdigest()[:length]
+
+
+def file_digest(paths: list[Path], length: int = 12) -> str:
+    h = hashlib.sha256()
+    for path in paths:
+        h.update(path.read_bytes())
+    return h.hexdigest()[:length]
+
+
+def run(args: list[str], log: Path | None = None) -> None:
+    """Runs an m4d command, its output to `log` (appended) or to ours; a failure names it."""
+    shown = " ".join(str(a) for a in args)
+    say(f"$ {shown}" + (f"  (log: {log})" if log else ""))
+    if log is None:
+        code = subprocess.call([str(a) for a in args])
+    else:
+        log.parent.mkdir(parents=True, exist_ok=True)
+        with open(log, "a") as out:
+            code = subprocess.call([str(a) for a in args], stdout=out, stderr=subprocess.STDOUT)
+    if code != 0:
+        raise Failure(f"`{shown}` exited with {code}" + (f"; see {log}" if log else ""))
+
+
+def read_json(path: Path) -> object:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        raise Failure(f"{path}: cannot read it as JSON ({e})") from e
+
+
+def write_json(path: Path, value: object) -> None:
+    """Writes atomically: a temporary file beside it, then a rename."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    with os.fdopen(fd, "w") as f:
+        json.dump(value, f, indent=2, sort_keys=False)
+        f.write("\n")
+    os.replace(tmp, path)
+
+
+class Throughput:
+    """What this machine measured last time, kept in the cache, else the reference figures."""
+
+    def __init__(self, cache: Path):
+        self.path = cache / "throughput.json"
+        self.values = json.loads(json.dumps(REFERENCE_THROUGHPUT))
+        self.measured = False
+        if self.path.is_file():
+            try:
+                saved = json.loads(self.path.read_text())
+                self.values.update({k: v for k, v in saved.items() if k in self.values})
+                self.measured = True
+            except ValueError:
+                pass
+
+    def record(self, key: str, value: float, network: str | None = None) -> None:
+        if network is None:
+            self.values[key] = value
+        else:
+            self.values[key][network] = value
+        write_json(self.path, self.values)
+
+
+class Row:
+    """The row of one task: where its data, runs and sweeps go, and what each stage does."""
+
+    def __init__(self, task: str, recipe: dict, jobs: int, agents: list[str]):
+        self.task, self.recipe, self.jobs, self.agents = task, recipe, jobs, agents
+        self.cache = cache_root()
+        self.m4d = binary()
+        self.throughput = Throughput(self.cache)
+        self.logs = self.cache / "logs" / task
+        self.datasets: list[Path] = []
+
+    # ---- demonstrations -------------------------------------------------------------------
+
+    def collect_flags(self, demo: dict) -> list[str]:
+        flags = ["--task", self.task, "--size", str(self.recipe["image_size"])]
+        if demo["goal_noise"] > 0:
+            flags += ["--goal-noise", str(demo["goal_noise"])]
+        if self.recipe["point_clouds"] > 0:
+            flags += ["--point-clouds", str(self.recipe["point_clouds"])]
+        return flags
+
+    def probe(self) -> str:
+        """The digest of episode 0 as the clean recipe records it with this binary."""
+        demo = dict(self.recipe["demonstrations"][0], goal_noise=0.0)
+        with tempfile.TemporaryDirectory(prefix="m4d-probe-") as tmp:
+            out = Path(tmp) / "probe"
+            run(
+                [
+                    self.m4d,
+                    "collect",
+                    *self.collect_flags(demo),
+                    "--episodes",
+                    "1",
+                    "--seed",
+                    "0",
+                    "--keep-failures",
+                    "--jobs",
+                    "1",
+                    "--out",
+                    out,
+                ],
+                self.logs / "probe.log",
+            )
+            files = sorted(out.glob("*.safetensors"))
+            if not files:
+                raise Failure(f"the probe collection in {out} wrote no episode")
+            return file_digest(files, 16)
+
+    def dataset_dir(self, demo: dict, simulator: str) -> Path:
+        key = digest(
+            {
+                "task": self.task,
+                "demo": demo,
+                "size": self.recipe["image_size"],
+                "point_clouds": self.recipe["point_clouds"],
+                "simulator": simulator,
+            }
+        )
+        return self.cache / "datasets" / self.task / f"{demo['name']}-{key}"
+
+    def dataset_complete(self, out: Path) -> bool:
+        marker = out / "complete.json"
+        if not marker.is_file():
+            return False
+        try:
+            info = json.loads(
+                subprocess.run(
+                    [str(self.m4d), "dataset", "info", "--json", str(out)], check=True, capture_output=True, text=True
+                ).stdout
+            )
+            saved = json.loads(marker.read_text())
+        except (subprocess.CalledProcessError, ValueError) as e:
+            say(f"{out}: the cached dataset does not verify ({e}); collecting it again")
+            return False
+        return info.get("episodes") == saved.get("episodes")
+
+    def locate(self) -> None:
+        """Finds the datasets' folders in the cache (a probe episode gives their key)."""
+        simulator = self.probe()
+        say(f"simulator and expert digest {simulator}")
+        self.datasets = [self.dataset_dir(demo, simulator) for demo in self.recipe["demonstrations"]]
+
+    def data(self) -> None:
+        for demo, out in zip(self.recipe["demonstrations"], self.datasets, strict=True):
+            if self.dataset_complete(out):
+                say(f"{demo['name']}: cached and verified in {out}")
+                continue
+            flags = self.collect_flags(demo) + [
+                "--episodes",
+                str(demo["episodes"]),
+                "--seed",
+                str(demo["first_seed"]),
+                "--jobs",
+                str(self.jobs),
+                "--out",
+                str(out),
+            ]
+            fresh = not (out / "index.json").exists()
+            if not fresh:
+                flags.append("--resume")
+            started = time.time()
+            run([self.m4d, "collect", *flags], self.logs / f"collect-{demo['name']}.log")
+            info = json.loads(
+                subprocess.run(
+                    [str(self.m4d), "dataset", "info", "--json", str(out)], check=True, capture_output=True, text=True
+                ).stdout
+            )
+            write_json(out / "complete.json", {"episodes": info["episodes"], "steps": info.get("steps")})
+            if fresh:
+                self.throughput.record("collect_s_per_episode", (time.time() - started) * self.jobs / demo["episodes"])
+
+    def agent_datasets(self, agent: str) -> list[Path]:
+        """The demonstration sets `agent` trains on: the recipe's `data` names, else all. Joint
+        velocity agents take the clean ones only: a noise-injected episode's joint velocities
+        follow the perturbed goals, not the demonstrator's (`m4d train` refuses them)."""
+        names = self.recipe["agents"][agent].get("data")
+        pairs = zip(self.recipe["demonstrations"], self.datasets, strict=True)
+        chosen = [p for d, p in pairs if names is None or d["name"] in names]
+        if not chosen:
+            raise Failure(f"recipe: agent {agent}'s data {names} names none of the demonstration sets")
+        return chosen
+
+    def dataset_key(self, agent: str) -> str:
+        return digest([d.name for d in self.agent_datasets(agent)], 8)
+
+    # ---- training -------------------------------------------------------------------------
+
+    def agent_config(self, agent: str) -> tuple[Path, dict]:
+        path = ROOT / self.recipe["agents"][agent]["config"]
+        return path, read_json(path)
+
+    def train_steps(self, config: dict) -> int:
+        return math.ceil(self.recipe["budget_samples"] / config["batch_size"])
+
+    def run_dir(self, agent: str) -> Path:
+        path, config = self.agent_config(agent)
+        spec = self.recipe["agents"][agent]
+        key = digest(
+            {
+                "config": config,
+                "steps": self.train_steps(config),
+                "spec": spec,
+                "keypose": read_json(ROOT / spec["keypose_config"]) if "keypose_config" in spec else None,
+            }
+        )
+        return self.cache / "runs" / self.task / f"{agent}-{self.dataset_key(agent)}-{key}"
+
+    def finished(self, run_dir: Path, steps: int) -> bool:
+        state = run_dir / "train_state.json"
+        return state.is_file() and read_json(state).get("step") == steps
+
+    def train_one(
+        self, agent: str, run_dir: Path, config: Path, steps: int, extra: list[str], log: str, command: str = "train"
+    ) -> None:
+        if self.finished(run_dir, steps):
+            say(f"{run_dir}: finished ({steps} steps)")
+            return
+        data = ",".join(str(d) for d in self.agent_datasets(agent))
+        flags = ["--config", config, "--data", data, "--out", run_dir, "--train-steps", str(steps), *extra]
+        if (run_dir / "train_state.json").is_file():
+            flags.append("--resume")
+        run([self.m4d, command, *flags], self.logs / log)
+
+    def train(self) -> None:
+        for agent in self.agents:
+            spec = self.recipe["agents"][agent]
+            config_path, config = self.agent_config(agent)
+            steps = self.train_steps(config)
+            run_dir = self.run_dir(agent)
+            extra = []
+            if spec.get("eval_points"):
+                every = steps // spec["eval_points"]
+                extra = [
+                    "--eval-every",
+                    str(every),
+                    "--eval-trials",
+                    str(self.recipe["eval"]["curve_trials"]),
+                    "--eval-jobs",
+                    str(self.jobs),
+                ]
+            started = time.time()
+            if agent == "homer":
+                self.train_one(agent, run_dir / "dense", config_path, steps, extra, f"train-{agent}-dense.log")
+                keypose = ROOT / spec["keypose_config"]
+                self.train_one(
+                    agent,
+                    run_dir / "keypose",
+                    keypose,
+                    read_json(keypose)["train_steps"],
+                    [],
+                    f"train-{agent}-keypose.log",
+                    "train-keypose",
+                )
+            else:
+                self.train_one(agent, run_dir, config_path, steps, extra, f"train-{agent}.log")
+            self.install(agent, run_dir)
+            if not extra and time.time() - started > 60:
+                self.throughput.record(
+                    "train_samples_per_s", steps * config["batch_size"] / (time.time() - started), config["network"]
+                )
+
+    def install(self, agent: str, run_dir: Path) -> None:
+        """Copies the finished checkpoint to `checkpoints/<agent>/<task>/`."""
+        target = CHECKPOINTS / agent / self.task
+        parts = ["dense", "keypose"] if agent == "homer" else [""]
+        tmp = target.with_name(f".{target.name}.installing")
+        shutil.rmtree(tmp, ignore_errors=True)
+        for part in parts:
+            (tmp / part).mkdir(parents=True, exist_ok=True)
+            for name in ("model.safetensors", "config.json", "normalizer.json"):
+                source = run_dir / part / name
+                if source.is_file():
+                    shutil.copy2(source, tmp / part / name)
+        shutil.rmtree(target, ignore_errors=True)
+        os.replace(tmp, target)
+        say(f"{agent}: checkpoint installed in {target}")
+
+    # ---- evaluation -----------------------------------------------------------------------
+
+    def checkpoint_files(self, agent: str) -> list[Path]:
+        target = CHECKPOINTS / agent / self.task
+        files = sorted(p for p in target.rglob("*") if p.is_file())
+        if not files:
+            raise Failure(f"{target}: no checkpoint; run the train stage first")
+        return files
+
+    def sweep_dir(self, agent: str, seed: int) -> Path:
+        key = file_digest(self.checkpoint_files(agent))
+        trials = self.recipe["eval"]["trials"]
+        return self.cache / "evals" / self.task / f"{agent}-{key}-{seed}x{trials}"
+
+    def evaluate(self) -> None:
+        for agent in self.agents:
+            for seed in self.recipe["eval"]["seed_blocks"]:
+                out = self.sweep_dir(agent, seed)
+                flags = [
+                    "--agents",
+                    agent,
+                    "--tasks",
+                    self.task,
+                    "--trials",
+                    str(self.recipe["eval"]["trials"]),
+                    "--seed",
+                    str(seed),
+                    "--render",
+                    "--size",
+                    str(self.recipe["image_size"]),
+                    "--jobs",
+                    str(self.jobs),
+                    "--out",
+                    out,
+                ]
+                if (out / "results.jsonl").exists():
+                    flags.append("--resume")
+                    try:
+                        self.records(agent, seed)
+                        say(f"{agent}: the sweep of seeds from {seed} is done ({out})")
+                        continue
+                    except Failure:
+                        pass
+                started = time.time()
+                run([self.m4d, "eval", *flags], self.logs / f"eval-{agent}-{seed}.log")
+                elapsed = time.time() - started
+                if elapsed > 60:
+                    self.throughput.record("eval_s_per_episode", elapsed * self.jobs / self.recipe["eval"]["trials"])
+
+    # ---- the row --------------------------------------------------------------------------
+
+    def records(self, agent: str, seed: int) -> list[dict]:
+        """The sweep's episode records (`results.jsonl`, one per line), refused unless complete."""
+        path = self.sweep_dir(agent, seed) / "results.jsonl"
+        if not path.is_file():
+            raise Failure(f"{path}: no sweep results; run the eval stage first")
+        records = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+        records = [r for r in records if r["task"] == self.task]
+        if len(records) != self.recipe["eval"]["trials"]:
+            raise Failure(f"{path}: {len(records)} of {self.recipe['eval']['trials']} episodes; run the eval stage again")
+        return records
+
+    def training_time(self, agent: str, run_dir: Path) -> dict:
+        """Steps, seconds of training and samples/s of the run, summed over its invocations, from
+        the closing lines `m4d train` wrote to the agent's log (the curve's rollouts excluded)."""
+        log = self.logs / (f"train-{agent}-dense.log" if agent == "homer" else f"train-{agent}.log")
+        pattern = re.compile(r"(\d+) steps in ([\d.]+) s of training \(([\d.]+) samples/s at batch (\d+)\).*checkpoint in (.+)$")
+        steps = seconds = samples = 0.0
+        target = str(run_dir / "dense" if agent == "homer" else run_dir)
+        for line in log.read_text().splitlines() if log.is_file() else []:
+            match = pattern.search(line)
+            if match and match.group(5).strip() == target:
+                steps += int(match.group(1))
+                seconds += float(match.group(2))
+                samples += int(match.group(1)) * int(match.group(4))
+        return {
+            "steps": int(steps),
+            "training_seconds": round(seconds, 1),
+            "samples_per_s": round(samples / seconds, 1) if seconds else None,
+        }
+
+    def row(self) -> None:
+        entries = {}
+        for agent in AGENTS:
+            if not (CHECKPOINTS / agent / self.task).is_dir():
+                continue
+            try:
+                blocks = {seed: self.records(agent, seed) for seed in self.recipe["eval"]["seed_blocks"]}
+            except Failure as e:
+                say(f"{agent}: left out of the row ({e})")
+                continue
+            _, config = self.agent_config(agent)
+            run_dir = self.run_dir(agent)
+            curve = run_dir / ("dense" if agent == "homer" else "") / "evals.jsonl"
+            entries[agent] = {
+                "blocks": {str(seed): rates(records) for seed, records in blocks.items()},
+                "budget": {
+                    "train_steps": self.train_steps(config),
+                    "batch_size": config["batch_size"],
+                    "samples": self.train_steps(config) * config["batch_size"],
+                },
+                "training": self.training_time(agent, run_dir),
+                "curve": [json.loads(line) for line in curve.read_text().splitlines()] if curve.is_file() else [],
+                "checkpoint": f"{agent}/{self.task}",
+                "paper": dict(zip(("success_percent", "collision_percent"), PAPER[self.task][agent], strict=True)),
+            }
+        demos = [
+            {**d, "kept": read_json(p / "complete.json")["episodes"]} if (p / "complete.json").is_file() else d
+            for d, p in zip(self.recipe["demonstrations"], self.datasets, strict=True)
+        ]
+        write_json(
+            ROWS / f"{self.task}.json",
+            {
+                "task": self.task,
+                "recipe": {k: v for k, v in self.recipe.items() if k != "demonstrations"},
+                "demonstrations": demos,
+                "agents": entries,
+            },
+        )
+        say(f"row written to {ROWS / f'{self.task}.json'}")
+
+    # ---- the plan -------------------------------------------------------------------------
+
+    def plan(self) -> float:
+        """Prints what each stage will cost on this machine; work already done costs nothing."""
+        t = self.throughput.values
+        source = "measured on this machine" if self.throughput.measured else "the reference machine's figures"
+        todo = [d for d, p in zip(self.recipe["demonstrations"], self.datasets, strict=True) if not self.dataset_complete(p)]
+        episodes = sum(d["episodes"] for d in todo)
+        stages = [("data", f"{episodes} episodes on {self.jobs} jobs", episodes * t["collect_s_per_episode"] / self.jobs)]
+        sweeps = 0
+        for agent in self.agents:
+            _, config = self.agent_config(agent)
+            spec = self.recipe["agents"][agent]
+            steps = self.train_steps(config)
+            run_dir = self.run_dir(agent)
+            done = self.finished(run_dir / "dense" if agent == "homer" else run_dir, steps)
+            samples = 0 if done else steps * config["batch_size"]
+            seconds = samples / t["train_samples_per_s"][config["network"]]
+            if spec.get("eval_points") and not done:
+                seconds += spec["eval_points"] * self.recipe["eval"]["curve_trials"] * t["eval_s_per_episode"] / self.jobs
+            if "keypose_config" in spec and not self.finished(
+                run_dir / "keypose", read_json(ROOT / spec["keypose_config"])["train_steps"]
+            ):
+                seconds += read_json(ROOT / spec["keypose_config"])["train_steps"] / t["keypose_steps_per_s"]
+            stages.append((f"train {agent}", f"{samples / 1e6:.2f} M samples", seconds))
+            for seed in self.recipe["eval"]["seed_blocks"]:
+                try:
+                    finished = done and bool(self.records(agent, seed))
+                except Failure:
+                    finished = False
+                sweeps += 0 if finished else self.recipe["eval"]["trials"]
+        stages.append(("eval", f"{sweeps} episodes on {self.jobs} jobs", sweeps * t["eval_s_per_episode"] / self.jobs))
+        say(f"plan for {self.task} ({source}):")
+        for name, what, seconds in stages:
+            say(f"  {name:<22} {what:<28} about {seconds / 60:6.1f} min")
+        total = sum(s for _, _, s in stages)
+        say(f"  {'in all':<22} {'':<28} about {total / 60:6.1f} min")
+        return total
+
+
+def rates(records: list[dict]) -> dict:
+    """Success and collision % with their standard errors, and the episodes' wall time."""
+    n = len(records)
+    out = {"episodes": n, "episode_seconds": round(sum(r.get("wall_s", 0.0) for r in records), 1)}
+    for key, field in (("success", "success"), ("collision", "collided")):
+        p = sum(1 for r in records if r[field]) / max(n, 1)
+        out[f"{key}_percent"] = round(100 * p, 1)
+        out[f"{key}_stderr"] = round(100 * math.sqrt(p * (1 - p) / max(n, 1)), 1)
+    return out
+
+
+def table() -> str:
+    """Table III as it stands: each committed row beside the paper's."""
+    lines = [
+        "| task | agent | success % (100000 / 200000) | collisions % | paper | budget (samples) |",
+        "|---|---|---:|---:|---:|---:|",
+    ]
+    for path in sorted(ROWS.glob("*.json")):
+        row = read_json(path)
+        for agent in AGENTS:
+            entry = row["agents"].get(agent)
+            if not entry:
+                continue
+            blocks = list(entry["blocks"].values())
+            success = " / ".join(f"{b['success_percent']:.0f} ± {b['success_stderr']:.0f}" for b in blocks)
+            collision = " / ".join(f"{b['collision_percent']:.0f} ± {b['collision_stderr']:.0f}" for b in blocks)
+            paper = entry["paper"]
+            lines.append(
+                f"| {row['task']} | {LABELS[agent]} | {success} | {collision} | "
+                f"{paper['success_percent']} / {paper['collision_percent']} | {entry['budget']['samples'] / 1e6:.1f} M |"
+            )
+    return "\n".join(lines)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("task", nargs="?", help="a task of Table III: " + ", ".join(PAPER))
+    parser.add_argument("--stages", default=",".join(STAGES), help="comma separated, of " + ", ".join(STAGES))
+    parser.add_argument("--agents", default=",".join(AGENTS), help="comma separated, of " + ", ".join(AGENTS))
+    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="worker threads (default: the cores)")
+    parser.add_argument("--recipe", type=Path, default=RECIPE, help="the recipe file (default configs/table3.json)")
+    parser.add_argument("--plan", action="store_true", help="print the plan and stop")
+    parser.add_argument("--table", action="store_true", help="print Table III from checkpoints/table3/ and stop")
+    args = parser.parse_args()
+    try:
+        if args.table:
+            print(table())
+            return 0
+        if args.task not in PAPER:
+            raise Failure(f"task {args.task!r}: expected one of {', '.join(PAPER)}")
+        stages = [s for s in args.stages.split(",") if s]
+        agents = [a for a in args.agents.split(",") if a]
+        for name, given, known in (("--stages", stages, STAGES), ("--agents", agents, AGENTS)):
+            unknown = [x for x in given if x not in known]
+            if unknown or not given:
+                raise Failure(f"{name} {','.join(given)}: expected some of {', '.join(known)}")
+        if args.jobs < 1:
+            raise Failure(f"--jobs {args.jobs}: expected at least 1")
+        recipe = read_json(args.recipe)
+        missing = [a for a in agents if a not in recipe.get("agents", {})]
+        if missing:
+            raise Failure(f"{args.recipe}: no recipe for the agents {', '.join(missing)}")
+        row = Row(args.task, recipe, args.jobs, agents)
+        row.locate()
+        row.plan()
+        if args.plan:
+            return 0
+        if "data" in stages or "train" in stages:
+            row.data()
+        if "train" in stages:
+            row.train()
+        if "eval" in stages:
+            row.evaluate()
+        if "row" in stages:
+            row.row()
+        return 0
+    except Failure as e:
+        print(f"table3: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("table3: interrupted; run the same command again to carry on", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
