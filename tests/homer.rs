@@ -102,6 +102,15 @@ fn collect_with_point_clouds_train_both_policies_and_evaluate_homer() {
     // a second run refuses the folder, --resume carries it on to the config's steps
     let refused = m4d(&["train-keypose", "--config", config, "--data", &data, "--out", &out]);
     assert!(!refused.status.success() && text(&refused).contains("--resume"), "{}", text(&refused));
+    // another learning rate or point count is another run, refused before anything is written
+    let other = root.join("other.json");
+    std::fs::write(&other, std::fs::read_to_string(&keypose).unwrap().replace(r#""points": 128"#, r#""points": 64"#))
+        .unwrap();
+    let config_before = std::fs::read(root.join("homer/keypose/config.json")).unwrap();
+    let mismatched =
+        m4d(&["train-keypose", "--config", other.to_str().unwrap(), "--data", &data, "--out", &out, "--resume"]);
+    assert!(!mismatched.status.success() && text(&mismatched).contains("points: 128 -> 64"), "{}", text(&mismatched));
+    assert_eq!(std::fs::read(root.join("homer/keypose/config.json")).unwrap(), config_before);
     let resumed = m4d(&["train-keypose", "--config", config, "--data", &data, "--out", &out, "--resume"]);
     assert!(resumed.status.success(), "{}", text(&resumed));
     let state: serde_json::Value =

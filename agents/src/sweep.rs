@@ -224,7 +224,7 @@ impl Sweep {
     /// before its first) holds no run and is reused.
     pub fn open(&self, out: &Path, resume: bool) -> Result<SweepLog> {
         self.validate()?;
-        std::fs::create_dir_all(out).map_err(AgentError::io(out))?;
+        let lock = m4d_policy::folder_lock::FolderLock::acquire(out).map_err(AgentError::Write)?;
         let spec_path = out.join(SPEC_FILE);
         let log_path = out.join(LOG_FILE);
         let earlier: Vec<EpisodeRecord> = read_log(&log_path)?;
@@ -235,7 +235,7 @@ impl Sweep {
                 let name = entry.file_name();
                 let empty_videos =
                     name == "videos" && std::fs::read_dir(entry.path()).is_ok_and(|mut d| d.next().is_none());
-                !(name == SPEC_FILE || name == LOG_FILE || empty_videos)
+                !(name == SPEC_FILE || name == LOG_FILE || name == m4d_policy::folder_lock::LOCK_FILE || empty_videos)
             })
             .count();
         let holds_run = !earlier.is_empty() || other_files > 0;
@@ -261,7 +261,7 @@ impl Sweep {
         repair_log_tail(&log_path)?;
         let file =
             std::fs::OpenOptions::new().create(true).append(true).open(&log_path).map_err(AgentError::io(&log_path))?;
-        Ok(SweepLog { path: log_path, file, records: earlier })
+        Ok(SweepLog { path: log_path, file, records: earlier, _lock: lock })
     }
 
     /// The episodes of the sweep that `log` does not hold yet, in sweep order.
@@ -350,6 +350,8 @@ pub struct SweepLog {
     path: PathBuf,
     file: std::fs::File,
     records: Vec<EpisodeRecord>,
+    /// The folder's lock, held while the sweep writes: a second sweep into it is refused.
+    _lock: m4d_policy::folder_lock::FolderLock,
 }
 
 impl SweepLog {

@@ -34,6 +34,14 @@ pub enum PolicyError {
     /// Training stopped: the loss is not finite.
     #[error("the training loss became {loss} at step {step}; the last good checkpoint is kept")]
     NonFiniteLoss { step: u64, loss: f32 },
+    /// Another process is writing into the folder (see [`crate::folder_lock::FolderLock`]).
+    #[error("{}: in use by another writer ({holder}); wait for it to finish, or choose another folder", dir.display())]
+    FolderInUse {
+        /// The folder.
+        dir: PathBuf,
+        /// Who holds it: its process id and command.
+        holder: String,
+    },
     /// A dataset folder cannot be written or resumed as asked.
     #[error("{}: {problem}", dir.display())]
     DatasetFolder {

@@ -10,6 +10,7 @@ pub mod dataset;
 pub mod differences;
 pub mod ema;
 pub mod error;
+pub mod folder_lock;
 pub mod inference;
 pub mod init;
 pub mod model;

@@ -165,7 +165,11 @@ pub(crate) enum OutFolder {
 /// checkpoint is overwritten by accident.
 pub(crate) fn check_out_folder(out: &Path, resume: bool, overwrite: bool) -> Result<OutFolder> {
     let contents: Vec<String> = match std::fs::read_dir(out) {
-        Ok(entries) => entries.filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).collect(),
+        Ok(entries) => entries
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|name| name != m4d_policy::folder_lock::LOCK_FILE)
+            .collect(),
         Err(_) => Vec::new(),
     };
     let has_state = out.join(checkpoint::STATE_JSON).exists();
@@ -287,6 +291,8 @@ pub fn run(args: Args) -> Result<()> {
         );
         return Ok(());
     }
+    // taken once every check has passed, so that a refused run leaves no folder behind
+    let _lock = m4d_policy::folder_lock::FolderLock::acquire(&args.out)?;
     if folder == OutFolder::Overwrite {
         clear_run_files(&args.out, &RUN_FILES)?;
     }

@@ -72,6 +72,7 @@ pub fn run(args: Args) -> Result<()> {
         OutFolder::Resume => KeyposeTrainer::resume(&config, &args.out, &device)?,
         OutFolder::Fresh | OutFolder::Overwrite => KeyposeTrainer::new(&config, &device)?,
     };
+    let _lock = m4d_policy::folder_lock::FolderLock::acquire(&args.out)?;
     if folder == OutFolder::Overwrite {
         clear_run_files(&args.out, &RUN_FILES)?;
     }

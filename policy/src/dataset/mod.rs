@@ -183,6 +183,8 @@ fn read_index(dir: &Path) -> Result<DatasetIndex> {
 pub struct DatasetWriter {
     dir: PathBuf,
     index: DatasetIndex,
+    /// The dataset's lock, held while the writer lives: a second writer is refused.
+    _lock: crate::folder_lock::FolderLock,
 }
 
 impl DatasetWriter {
@@ -191,10 +193,15 @@ impl DatasetWriter {
     /// index are validated and indexed, index entries whose file is gone are dropped, and
     /// leftover temporary files are removed.
     pub fn open(dir: &Path, spec: DatasetSpec, resume: bool) -> Result<Self> {
-        std::fs::create_dir_all(dir).map_err(PolicyError::io(dir, "create the folder"))?;
+        let lock = crate::folder_lock::FolderLock::acquire(dir)?;
+        Self::open_locked(dir, spec, resume, lock)
+    }
+
+    fn open_locked(dir: &Path, spec: DatasetSpec, resume: bool, lock: crate::folder_lock::FolderLock) -> Result<Self> {
         let names: Vec<String> = std::fs::read_dir(dir)
             .map_err(PolicyError::io(dir, "list the folder"))?
             .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+            .filter(|name| name != crate::folder_lock::LOCK_FILE)
             .collect();
         let has_index = names.iter().any(|n| n == INDEX_FILE);
         if !resume {
@@ -208,7 +215,7 @@ impl DatasetWriter {
                 });
             }
             let index = DatasetIndex { format: INDEX_FORMAT.into(), spec, episodes: Vec::new() };
-            let writer = Self { dir: dir.to_owned(), index };
+            let writer = Self { dir: dir.to_owned(), index, _lock: lock };
             writer.write_index()?;
             return Ok(writer);
         }
@@ -219,7 +226,7 @@ impl DatasetWriter {
                     problem: format!("holds files but no {INDEX_FILE}: it is not a dataset to resume"),
                 });
             }
-            return Self::open(dir, spec, false);
+            return Self::open_locked(dir, spec, false, lock);
         }
         let mut index = read_index(dir)?;
         if index.spec != spec {
@@ -272,7 +279,7 @@ impl DatasetWriter {
             }
         }
         index.episodes.sort_by_key(|e| e.seed);
-        let writer = Self { dir: dir.to_owned(), index };
+        let writer = Self { dir: dir.to_owned(), index, _lock: lock };
         writer.write_index()?;
         Ok(writer)
     }

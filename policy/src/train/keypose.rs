@@ -286,6 +286,18 @@ impl KeyposeTrainer {
     /// Carries on the run saved in `dir` (its weights and step; the optimiser's moments start
     /// afresh and the generator is reseeded from the step).
     pub fn resume(config: &KeyposeTrainConfig, dir: &Path, device: &Device) -> Result<Self> {
+        let path = dir.join(checkpoint::CONFIG_FILE);
+        // the schedule's length may change (a run carried on to more steps); nothing else
+        let saved = KeyposeTrainConfig { train_steps: config.train_steps, ..KeyposeTrainConfig::load(&path)? };
+        if saved != *config {
+            return Err(PolicyError::File {
+                path,
+                reason: format!(
+                    "the run was trained with another config ({}); resume it with its own (train_steps may differ), or train into another folder",
+                    crate::differences::describe_differences(&saved, config)
+                ),
+            });
+        }
         let mut trainer = Self::new(config, device)?;
         let state = checkpoint::load_state(dir)?.ok_or_else(|| PolicyError::File {
             path: dir.join(checkpoint::STATE_JSON),
