@@ -193,3 +193,34 @@ fn bench_checks_its_arguments_before_measuring() {
     assert_refused(&refused, &["--out", "is a folder"]);
     assert!(!text(&refused).contains("Env::step") && !out.exists());
 }
+
+#[test]
+fn lists_that_name_one_item_twice_and_runs_into_a_dataset_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = one_demonstration(dir.path());
+    let d = data.to_str().unwrap();
+    // the same folder spelled another way
+    let twice = format!("{d},{}/./data", dir.path().display());
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    assert_refused(
+        &m4d(&["eval", "--agents", "expert,expert", "--tasks", "reach-easy", "--trials", "1", "--out", o]),
+        &["--agents", "'expert' is listed twice"],
+    );
+    assert_refused(
+        &m4d(&["eval", "--tasks", "reach-easy,reach-easy", "--trials", "1", "--out", o]),
+        &["--tasks", "'reach-easy' is listed twice"],
+    );
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/configs/dp-single.json");
+    assert_refused(&m4d(&["train", "--config", config, "--data", &twice, "--out", o]), &["--data", "listed twice"]);
+    let export = ["dataset", "export", "--format", "lerobot", d, &twice[d.len() + 1..], "--out", o];
+    assert_refused(&m4d(&export), &["listed twice"]);
+    assert!(!out.exists(), "a refused command writes nothing");
+    // a run is never written among a dataset's episodes, not even with --overwrite
+    let before = files(&data);
+    assert_refused(
+        &m4d(&["train", "--config", config, "--data", d, "--out", d, "--overwrite"]),
+        &["is a dataset", "index.json"],
+    );
+    assert_eq!(files(&data), before);
+}

@@ -156,6 +156,7 @@ pub fn run(command: Command) -> Result<()> {
             print_replay(&checkpoint, &data, windows)
         }
         Command::Export { dirs, format: ExportFormat::Lerobot, out, codec, crf, g } => {
+            super::refuse_repeats("datasets", &dirs, |d| super::same_folder_key(d), |d| d.display().to_string())?;
             let python = python();
             let status = std::process::Command::new(&python)
                 .args(["-m", "m4diffuser.lerobot", "export"])

@@ -14,6 +14,28 @@ pub mod train_keypose;
 pub mod wbc_bench;
 
 use m4d_controllers::Preset;
+
+/// Refuses a list option that names one item twice (`--agents expert,expert`, two spellings of
+/// one dataset folder), naming the option and the item; `key` says when two are the same.
+pub fn refuse_repeats<T, K: PartialEq>(
+    option: &str,
+    items: &[T],
+    key: impl Fn(&T) -> K,
+    show: impl Fn(&T) -> String,
+) -> anyhow::Result<()> {
+    for (k, item) in items.iter().enumerate() {
+        if items[..k].iter().any(|earlier| key(earlier) == key(item)) {
+            anyhow::bail!("{option}: {} is listed twice; expected each once", show(item));
+        }
+    }
+    Ok(())
+}
+
+/// The folder `path` resolves to, for telling whether two spellings name one folder (the path
+/// itself when it cannot be resolved: its reader reports that).
+pub fn same_folder_key(path: &std::path::Path) -> std::path::PathBuf {
+    std::fs::canonicalize(path).unwrap_or_else(|_| path.to_owned())
+}
 use m4d_env::{EnvConfig, ObjectKind, Placement, SceneId, TaskId, VisualProfile};
 
 /// Options shared by the commands that build an env.

@@ -172,6 +172,13 @@ pub(crate) fn check_out_folder(out: &Path, resume: bool, overwrite: bool) -> Res
             .collect(),
         Err(_) => Vec::new(),
     };
+    if out.join(m4d_policy::dataset::INDEX_FILE).is_file() {
+        bail!(
+            "{} is a dataset (it holds {}): a run written there would mix its files with the episodes; choose another --out",
+            out.display(),
+            m4d_policy::dataset::INDEX_FILE
+        );
+    }
     let has_state = out.join(checkpoint::STATE_JSON).exists();
     if resume {
         if has_state {
@@ -238,6 +245,7 @@ pub fn run(args: Args) -> Result<()> {
         None => total,
     };
     let folder = check_out_folder(&args.out, args.resume, args.overwrite)?;
+    super::refuse_repeats("--data", &args.data, |d| super::same_folder_key(d), |d| d.display().to_string())?;
     let datasets = args
         .data
         .iter()

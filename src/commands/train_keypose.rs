@@ -50,6 +50,7 @@ const SCORED_SAMPLES: usize = 512;
 /// Runs `m4d train-keypose`.
 pub fn run(args: Args) -> Result<()> {
     let folder = check_out_folder(&args.out, args.resume, args.overwrite)?;
+    super::refuse_repeats("--data", &args.data, |d| super::same_folder_key(d), |d| d.display().to_string())?;
     let mut config = match &args.config {
         Some(path) => KeyposeTrainConfig::load(path)?,
         None => KeyposeTrainConfig::default(),
