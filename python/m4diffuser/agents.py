@@ -85,7 +85,7 @@ class Agent:
 
     def reset(self, seed: int | None = None) -> None:
         """Starts a new episode."""
-        self._agent.reset(0 if seed is None else int(seed))
+        self._agent.reset(_seed(seed))
 
     def act(self, obs: Any = None) -> np.ndarray:
         """The action for the env's current state."""
@@ -158,12 +158,12 @@ class PolicyAgent:
 
     def reset(self, seed: int | None = None) -> None:
         """Starts a new episode (the sampling noise restarts from ``seed``)."""
-        self._policy.reset(0 if seed is None else int(seed))
+        self._policy.reset(_seed(seed))
 
     def act(self, obs: dict[str, Any]) -> np.ndarray:
         """The next action for observation ``obs`` (a dict as the envs return it)."""
         try:
-            images = [np.ascontiguousarray(obs["rgb"][view], dtype=np.uint8) for view in self.views]
+            images = [_uint8_image(obs["rgb"][view], view) for view in self.views]
             proprio = np.concatenate([np.asarray(obs[k], dtype=np.float64).reshape(-1) for k in PROPRIO_FIELDS])
         except KeyError as missing:
             raise ValueError(f"policy '{self.name}' needs the observation field {missing}") from None
@@ -203,6 +203,48 @@ def _finish_sweep(
     return records
 
 
+def _seed(seed: int | None) -> int:
+    """An episode seed: None as 0, else a whole number in 0 to 2**64 - 1 (ValueError otherwise)."""
+    if seed is None:
+        return 0
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= int(seed) < 2**64:
+        raise ValueError(f"seed must be a whole number in 0 to 2**64 - 1, got {seed!r}")
+    return int(seed)
+
+
+def _uint8_image(image: Any, view: str) -> np.ndarray:
+    """A camera image as uint8 without a silent cast: uint8 arrays as they are; integer or
+    float arrays only when every value is a whole number in 0 to 255 (ValueError naming the
+    view otherwise: a float image on [0, 1] or an int64 one would be wrapped or truncated)."""
+    array = np.asarray(image)
+    if array.dtype == np.uint8:
+        return np.ascontiguousarray(array)
+    if array.dtype.kind not in "iuf":
+        raise ValueError(f"image '{view}': expected uint8 pixels, got dtype {array.dtype}")
+    if array.size and not (
+        np.all(np.isfinite(array)) and array.min() >= 0 and array.max() <= 255 and np.all(array == np.round(array))
+    ):
+        raise ValueError(
+            f"image '{view}': expected uint8 pixels (whole numbers 0 to 255); got dtype {array.dtype} with values "
+            f"from {array.min()} to {array.max()}"
+        )
+    return np.ascontiguousarray(array, dtype=np.uint8)
+
+
+def _names(option: str, value: str | Iterable[str]) -> list[str]:
+    """A list of names from one name or an iterable of them (a lone string is one name, not its
+    letters); a name given twice or a non-string is refused, naming it."""
+    names = [value] if isinstance(value, str) else list(value)
+    for k, name in enumerate(names):
+        if not isinstance(name, str):
+            raise ValueError(f"{option}: {name!r} is not a name")
+        if name in names[:k]:
+            raise ValueError(f"{option}: {name!r} is listed twice; expected each once")
+    if not names:
+        raise ValueError(f"{option}: expected at least one name")
+    return names
+
+
 def evaluate(
     tasks: Iterable[str] | None = None,
     agents: Iterable[str] = ("expert",),
@@ -228,8 +270,11 @@ def evaluate(
     it, a temporary folder is used. Given ``cluster`` (a Ray address, see
     :func:`m4diffuser.cluster.connect`), the episodes run on that cluster's workers, one per
     CPU, instead of ``jobs`` threads here (``out`` is then needed)."""
-    tasks = list(TABLE_III_TASKS if tasks is None else tasks)
-    agents = list(agents)
+    tasks = _names("tasks", TABLE_III_TASKS if tasks is None else tasks)
+    agents = _names("agents", agents)
+    for name, value in (("trials", trials), ("jobs", jobs), ("seed", seed)):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"{name} must be a whole number, got {value!r}")
     if trials < 1 or not 1 <= jobs <= 256:
         raise ValueError(f"trials must be at least 1 and jobs 1 to 256, got trials={trials}, jobs={jobs}")
     if not 0 <= seed <= 2**64 - trials:

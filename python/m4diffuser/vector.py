@@ -92,6 +92,8 @@ class M4DVectorEnv(gymnasium.vector.VectorEnv):
 
 def make_vec(env_id: str, num_envs: int, **kwargs: Any) -> M4DVectorEnv:
     """A native vector env of a registered ``m4diffuser/...`` id."""
+    if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+        raise ValueError(f"num_envs must be a whole number of at least 1, got {num_envs!r}")
     spec = gymnasium.spec(env_id)
     if spec.entry_point != "m4diffuser.env:M4DEnv":
         raise ConfigError(f"{env_id} is not an m4diffuser environment")

@@ -100,3 +100,26 @@ def test_evaluate_checks_its_ranges():
         m4diffuser.evaluate(agents=["expert"], tasks=["reach-easy"], trials=1, jobs=100_000)
     with pytest.raises(ValueError, match="trial seeds"):
         m4diffuser.evaluate(agents=["expert"], tasks=["reach-easy"], trials=2, seed=2**64 - 1)
+
+
+def test_names_numbers_seeds_and_images_of_the_wrong_kind_raise_value_error():
+    from m4diffuser.agents import _uint8_image
+
+    with pytest.raises(ValueError, match="agents: 'expert' is listed twice"):
+        m4diffuser.evaluate(tasks="reach-easy", agents=["expert", "expert"], trials=1)
+    with pytest.raises(ValueError, match="trials must be a whole number"):
+        m4diffuser.evaluate(tasks="reach-easy", agents="expert", trials=1.5)
+    with pytest.raises(ValueError, match="num_envs"):
+        m4diffuser.make_vec("m4diffuser/ReachEasy-v0", -1)
+    with pytest.raises(ValueError, match="expected uint8 pixels"):
+        _uint8_image(np.full((4, 4, 3), 1e9), "wrist")
+    with pytest.raises(ValueError, match="expected uint8 pixels"):
+        _uint8_image(np.full((4, 4, 3), 300, dtype=np.int64), "wrist")
+    assert _uint8_image(np.full((4, 4, 3), 7, dtype=np.int64), "wrist").dtype == np.uint8
+    env = gym.make("m4diffuser/ReachEasy-v0", render=False)
+    agent = m4diffuser.make_agent("expert", env)
+    with pytest.raises(ValueError, match="seed must be a whole number"):
+        agent.reset(-1)
+    # a lone string is one name, not its letters
+    records = m4diffuser.evaluate(tasks="reach-easy", agents="expert", trials=1)
+    assert [r["agent"] for r in records] == ["expert"]
