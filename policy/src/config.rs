@@ -186,6 +186,19 @@ impl DiffusionConfig {
                 return Err(bad(field, "must be at least 1"));
             }
         }
+        // sizes past these would only exhaust memory (a batch of 10^9 aborted on an 18 TB
+        // allocation): refused before anything is allocated
+        for (field, value, max) in [
+            ("batch_size", self.batch_size, 65_536),
+            ("image_size", self.image_size, 1_024),
+            ("horizon", self.horizon, 1_024),
+            ("width", self.width, 8_192),
+            ("train_steps", self.train_steps, 1 << 32),
+        ] {
+            if value > max {
+                return Err(bad(field, format!("must be at most {max}, got {value}")));
+            }
+        }
         if self.action_steps > self.horizon || self.obs_steps > self.horizon {
             return Err(bad(
                 "action_steps",
@@ -243,8 +256,9 @@ mod tests {
     #[test]
     fn defaults_are_valid_and_bad_fields_are_named() {
         DiffusionConfig::default().validate().unwrap();
-        let cases: [(DiffusionConfig, &str); 5] = [
+        let cases: [(DiffusionConfig, &str); 6] = [
             (DiffusionConfig { heads: 3, ..Default::default() }, "heads"),
+            (DiffusionConfig { batch_size: 1_000_000_000, ..Default::default() }, "batch_size"),
             (DiffusionConfig { crop_size: 120, ..Default::default() }, "crop_size"),
             (DiffusionConfig { action_steps: 32, ..Default::default() }, "action_steps"),
             (DiffusionConfig { views: vec![], ..Default::default() }, "views"),

@@ -97,6 +97,14 @@ impl KeyposeTrainConfig {
                 return Err(bad(field, "must be at least 1"));
             }
         }
+        // past these, a run would only exhaust memory: refused before anything is allocated
+        for (field, value, max) in
+            [("width", self.width, 8_192), ("points", self.points, 65_536), ("batch_size", self.batch_size, 65_536)]
+        {
+            if value > max {
+                return Err(bad(field, format!("must be at most {max}, got {value}")));
+            }
+        }
         if !self.width.is_multiple_of(self.heads) {
             return Err(bad("heads", format!("width {} must be divisible by heads {}", self.width, self.heads)));
         }
