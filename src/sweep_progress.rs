@@ -42,12 +42,16 @@ impl SweepObserver for SweepProgress {
         self.bar.set_position(finished);
     }
 
+    fn complete(&self, record: &EpisodeRecord) -> bool {
+        match &self.videos {
+            Some(dir) => VIDEO_FILES.iter().all(|extension| video_file(dir, record, extension).is_file()),
+            None => true,
+        }
+    }
+
     fn finished(&self, record: &EpisodeRecord, video: &EpisodeVideo) -> m4d_agents::Result<()> {
         if let Some(dir) = &self.videos {
-            let agent = record.agent.replace(['/', '\\'], "_");
-            let stem = format!("{}_{agent}_{:03}", record.task, record.trial);
-            // names joined by hand: an agent path may hold dots that `with_extension` would cut
-            let file = |extension: &str| dir.join(format!("{stem}.{extension}"));
+            let file = |extension: &str| video_file(dir, record, extension);
             let failed = |path: PathBuf, e: anyhow::Error| AgentError::SweepFolder { path, problem: format!("{e:#}") };
             let gif = file("gif");
             let cameras: Vec<_> = video.frames.iter().map(|f| f.cameras.clone()).collect();
@@ -62,6 +66,16 @@ impl SweepObserver for SweepProgress {
         self.bar.inc(1);
         Ok(())
     }
+}
+
+/// The files written under `videos/` for each episode, by extension (each written atomically).
+const VIDEO_FILES: [&str; 3] = ["gif", "mp4", "png"];
+
+/// The path of `record`'s video file of `extension` under `dir`.
+fn video_file(dir: &Path, record: &EpisodeRecord, extension: &str) -> PathBuf {
+    let agent = record.agent.replace(['/', '\\'], "_");
+    // names joined by hand: an agent path may hold dots that `with_extension` would cut
+    dir.join(format!("{}_{agent}_{:03}.{extension}", record.task, record.trial))
 }
 
 /// The top-down plot of a sweep's episode, as `m4d rollout` draws it.

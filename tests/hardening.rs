@@ -224,3 +224,34 @@ fn lists_that_name_one_item_twice_and_runs_into_a_dataset_are_refused() {
     );
     assert_eq!(files(&data), before);
 }
+
+#[test]
+fn a_resumed_video_sweep_writes_the_videos_a_killed_run_left_out_and_bad_sizes_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sweep");
+    let o = out.to_str().unwrap();
+    let sweep = ["eval", "--agents", "expert", "--tasks", "reach-easy", "--trials", "1", "--video"];
+    let refused = m4d(&[&sweep[..], &["--video-size", "8", "--out", o]].concat());
+    assert_refused(&refused, &["--video-size", "64 to 960"]);
+    assert!(!out.exists(), "a refused sweep writes nothing");
+    let first = m4d(&[&sweep[..], &["--video-size", "96", "--out", o]].concat());
+    assert!(first.status.success(), "{}", text(&first));
+    let videos = out.join("videos");
+    let mp4 = std::fs::read_dir(&videos).unwrap().map(|e| e.unwrap().path()).find(|p| p.extension().unwrap() == "mp4");
+    let mp4 = mp4.expect("an MP4 of the episode");
+    let results = std::fs::read(out.join("results.json")).unwrap();
+    // as if the run had been killed after the record was logged but before the video was written
+    std::fs::remove_file(&mp4).unwrap();
+    let resumed = m4d(&[&sweep[..], &["--video-size", "96", "--out", o, "--resume"]].concat());
+    assert!(resumed.status.success(), "{}", text(&resumed));
+    assert!(mp4.is_file(), "the missing video was written on resume");
+    let records: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("results.json")).unwrap()).unwrap();
+    let before: serde_json::Value = serde_json::from_slice(&results).unwrap();
+    let strip = |mut v: serde_json::Value| {
+        for r in v.as_array_mut().unwrap() {
+            r.as_object_mut().unwrap().remove("wall_s");
+        }
+        v
+    };
+    assert_eq!(strip(records), strip(before), "the episode ran again with the same record");
+}

@@ -115,6 +115,12 @@ pub trait SweepObserver: Sync {
     fn finished(&self, _record: &EpisodeRecord, _video: &EpisodeVideo) -> Result<()> {
         Ok(())
     }
+    /// Whether what [`SweepObserver::finished`] made of an earlier run's episode is all there
+    /// (its video files, say); a resumed sweep runs the episodes that are not complete again
+    /// (the same seed gives the same record).
+    fn complete(&self, _record: &EpisodeRecord) -> bool {
+        true
+    }
 }
 
 /// An observer that reports nothing.
@@ -185,6 +191,9 @@ impl Sweep {
         }
         if self.spec.image_size == 0 {
             return invalid("--size", "0".into(), "expected a positive image size in pixels".into());
+        }
+        if self.video && !VIDEO_HEIGHTS.contains(&self.video_height) {
+            return invalid("--video-size", self.video_height.to_string(), video_heights_expected());
         }
         self.preset()?;
         ObjectKind::parse(&self.spec.object)?;
@@ -275,6 +284,20 @@ impl Sweep {
             .collect()
     }
 
+    /// The episodes that `log` holds but whose outputs `observer` finds incomplete (a video
+    /// that a killed run did not write), to run again.
+    fn incomplete(&self, log: &SweepLog, observer: &dyn SweepObserver) -> Vec<EpisodeJob> {
+        self.select(log.records.clone())
+            .into_iter()
+            .filter(|record| !observer.complete(record))
+            .filter_map(|record| {
+                let task = *self.tasks.iter().find(|t| t.name() == record.task)?;
+                let agent = self.agents.iter().position(|a| *a == record.agent)?;
+                Some(EpisodeJob { task, agent, trial: record.trial })
+            })
+            .collect()
+    }
+
     /// The number of episodes in the sweep ([`Sweep::validate`] checked that it fits).
     pub fn total(&self) -> u64 {
         self.episode_count().expect("validated")
@@ -294,7 +317,8 @@ impl Sweep {
     /// sorted.
     pub fn run(&self, out: &Path, resume: bool, observer: &dyn SweepObserver) -> Result<Vec<EpisodeRecord>> {
         let log = self.open(out, resume)?;
-        let pending = self.pending(&log);
+        let mut pending = self.incomplete(&log, observer);
+        pending.extend(self.pending(&log));
         let total = self.total();
         observer.started(total - pending.len() as u64, total);
         // episodes are handed out in order to whichever worker is free
@@ -431,6 +455,15 @@ impl EpisodeRunner {
 
 /// Every this many env steps a video frame is kept (2 frames a second at 10 Hz), and the last.
 pub const VIDEO_STRIDE: usize = 5;
+
+/// The heights of the third-person view that videos take: the H.264 encoder refuses frames
+/// much smaller, and the scenes' offscreen buffer holds at most 960 rows.
+pub const VIDEO_HEIGHTS: std::ops::RangeInclusive<usize> = 64..=960;
+
+/// What [`VIDEO_HEIGHTS`] expects, for messages.
+pub fn video_heights_expected() -> String {
+    format!("expected a view height of {} to {} px", VIDEO_HEIGHTS.start(), VIDEO_HEIGHTS.end())
+}
 
 /// The width of a third-person view `height` px high (4:3, even, as H.264 needs).
 pub fn view_width(height: usize) -> usize {
