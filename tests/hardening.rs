@@ -180,6 +180,32 @@ fn flipped_bytes_in_a_checkpoint_are_named_at_load() {
 }
 
 #[test]
+fn a_checkpoint_without_its_checksum_and_with_overwritten_bytes_is_refused_not_replayed_as_nan() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = one_demonstration(dir.path());
+    let run = dir.path().join("run");
+    let trained = train_two_steps(&data, &run, &[]);
+    assert!(trained.status.success(), "{}", text(&trained));
+    // the file as an older version wrote it (no checksum in the header), then 1000 bytes of its
+    // tensor data overwritten
+    let model = run.join("model.safetensors");
+    let bytes = std::fs::read(&model).unwrap();
+    let header_len = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+    let mut header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + header_len]).unwrap();
+    header.as_object_mut().unwrap().remove("__metadata__");
+    let mut text_header = serde_json::to_vec(&header).unwrap();
+    while text_header.len() % 8 != 0 {
+        text_header.push(b' ');
+    }
+    let mut body = bytes[8 + header_len..].to_vec();
+    body[..1000].fill(0xff);
+    let rewritten = [&(text_header.len() as u64).to_le_bytes()[..], &text_header, &body].concat();
+    std::fs::write(&model, rewritten).unwrap();
+    let replay = m4d(&["dataset", "replay", data.to_str().unwrap(), "--checkpoint", run.to_str().unwrap()]);
+    assert_refused(&replay, &["model.safetensors", "not finite", "corrupt"]);
+}
+
+#[test]
 fn bench_checks_its_arguments_before_measuring() {
     let dir = tempfile::tempdir().unwrap();
     let missing = dir.path().join("no-configs");

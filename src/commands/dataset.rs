@@ -92,6 +92,11 @@ pub fn print_replay(
     let config = &checkpoint.config;
     let errors = m4d_policy::train::replay_errors(&checkpoint.model, data, windows, config.seed)?;
     let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+    if !mean.is_finite() {
+        anyhow::bail!(
+            "the checkpoint's actions on the replayed windows are not finite (replay error {mean}): its weights are corrupt"
+        );
+    }
     let names = dimension_names(config);
     let per_dim: Vec<String> = names.iter().zip(&errors).map(|(n, e)| format!("{n} {e:.3}")).collect();
     println!("open-loop replay error on {windows} windows: {mean:.4} (normalised units; {})", per_dim.join(", "));

@@ -140,6 +140,21 @@ pub fn load_into(varmap: &VarMap, path: &Path, device: &Device) -> Result<()> {
                 reason: format!("'{name}' is {:?}, the config builds {:?}", tensor.dims(), var.dims()),
             });
         }
+        // an unverified file (one without a checksum) may hold overwritten bytes: weights that
+        // are not finite would only turn every action into NaN
+        let finite = tensor
+            .flatten_all()
+            .and_then(|t| t.to_dtype(candle_core::DType::F32))
+            .and_then(|t| t.to_vec1::<f32>())
+            .map_err(|e| file_error(path, e.to_string()))?
+            .iter()
+            .all(|v| v.is_finite());
+        if !finite {
+            return Err(file_error(
+                path,
+                format!("tensor '{name}' holds values that are not finite: the file is corrupt"),
+            ));
+        }
         var.set(tensor).map_err(|e| file_error(path, e.to_string()))?;
     }
     Ok(())
