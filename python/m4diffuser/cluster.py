@@ -25,6 +25,7 @@ from __future__ import annotations
 import collections
 import json
 import os
+import socket
 import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -62,6 +63,7 @@ def connect(address: str = "local", num_cpus: int | None = None) -> None:
     if address == "local":
         ray.init(num_cpus=num_cpus, runtime_env=runtime_env, include_dashboard=False, log_to_driver=False)
         return
+    _check_reachable(address)
     try:
         ray.init(address=address, runtime_env=runtime_env, log_to_driver=False)
     except ConnectionError as error:
@@ -72,6 +74,26 @@ def connect(address: str = "local", num_cpus: int | None = None) -> None:
                 " with the head's token in ~/.ray/auth_token or RAY_AUTH_TOKEN)"
             )
         raise ConfigError(f"cannot reach the Ray cluster at {address!r}{hint}: {error}") from None
+
+
+#: How long :func:`connect` waits for a head's port to answer before it gives up.
+CONNECT_TIMEOUT_S = 10.0
+
+
+def _check_reachable(address: str) -> None:
+    """Refuses, within :data:`CONNECT_TIMEOUT_S`, a ``HOST:PORT`` whose port does not answer
+    (Ray itself retries for minutes, deaf to SIGTERM, when nothing listens or the host is
+    unknown). Other forms (``"auto"``, ``ray://...``) are left to Ray."""
+    host, sep, port = address.rpartition(":")
+    if not sep or not host or "/" in address or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=CONNECT_TIMEOUT_S).close()
+    except OSError as error:
+        raise ConfigError(
+            f"cannot reach the Ray cluster at {address!r}: nothing answered on port {port} of {host} "
+            f"within {CONNECT_TIMEOUT_S:.0f} s ({error}); is its head running (`ray start --head --port {port}`)?"
+        ) from None
 
 
 def _worker_count(workers: int | None, jobs: int) -> int:

@@ -123,3 +123,13 @@ def test_names_numbers_seeds_and_images_of_the_wrong_kind_raise_value_error():
     # a lone string is one name, not its letters
     records = m4diffuser.evaluate(tasks="reach-easy", agents="expert", trials=1)
     assert [r["agent"] for r in records] == ["expert"]
+
+
+def test_a_cluster_address_where_nothing_answers_fails_quickly_naming_it(tmp_path):
+    import time
+
+    for address in ("127.0.0.1:6481", "no-such-host.invalid:6379"):
+        started = time.monotonic()
+        with pytest.raises(m4diffuser.ConfigError, match=f"cannot reach the Ray cluster at '{address}'"):
+            m4diffuser.evaluate(tasks="reach-easy", agents="expert", trials=1, cluster=address, out=str(tmp_path / "s"))
+        assert time.monotonic() - started < 30
