@@ -146,13 +146,14 @@ fn missing_devices_displays_and_bad_scripts_are_clear_errors_that_write_nothing(
     };
     let bad = dir.path().join("bad.txt");
     std::fs::write(&bad, "0 0 0 0 0 0 1 0\n0 0 0 0 0 0 2 0\n").unwrap();
-    let cases: [(String, &[&str], &str); 7] = [
+    let cases: [(String, &[&str], &str); 8] = [
         ("keyboard".into(), &[], "neither DISPLAY nor WAYLAND_DISPLAY is set"),
         ("spacemouse".into(), &[], "SpaceMouse"),
         ("gamepad".into(), &[], "gamepad"),
         ("joystick".into(), &[], "expected keyboard, spacemouse, gamepad or script:FILE"),
         ("script:/no/such/file.txt".into(), &[], "/no/such/file.txt"),
         (format!("script:{}", bad.display()), &[], "line 2: gripper is 2"),
+        ("script:/dev/zero".into(), &[], "a script of at most 64 MiB"),
         ("keyboard".into(), &["--linear-speed", "0"], "--linear-speed 0"),
     ];
     for (device, extra, message) in cases {

@@ -16,6 +16,9 @@ use crate::error::{AgentError, Result};
 /// The name of the values of a command line, in order.
 const FIELDS: [&str; 8] = ["vx", "vy", "vz", "wx", "wy", "wz", "gripper", "cam_pan"];
 
+/// The largest script read (64 MiB: a million command lines, hours of teleoperation at 10 Hz).
+const MAX_SCRIPT_BYTES: u64 = 64 << 20;
+
 /// Commands read from a script file, in order.
 #[derive(Debug, Clone)]
 pub struct ScriptDevice {
@@ -25,7 +28,27 @@ pub struct ScriptDevice {
 impl ScriptDevice {
     /// Reads and checks the whole script (an error names the file, the line and the value).
     pub fn open(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(AgentError::io(path))?;
+        use std::io::Read;
+        // read at most one byte past the cap, so that a stream without an end (/dev/zero)
+        // is refused instead of filling the memory
+        let file = std::fs::File::open(path).map_err(AgentError::io(path))?;
+        let mut bytes = Vec::new();
+        file.take(MAX_SCRIPT_BYTES + 1).read_to_end(&mut bytes).map_err(AgentError::io(path))?;
+        if bytes.len() as u64 > MAX_SCRIPT_BYTES {
+            return Err(AgentError::InvalidOption {
+                option: "--device",
+                value: format!("script:{}", path.display()),
+                expected: format!(
+                    "a script of at most {} MiB (an episode of commands is far less)",
+                    MAX_SCRIPT_BYTES >> 20
+                ),
+            });
+        }
+        let text = String::from_utf8(bytes).map_err(|e| AgentError::InvalidOption {
+            option: "--device",
+            value: format!("script:{}", path.display()),
+            expected: format!("a text file of command lines; byte {} is not UTF-8", e.utf8_error().valid_up_to()),
+        })?;
         let commands = parse(&text).map_err(|(line, problem)| AgentError::InvalidOption {
             option: "--device",
             value: format!("script:{}", path.display()),
