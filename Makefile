@@ -3,8 +3,6 @@
 SHELL := /bin/bash
 M4D := target/release/m4d
 DEMO_OUT := out/demo
-# the first evaluation seed of Table III's sweeps
-DEMO_SEED := 100000
 # where `make wheel` puts the Python package's wheel
 WHEEL_DIR ?= target/wheels
 
@@ -14,8 +12,7 @@ setup:
 	bash scripts/setup.sh
 
 demo: setup
-	$(M4D) rollout --task pick-place-easy --agent m4diffuser --seed $(DEMO_SEED) --render --frames-every 20 --video --out $(DEMO_OUT)
-	@echo "demo: the shipped m4diffuser policy drove ReM-QP in pick-place-easy; see $(DEMO_OUT)/video.mp4, $(DEMO_OUT)/episode.json (metrics), $(DEMO_OUT)/trajectory.png, $(DEMO_OUT)/contact_sheet.png and $(DEMO_OUT)/frames/"
+	scripts/demo.sh $(M4D) $(DEMO_OUT)
 
 test: setup test-rust test-python
 

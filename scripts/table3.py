@@ -595,6 +595,52 @@ def table() -> str:
     return "\n".join(lines)
 
 
+def curve_svg(task: str, agent: str) -> str:
+    """The learning curve of `agent`'s row entry for `task` as an SVG line chart: success and
+    collision % (left axis) and the open-loop replay error (right axis) against samples."""
+    row = read_json(ROWS / f"{task}.json")
+    entry = row["agents"].get(agent)
+    if not entry or not entry.get("curve"):
+        raise Failure(f"{ROWS / f'{task}.json'}: no learning curve for {agent}")
+    batch = entry["budget"]["batch_size"]
+    points = [(p["step"] * batch / 1e6, p["success_percent"], p["collision_percent"], p["replay_error"]) for p in entry["curve"]]
+    width, height, left, right, top, bottom = 640, 360, 60, 70, 40, 50
+    x_max = max(x for x, *_ in points)
+    r_max = max(r for *_, r in points) * 1.1
+    sx = lambda x: left + (width - left - right) * x / x_max  # noqa: E731
+    sy = lambda y: top + (height - top - bottom) * (1 - y / 100)  # noqa: E731
+    sr = lambda r: top + (height - top - bottom) * (1 - r / r_max)  # noqa: E731
+    out = [
+        f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" font-family="sans-serif" font-size="12">',
+        f'<rect width="{width}" height="{height}" fill="white"/>',
+        f'<text x="{width / 2}" y="20" text-anchor="middle" font-size="14">{LABELS[agent]} on {task}: '
+        f"{entry['curve'][0]['trials']} seeds from 100000 per point</text>",
+    ]
+    for y in range(0, 101, 20):
+        out.append(f'<line x1="{left}" x2="{width - right}" y1="{sy(y)}" y2="{sy(y)}" stroke="#ddd"/>')
+        out.append(f'<text x="{left - 6}" y="{sy(y) + 4}" text-anchor="end">{y} %</text>')
+    for k in range(5):
+        r = r_max * k / 4
+        out.append(f'<text x="{width - right + 6}" y="{sr(r) + 4}">{r:.3f}</text>')
+    for x, *_ in points:
+        out.append(f'<text x="{sx(x)}" y="{height - bottom + 16}" text-anchor="middle">{x:.1f}</text>')
+    out.append(
+        f'<text x="{(left + width - right) / 2}" y="{height - 12}" text-anchor="middle">training samples (millions)</text>'
+    )
+    series = [
+        ("success %", "#1f77b4", [(sx(x), sy(s)) for x, s, _, _ in points]),
+        ("collisions %", "#d62728", [(sx(x), sy(c)) for x, _, c, _ in points]),
+        ("replay error (right)", "#7f7f7f", [(sx(x), sr(r)) for x, _, _, r in points]),
+    ]
+    for k, (name, colour, xy) in enumerate(series):
+        path = " ".join(f"{x:.1f},{y:.1f}" for x, y in xy)
+        out.append(f'<polyline points="{path}" fill="none" stroke="{colour}" stroke-width="2"/>')
+        out.extend(f'<circle cx="{x:.1f}" cy="{y:.1f}" r="3" fill="{colour}"/>' for x, y in xy)
+        out.append(f'<text x="{left + 10 + 150 * k}" y="{top + 14}" fill="{colour}">{name}</text>')
+    out.append("</svg>")
+    return "\n".join(out) + "\n"
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("task", nargs="?", help="a task of Table III: " + ", ".join(PAPER))
@@ -604,10 +650,16 @@ def main() -> int:
     parser.add_argument("--recipe", type=Path, default=RECIPE, help="the recipe file (default configs/table3.json)")
     parser.add_argument("--plan", action="store_true", help="print the plan and stop")
     parser.add_argument("--table", action="store_true", help="print Table III from checkpoints/table3/ and stop")
+    parser.add_argument("--curve", metavar="AGENT", help="print AGENT's learning curve for TASK as SVG and stop")
     args = parser.parse_args()
     try:
         if args.table:
             print(table())
+            return 0
+        if args.curve:
+            if args.curve not in AGENTS:
+                raise Failure(f"--curve {args.curve}: expected one of {', '.join(AGENTS)}")
+            print(curve_svg(args.task, args.curve), end="")
             return 0
         if args.task not in PAPER:
             raise Failure(f"task {args.task!r}: expected one of {', '.join(PAPER)}")
