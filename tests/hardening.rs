@@ -65,6 +65,15 @@ fn one_demonstration(dir: &Path) -> std::path::PathBuf {
     data
 }
 
+/// One demonstration under `dir` and a two-step run trained on it: (the dataset, the run).
+fn a_trained_run(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
+    let data = one_demonstration(dir);
+    let run = dir.join("run");
+    let trained = train_two_steps(&data, &run, &[]);
+    assert!(trained.status.success(), "{}", text(&trained));
+    (data, run)
+}
+
 /// `m4d train` of the `dp-single` config on `data` for 2 steps into `run`, with `extra` flags.
 fn train_two_steps(data: &Path, run: &Path, extra: &[&str]) -> Output {
     let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/dp-single.json");
@@ -166,10 +175,7 @@ fn train_never_overwrites_a_checkpoint_it_was_not_asked_to() {
 #[test]
 fn flipped_bytes_in_a_checkpoint_are_named_at_load() {
     let dir = tempfile::tempdir().unwrap();
-    let data = one_demonstration(dir.path());
-    let run = dir.path().join("run");
-    let trained = train_two_steps(&data, &run, &[]);
-    assert!(trained.status.success(), "{}", text(&trained));
+    let (data, run) = a_trained_run(dir.path());
     let model = run.join("model.safetensors");
     let mut bytes = std::fs::read(&model).unwrap();
     let last = bytes.len() - 5;
@@ -182,10 +188,7 @@ fn flipped_bytes_in_a_checkpoint_are_named_at_load() {
 #[test]
 fn a_checkpoint_without_its_checksum_and_with_overwritten_bytes_is_refused_not_replayed_as_nan() {
     let dir = tempfile::tempdir().unwrap();
-    let data = one_demonstration(dir.path());
-    let run = dir.path().join("run");
-    let trained = train_two_steps(&data, &run, &[]);
-    assert!(trained.status.success(), "{}", text(&trained));
+    let (data, run) = a_trained_run(dir.path());
     // the file as an older version wrote it (no checksum in the header), then 1000 bytes of its
     // tensor data overwritten
     let model = run.join("model.safetensors");
