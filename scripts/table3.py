@@ -363,7 +363,6 @@ class Row:
                     "--eval-jobs",
                     str(self.jobs),
                 ]
-            started = time.time()
             if agent == "homer":
                 self.train_one(agent, run_dir / "dense", config_path, steps, extra, f"train-{agent}-dense.log")
                 keypose = ROOT / spec["keypose_config"]
@@ -379,10 +378,9 @@ class Row:
             else:
                 self.train_one(agent, run_dir, config_path, steps, extra, f"train-{agent}.log")
             self.install(agent, run_dir)
-            if not extra and time.time() - started > 60:
-                self.throughput.record(
-                    "train_samples_per_s", steps * config["batch_size"] / (time.time() - started), config["network"]
-                )
+            measured = self.training_time(agent, run_dir)["samples_per_s"]
+            if measured:
+                self.throughput.record("train_samples_per_s", measured, config["network"])
 
     def install(self, agent: str, run_dir: Path) -> None:
         """Copies the finished checkpoint to `checkpoints/<agent>/<task>/`."""
@@ -536,8 +534,10 @@ class Row:
             spec = self.recipe["agents"][agent]
             steps = self.train_steps(config)
             run_dir = self.run_dir(agent)
-            done = self.finished(run_dir / "dense" if agent == "homer" else run_dir, steps)
-            samples = 0 if done else steps * config["batch_size"]
+            state = (run_dir / "dense" if agent == "homer" else run_dir) / "train_state.json"
+            step = read_json(state).get("step", 0) if state.is_file() else 0
+            done = step >= steps
+            samples = max(steps - step, 0) * config["batch_size"]
             seconds = samples / t["train_samples_per_s"][config["network"]]
             if spec.get("eval_points") and not done:
                 seconds += spec["eval_points"] * self.recipe["eval"]["curve_trials"] * t["eval_s_per_episode"] / self.jobs
