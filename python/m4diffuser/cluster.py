@@ -223,20 +223,24 @@ def evaluate(
         }
     )
     log = _core.SweepLog(settings, os.fspath(out), resume)
-    pending = [tuple(job) for job in log.pending()]
-    total, finished = log.total, log.total - len(pending)
-    if pending:
-        connect(address)
+    try:
+        pending = [tuple(job) for job in log.pending()]
+        total, finished = log.total, log.total - len(pending)
+        if pending:
+            connect(address)
 
-        def on_result(job: tuple[Any, ...], record_json: str) -> None:
-            nonlocal finished
-            log.append(record_json)
-            finished += 1
-            if progress is not None:
-                progress(finished, total)
+            def on_result(job: tuple[Any, ...], record_json: str) -> None:
+                nonlocal finished
+                log.append(record_json)
+                finished += 1
+                if progress is not None:
+                    progress(finished, total)
 
-        _run_jobs(_SweepActor, settings, "run", pending, _worker_count(workers, len(pending)), on_result)
-    return _finish_sweep(os.fspath(out), json.loads(log.records_json()), tasks, agents, paths)
+            _run_jobs(_SweepActor, settings, "run", pending, _worker_count(workers, len(pending)), on_result)
+        return _finish_sweep(os.fspath(out), json.loads(log.records_json()), tasks, agents, paths)
+    finally:
+        # the log holds the folder's lock: let it go now, even while a traceback keeps this frame
+        log = None
 
 
 def collect(
@@ -283,23 +287,27 @@ def collect(
         }
     )
     log = _core.DatasetLog(spec, os.fspath(out), resume)
-    pending = [(s,) for s in range(seed, seed + episodes) if not log.has(s)]
-    counts = {"written": 0, "failed": 0, "kept": episodes - len(pending)}
-    if pending:
-        connect(address)
+    try:
+        pending = [(s,) for s in range(seed, seed + episodes) if not log.has(s)]
+        counts = {"written": 0, "failed": 0, "kept": episodes - len(pending)}
+        if pending:
+            connect(address)
 
-        def on_result(job: tuple[Any, ...], result: tuple[bytes | None, bool, bool, int]) -> None:
-            episode = result[0]
-            if episode is None:
-                counts["failed"] += 1
-            else:
-                log.add(episode)
-                counts["written"] += 1
-            if progress is not None:
-                progress(counts["kept"] + counts["written"] + counts["failed"], episodes)
+            def on_result(job: tuple[Any, ...], result: tuple[bytes | None, bool, bool, int]) -> None:
+                episode = result[0]
+                if episode is None:
+                    counts["failed"] += 1
+                else:
+                    log.add(episode)
+                    counts["written"] += 1
+                if progress is not None:
+                    progress(counts["kept"] + counts["written"] + counts["failed"], episodes)
 
-        _run_jobs(_CollectActor, spec, "record", pending, _worker_count(workers, len(pending)), on_result)
-    return {"episodes": len(log.seeds()), **counts}
+            _run_jobs(_CollectActor, spec, "record", pending, _worker_count(workers, len(pending)), on_result)
+        return {"episodes": len(log.seeds()), **counts}
+    finally:
+        # the writer holds the dataset's lock: let it go now, even while a traceback keeps this frame
+        log = None
 
 
 def _print_progress(started: float) -> Callable[[int, int], None]:
