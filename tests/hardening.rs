@@ -197,7 +197,7 @@ fn a_checkpoint_without_its_checksum_and_with_overwritten_bytes_is_refused_not_r
     let mut header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + header_len]).unwrap();
     header.as_object_mut().unwrap().remove("__metadata__");
     let mut text_header = serde_json::to_vec(&header).unwrap();
-    while text_header.len() % 8 != 0 {
+    while !text_header.len().is_multiple_of(8) {
         text_header.push(b' ');
     }
     let mut body = bytes[8 + header_len..].to_vec();
