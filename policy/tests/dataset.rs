@@ -59,7 +59,9 @@ fn datasets_round_trip_validate_and_resume() {
     assert!(summary.invalid.is_empty());
     assert_eq!(summary.phase_steps["place"], 3);
 
-    // a non-empty folder is refused without resume; another spec is refused with it
+    // a non-empty folder is refused without resume; another spec is refused with it (once this
+    // writer has let its lock go)
+    drop(writer);
     let error = DatasetWriter::open(dir.path(), spec(), false).unwrap_err().to_string();
     assert!(error.contains("not empty") && error.contains("--resume"), "{error}");
     let other = DatasetSpec { task: "pick-place-easy".into(), ..spec() };
@@ -136,6 +138,7 @@ fn an_index_is_trusted_only_as_far_as_its_files() {
     let middle = bytes.len() / 2;
     bytes[middle] ^= 0xff;
     std::fs::write(&victim, &bytes).unwrap();
+    drop(writer);
     let writer = DatasetWriter::open(dir.path(), spec(), true).unwrap();
     assert!(!writer.has(1) && writer.has(0) && writer.has(2));
     assert!(dir.path().join(format!("{}.corrupt", episode_file_name(1))).exists(), "kept for inspection");
