@@ -4,7 +4,7 @@
     scripts/table3.py TASK [--stages data,train,eval,row] [--agents a,b] [--jobs N] [--plan]
     scripts/table3.py --table          # the README's Table III from the committed row files
 
-The recipe is `configs/table3.json` (the same for every agent: one demonstration set, one
+The recipe is `configs/table3/recipe.json` (the same for every agent: one demonstration set, one
 budget of training samples). Datasets, runs and sweeps live in a cache outside the work tree,
 `M4D_CACHE` (default `~/.cache/m4diffuser`), under keys made of everything that determines them,
 so that nothing stale is reused; whatever is missing is rebuilt, deterministically. A dataset's
@@ -35,7 +35,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-RECIPE = ROOT / "configs" / "table3.json"
+RECIPE = ROOT / "configs" / "table3" / "recipe.json"
 # where checkpoints are installed and the rows written, as m4d looks policies up
 CHECKPOINTS = Path(os.environ.get("M4D_CHECKPOINTS") or ROOT / "checkpoints")
 ROWS = CHECKPOINTS / "table3"
@@ -647,7 +647,7 @@ def main() -> int:
     parser.add_argument("--stages", default=",".join(STAGES), help="comma separated, of " + ", ".join(STAGES))
     parser.add_argument("--agents", default=",".join(AGENTS), help="comma separated, of " + ", ".join(AGENTS))
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="worker threads (default: the cores)")
-    parser.add_argument("--recipe", type=Path, default=RECIPE, help="the recipe file (default configs/table3.json)")
+    parser.add_argument("--recipe", type=Path, default=RECIPE, help="the recipe file (default configs/table3/recipe.json)")
     parser.add_argument("--plan", action="store_true", help="print the plan and stop")
     parser.add_argument("--table", action="store_true", help="print Table III from checkpoints/table3/ and stop")
     parser.add_argument("--curve", metavar="AGENT", help="print AGENT's learning curve for TASK as SVG and stop")

@@ -29,11 +29,12 @@ fn collect(out: &Path, jobs: &str) {
     assert!(output.status.success(), "--jobs {jobs}: {}", String::from_utf8_lossy(&output.stderr));
 }
 
-/// Every file of `dir` by name, with its bytes.
+/// Every file of `dir` by name, with its bytes (but the lock file, which names its process).
 fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     std::fs::read_dir(dir)
         .unwrap()
         .map(|e| e.unwrap())
+        .filter(|e| e.file_name() != m4d_policy::folder_lock::LOCK_FILE)
         .map(|e| (e.file_name().to_string_lossy().into_owned(), std::fs::read(e.path()).unwrap()))
         .collect()
 }
