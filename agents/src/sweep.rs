@@ -234,6 +234,19 @@ impl Sweep {
     pub fn open(&self, out: &Path, resume: bool) -> Result<SweepLog> {
         self.validate()?;
         let lock = m4d_policy::folder_lock::FolderLock::acquire(out).map_err(AgentError::Write)?;
+        match self.open_locked(out, resume) {
+            Ok((file, records)) => Ok(SweepLog { path: out.join(LOG_FILE), file, records, _lock: lock }),
+            Err(error) => {
+                // a refusal leaves the folder as it was
+                lock.abandon();
+                Err(error)
+            }
+        }
+    }
+
+    /// [`Sweep::open`]'s checks and preparation, with the folder locked: the log opened for
+    /// appending and the records it holds.
+    fn open_locked(&self, out: &Path, resume: bool) -> Result<(std::fs::File, Vec<EpisodeRecord>)> {
         let spec_path = out.join(SPEC_FILE);
         let log_path = out.join(LOG_FILE);
         let earlier: Vec<EpisodeRecord> = read_log(&log_path)?;
@@ -270,7 +283,7 @@ impl Sweep {
         repair_log_tail(&log_path)?;
         let file =
             std::fs::OpenOptions::new().create(true).append(true).open(&log_path).map_err(AgentError::io(&log_path))?;
-        Ok(SweepLog { path: log_path, file, records: earlier, _lock: lock })
+        Ok((file, earlier))
     }
 
     /// The episodes of the sweep that `log` does not hold yet, in sweep order.

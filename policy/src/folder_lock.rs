@@ -17,6 +17,8 @@ pub const LOCK_FILE: &str = ".m4d.lock";
 #[derive(Debug)]
 pub struct FolderLock {
     dir: PathBuf,
+    /// Whether this lock made the lock file (and so takes it away when abandoned).
+    created: bool,
     _file: File,
 }
 
@@ -26,6 +28,7 @@ impl FolderLock {
     pub fn acquire(dir: &Path) -> Result<Self> {
         std::fs::create_dir_all(dir).map_err(PolicyError::io(dir, "create the folder"))?;
         let path = dir.join(LOCK_FILE);
+        let created = !path.exists();
         let mut file = OpenOptions::new()
             .read(true)
             .write(true)
@@ -47,7 +50,15 @@ impl FolderLock {
         let command: Vec<String> = std::env::args().collect();
         let _ = file.set_len(0).and_then(|()| file.rewind());
         let _ = write!(file, "process {}: {}", std::process::id(), command.join(" "));
-        Ok(Self { dir: dir.to_owned(), _file: file })
+        Ok(Self { dir: dir.to_owned(), created, _file: file })
+    }
+
+    /// Lets the lock go after a refused open, removing the lock file if this lock made it, so
+    /// that a refusal leaves the folder as it was.
+    pub fn abandon(self) {
+        if self.created {
+            let _ = std::fs::remove_file(self.dir.join(LOCK_FILE));
+        }
     }
 
     /// The locked folder.

@@ -194,10 +194,23 @@ impl DatasetWriter {
     /// leftover temporary files are removed.
     pub fn open(dir: &Path, spec: DatasetSpec, resume: bool) -> Result<Self> {
         let lock = crate::folder_lock::FolderLock::acquire(dir)?;
-        Self::open_locked(dir, spec, resume, lock)
+        match Self::index_to_write(dir, spec, resume) {
+            Ok(index) => {
+                let writer = Self { dir: dir.to_owned(), index, _lock: lock };
+                writer.write_index()?;
+                Ok(writer)
+            }
+            Err(error) => {
+                // a refusal leaves the folder as it was
+                lock.abandon();
+                Err(error)
+            }
+        }
     }
 
-    fn open_locked(dir: &Path, spec: DatasetSpec, resume: bool, lock: crate::folder_lock::FolderLock) -> Result<Self> {
+    /// The index the writer of `dir` starts from: empty for a new dataset, the reconciled one
+    /// of a resumed dataset (see [`DatasetWriter::open`]), or the reason `dir` is refused.
+    fn index_to_write(dir: &Path, spec: DatasetSpec, resume: bool) -> Result<DatasetIndex> {
         let names: Vec<String> = std::fs::read_dir(dir)
             .map_err(PolicyError::io(dir, "list the folder"))?
             .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
@@ -214,10 +227,7 @@ impl DatasetWriter {
                     ),
                 });
             }
-            let index = DatasetIndex { format: INDEX_FORMAT.into(), spec, episodes: Vec::new() };
-            let writer = Self { dir: dir.to_owned(), index, _lock: lock };
-            writer.write_index()?;
-            return Ok(writer);
+            return Ok(DatasetIndex { format: INDEX_FORMAT.into(), spec, episodes: Vec::new() });
         }
         if !has_index {
             if names.iter().any(|n| !n.starts_with('.')) {
@@ -226,7 +236,7 @@ impl DatasetWriter {
                     problem: format!("holds files but no {INDEX_FILE}: it is not a dataset to resume"),
                 });
             }
-            return Self::open_locked(dir, spec, false, lock);
+            return Self::index_to_write(dir, spec, false);
         }
         let mut index = read_index(dir)?;
         if index.spec != spec {
@@ -279,9 +289,7 @@ impl DatasetWriter {
             }
         }
         index.episodes.sort_by_key(|e| e.seed);
-        let writer = Self { dir: dir.to_owned(), index, _lock: lock };
-        writer.write_index()?;
-        Ok(writer)
+        Ok(index)
     }
 
     /// The dataset's folder.
