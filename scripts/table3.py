@@ -193,6 +193,7 @@ class Row:
         self.throughput = Throughput(self.cache)
         self.logs = self.cache / "logs" / task
         self.datasets: list[Path] = []
+        self.verified: dict[Path, bool] = {}
 
     # ---- demonstrations -------------------------------------------------------------------
 
@@ -243,16 +244,23 @@ class Row:
         )
         return self.cache / "datasets" / self.task / f"{demo['name']}-{key}"
 
+    def dataset_info(self, out: Path) -> dict:
+        """`m4d dataset info --json` of `out` (which reads and checks every episode file)."""
+        command = [str(self.m4d), "dataset", "info", "--json", str(out)]
+        return json.loads(subprocess.run(command, check=True, capture_output=True, text=True).stdout)
+
     def dataset_complete(self, out: Path) -> bool:
+        """Whether `out` holds a whole collection that verifies; checked once per run."""
+        if out not in self.verified:
+            self.verified[out] = self.verify(out)
+        return self.verified[out]
+
+    def verify(self, out: Path) -> bool:
         marker = out / "complete.json"
         if not marker.is_file():
             return False
         try:
-            info = json.loads(
-                subprocess.run(
-                    [str(self.m4d), "dataset", "info", "--json", str(out)], check=True, capture_output=True, text=True
-                ).stdout
-            )
+            info = self.dataset_info(out)
             saved = json.loads(marker.read_text())
         except (subprocess.CalledProcessError, ValueError) as e:
             say(f"{out}: the cached dataset does not verify ({e}); collecting it again")
@@ -285,12 +293,9 @@ class Row:
                 flags.append("--resume")
             started = time.time()
             run([self.m4d, "collect", *flags], self.logs / f"collect-{demo['name']}.log")
-            info = json.loads(
-                subprocess.run(
-                    [str(self.m4d), "dataset", "info", "--json", str(out)], check=True, capture_output=True, text=True
-                ).stdout
-            )
+            info = self.dataset_info(out)
             write_json(out / "complete.json", {"episodes": info["episodes"], "steps": info.get("steps")})
+            self.verified[out] = True
             if fresh:
                 self.throughput.record("collect_s_per_episode", (time.time() - started) * self.jobs / demo["episodes"])
 
