@@ -174,6 +174,13 @@ impl Sweep {
         if self.trials == 0 {
             return invalid("--trials", "0".into(), "expected at least one trial".into());
         }
+        let names: Vec<&str> = self.tasks.iter().map(|t| t.name()).collect();
+        for (option, list) in [("--tasks", names), ("--agents", self.agents.iter().map(String::as_str).collect())] {
+            if let Some((k, _)) = list.iter().enumerate().find(|(k, name)| list[..*k].contains(name)) {
+                let expected = format!("each once; '{}' is listed twice", list[k]);
+                return invalid(option, list.join(","), expected);
+            }
+        }
         if self.tasks.is_empty() || self.agents.is_empty() {
             let counts = format!("{} tasks, {} agents", self.tasks.len(), self.agents.len());
             return invalid("--tasks/--agents", counts, "a sweep needs at least one task and one agent".into());

@@ -58,8 +58,6 @@ pub fn run(args: Args) -> Result<()> {
     } else {
         args.tasks.iter().map(|t| TaskId::parse(t)).collect::<m4d_env::Result<Vec<_>>>()?
     };
-    super::refuse_repeats("--tasks", &tasks, |t| *t, |t| format!("'{}'", t.name()))?;
-    super::refuse_repeats("--agents", &args.agents, String::clone, |a| format!("'{a}'"))?;
     for agent in &args.agents {
         agents::check(agent, &tasks)?;
     }
