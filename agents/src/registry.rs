@@ -38,14 +38,25 @@ fn tasks_with_checkpoints(dir: &Path) -> Vec<TaskId> {
     TaskId::ALL.into_iter().filter(|task| is_checkpoint(&dir.join(task.name()))).collect()
 }
 
-/// The folder of a policy agent name or path, if it is one: a checkpoint folder, or a folder
-/// of one checkpoint per task (`<task>/config.json`, as `m4d train --out DIR/<task>` writes).
-pub fn checkpoint_dir(name: &str) -> Option<PathBuf> {
+/// The folder of a policy agent name or path: `checkpoints/<name>` for a policy of Table III,
+/// else the folder the path names (whether it holds a checkpoint, [`checkpoint_for`] says). A
+/// name that is neither a policy nor an existing path is an unknown agent; a path that exists
+/// but is not a folder, or cannot be followed (a dangling link, a link loop), is named with
+/// what is wrong with it.
+pub fn checkpoint_dir(name: &str) -> Result<PathBuf> {
     if POLICY_AGENTS.contains(&name) {
-        return Some(checkpoint_root().join(name));
+        return Ok(checkpoint_root().join(name));
     }
     let path = Path::new(name);
-    (is_checkpoint(path) || !tasks_with_checkpoints(path).is_empty()).then(|| path.to_owned())
+    let problem = match (std::fs::symlink_metadata(path), std::fs::metadata(path)) {
+        (Err(_), _) => return Err(unknown(name)),
+        (Ok(_), Ok(meta)) if meta.is_dir() => return Ok(path.to_owned()),
+        (Ok(_), Ok(_)) => {
+            "is not a folder: an agent is a built-in name, a policy name or a checkpoint folder".to_owned()
+        }
+        (Ok(_), Err(error)) => format!("cannot be followed ({error})"),
+    };
+    Err(AgentError::Checkpoint { dir: path.to_owned(), problem })
 }
 
 /// The checkpoint that acts in `task` from the agent folder `dir`: the task's own
@@ -77,7 +88,7 @@ pub fn checkpoint_for(dir: &Path, task: Option<TaskId>) -> Result<PathBuf> {
 }
 
 /// The error of an unknown agent name, listing the valid ones.
-pub fn unknown(name: &str) -> AgentError {
+fn unknown(name: &str) -> AgentError {
     AgentError::UnknownAgent {
         name: name.to_owned(),
         valid: BUILTIN_AGENTS.iter().chain(&POLICY_AGENTS).map(|n| n.to_string()).collect(),
@@ -90,7 +101,7 @@ pub fn check(name: &str, tasks: &[TaskId]) -> Result<()> {
     if BUILTIN_AGENTS.contains(&name) {
         return Ok(());
     }
-    let dir = checkpoint_dir(name).ok_or_else(|| unknown(name))?;
+    let dir = checkpoint_dir(name)?;
     for task in tasks {
         checkpoint_for(&dir, Some(*task))?;
     }
@@ -102,7 +113,7 @@ pub fn make(name: &str, task: TaskId, object: ObjectKind) -> Result<Box<dyn Agen
     if BUILTIN_AGENTS.contains(&name) {
         return builtin(name, task, object);
     }
-    let dir = checkpoint_for(&checkpoint_dir(name).ok_or_else(|| unknown(name))?, Some(task))?;
+    let dir = checkpoint_for(&checkpoint_dir(name)?, Some(task))?;
     Ok(if is_homer_checkpoint(&dir) {
         Box::new(HomerAgent::load(name, &dir)?)
     } else {
@@ -167,7 +178,7 @@ mod tests {
         let per_task = root.path().join("per-task");
         fake_checkpoint(&per_task.join("pick-place-easy"));
         fake_checkpoint(&per_task.join("reach-easy"));
-        assert_eq!(checkpoint_dir(per_task.to_str().unwrap()), Some(per_task.clone()));
+        assert_eq!(checkpoint_dir(per_task.to_str().unwrap()).unwrap(), per_task);
         assert_eq!(checkpoint_for(&per_task, Some(TaskId::PickPlaceEasy)).unwrap(), per_task.join("pick-place-easy"));
         let missing = checkpoint_for(&per_task, Some(TaskId::OpenDoorKitchen)).unwrap_err().to_string();
         assert!(
@@ -183,7 +194,25 @@ mod tests {
 
         let empty = root.path().join("empty");
         std::fs::create_dir_all(&empty).unwrap();
-        assert_eq!(checkpoint_dir(empty.to_str().unwrap()), None);
-        assert!(checkpoint_for(&empty, None).unwrap_err().to_string().contains("holds no checkpoint"));
+        assert_eq!(checkpoint_dir(empty.to_str().unwrap()).unwrap(), empty);
+        let none = check(empty.to_str().unwrap(), &[TaskId::ReachEasy]).unwrap_err().to_string();
+        assert!(none.contains("empty") && none.contains("holds no checkpoint"), "{none}");
+    }
+
+    #[test]
+    fn a_path_that_is_no_folder_is_named_with_what_is_wrong() {
+        let root = tempfile::tempdir().unwrap();
+        let file = root.path().join("model.safetensors");
+        std::fs::write(&file, b"").unwrap();
+        let not_folder = checkpoint_dir(file.to_str().unwrap()).unwrap_err().to_string();
+        assert!(not_folder.contains("model.safetensors: is not a folder"), "{not_folder}");
+
+        let looped = root.path().join("loop");
+        std::os::unix::fs::symlink(&looped, &looped).unwrap();
+        let loop_error = checkpoint_dir(looped.to_str().unwrap()).unwrap_err().to_string();
+        assert!(loop_error.contains("loop: cannot be followed"), "{loop_error}");
+
+        let unknown = checkpoint_dir("m4difuser").unwrap_err().to_string();
+        assert!(unknown.starts_with("unknown agent 'm4difuser'"), "{unknown}");
     }
 }

@@ -122,8 +122,7 @@ impl PyPolicy {
 #[pyfunction]
 #[pyo3(signature = (name, task = None))]
 pub fn checkpoint_dir(name: &str, task: Option<&str>) -> PyResult<PathBuf> {
-    let dir = m4d_agents::registry::checkpoint_dir(name)
-        .ok_or_else(|| ConfigError::new_err(m4d_agents::registry::unknown(name).to_string()))?;
+    let dir = m4d_agents::registry::checkpoint_dir(name).map_err(|e| ConfigError::new_err(e.to_string()))?;
     let task = task.map(m4d_env::TaskId::parse).transpose().map_err(|e| ConfigError::new_err(e.to_string()))?;
     m4d_agents::registry::checkpoint_for(&dir, task).map_err(|e| ConfigError::new_err(e.to_string()))
 }

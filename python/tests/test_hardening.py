@@ -125,6 +125,19 @@ def test_names_numbers_seeds_and_images_of_the_wrong_kind_raise_value_error():
     assert [r["agent"] for r in records] == ["expert"]
 
 
+def test_an_agent_path_without_a_checkpoint_says_what_is_missing(tmp_path):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(m4diffuser.ConfigError, match="empty: holds no checkpoint"):
+        m4diffuser.evaluate(tasks="reach-easy", agents=str(empty), trials=1)
+    loop = tmp_path / "loop"
+    loop.symlink_to(loop)
+    with pytest.raises(m4diffuser.ConfigError, match="loop: cannot be followed"):
+        m4diffuser.evaluate(tasks="reach-easy", agents=str(loop), trials=1)
+    with pytest.raises(m4diffuser.ConfigError, match="unknown agent 'm4difuser'"):
+        m4diffuser.evaluate(tasks="reach-easy", agents="m4difuser", trials=1)
+
+
 def test_a_cluster_address_where_nothing_answers_fails_quickly_naming_it(tmp_path):
     import time
 
