@@ -284,3 +284,21 @@ fn a_resumed_video_sweep_writes_the_videos_a_killed_run_left_out_and_bad_sizes_a
     };
     assert_eq!(strip(records), strip(before), "the episode ran again with the same record");
 }
+
+#[test]
+fn a_loss_that_blows_up_before_the_first_checkpoint_says_none_was_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = one_demonstration(dir.path());
+    let shipped =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/dp-single.json")).unwrap();
+    let mut config: serde_json::Value = serde_json::from_str(&shipped).unwrap();
+    config["learning_rate"] = serde_json::json!(1e30);
+    let config_path = dir.path().join("diverging.json");
+    std::fs::write(&config_path, config.to_string()).unwrap();
+    let run = dir.path().join("run");
+    let args = ["train", "--config", config_path.to_str().unwrap(), "--data", data.to_str().unwrap()];
+    let output = m4d(&[&args[..], &["--train-steps", "20", "--out", run.to_str().unwrap()]].concat());
+    assert_refused(&output, &["the training loss became", "no checkpoint was written"]);
+    assert!(!text(&output).contains("is kept"), "{}", text(&output));
+    assert!(!run.join("model.safetensors").exists(), "nothing claims to be a checkpoint");
+}

@@ -31,9 +31,10 @@ pub enum PolicyError {
     /// Sampling produced an empty action chunk (a config with a zero-length horizon).
     #[error("the policy produced no actions")]
     NoActions,
-    /// Training stopped: the loss is not finite.
-    #[error("the training loss became {loss} at step {step}; the last good checkpoint is kept")]
-    NonFiniteLoss { step: u64, loss: f32 },
+    /// Training stopped: the loss is not finite. `kept` is the step of the run's last
+    /// checkpoint, which stays as it was (none when the run had not saved one yet).
+    #[error("the training loss became {loss} at step {step}; {}", kept_checkpoint(*kept))]
+    NonFiniteLoss { step: u64, loss: f32, kept: Option<u64> },
     /// Another process is writing into the folder (see [`crate::folder_lock::FolderLock`]).
     #[error("{}: in use by another writer ({holder}); wait for it to finish, or choose another folder", dir.display())]
     FolderInUse {
@@ -83,3 +84,11 @@ impl PolicyError {
 
 /// Shorthand for results of this crate.
 pub type Result<T, E = PolicyError> = std::result::Result<T, E>;
+
+/// What a run that stopped on a non-finite loss still has.
+fn kept_checkpoint(kept: Option<u64>) -> String {
+    match kept {
+        Some(step) => format!("the checkpoint of step {step} is kept"),
+        None => "no checkpoint was written (lower the learning rate, or check the data's values)".to_owned(),
+    }
+}

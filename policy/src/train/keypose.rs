@@ -267,6 +267,8 @@ pub struct KeyposeTrainer {
     net: KeyposeNet,
     optimizer: AdamW,
     step: u64,
+    /// The step of the last checkpoint this run saved (or resumed from).
+    saved_step: Option<u64>,
     rng: ChaCha8Rng,
     device: Device,
 }
@@ -286,6 +288,7 @@ impl KeyposeTrainer {
             net,
             optimizer,
             step: 0,
+            saved_step: None,
             rng: ChaCha8Rng::seed_from_u64(config.seed ^ 0x6b65_7970),
             device: device.clone(),
         })
@@ -313,6 +316,7 @@ impl KeyposeTrainer {
         })?;
         checkpoint::load_into(&trainer.varmap, &dir.join(MODEL_FILE), device)?;
         trainer.step = state.step;
+        trainer.saved_step = Some(state.step);
         trainer.rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0x6b65_7970 ^ state.step.wrapping_mul(0x9e37_79b9));
         Ok(trainer)
     }
@@ -331,7 +335,7 @@ impl KeyposeTrainer {
         let loss = self.net.forward(&points, &proprio)?.loss(&points, &target)?.total;
         let value = loss.to_scalar::<f32>()?;
         if !value.is_finite() {
-            return Err(PolicyError::NonFiniteLoss { step: self.step + 1, loss: value });
+            return Err(PolicyError::NonFiniteLoss { step: self.step + 1, loss: value, kept: self.saved_step });
         }
         self.optimizer.set_learning_rate(learning_rate(c.learning_rate, c.warmup_steps, c.train_steps, self.step));
         self.optimizer.backward_step(&loss)?;
@@ -345,12 +349,14 @@ impl KeyposeTrainer {
     }
 
     /// Writes the checkpoint (config, weights, step and loss) into `dir`, every file atomically.
-    pub fn save(&self, dir: &Path, loss: f32) -> Result<()> {
+    pub fn save(&mut self, dir: &Path, loss: f32) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(PolicyError::io(dir, "create the folder"))?;
         let config = serde_json::to_string_pretty(&self.config).expect("a config serializes");
         write_atomic(&dir.join(checkpoint::CONFIG_FILE), config.as_bytes())?;
         checkpoint::save_tensors(&dir.join(MODEL_FILE), &snapshot(&self.varmap)?)?;
-        checkpoint::save_state(dir, &TrainState { step: self.step, loss })
+        checkpoint::save_state(dir, &TrainState { step: self.step, loss })?;
+        self.saved_step = Some(self.step);
+        Ok(())
     }
 }
 

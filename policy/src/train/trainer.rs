@@ -37,6 +37,8 @@ pub struct Trainer {
     optimizer: AdamWithAverage,
     ema: HashMap<String, Tensor>,
     step: u64,
+    /// The step of the last checkpoint this run saved (or resumed from).
+    saved_step: Option<u64>,
     rng: ChaCha8Rng,
     device: Device,
 }
@@ -64,6 +66,7 @@ impl Trainer {
             optimizer,
             ema,
             step: 0,
+            saved_step: None,
             rng: ChaCha8Rng::seed_from_u64(config.seed ^ 0x7ea1_0000),
             device: device.clone(),
         })
@@ -87,6 +90,7 @@ impl Trainer {
         checkpoint::load_into(&ema_vars, &dir.join(MODEL_FILE), device)?;
         trainer.ema = snapshot(&ema_vars)?;
         trainer.step = state.step;
+        trainer.saved_step = Some(state.step);
         trainer.rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0x7ea1_0000 ^ state.step.wrapping_mul(0x9e37_79b9));
         Ok(trainer)
     }
@@ -123,7 +127,7 @@ impl Trainer {
         let vars = self.varmap.all_vars();
         let (value, grads) = loss_and_gradients(&self.model, &vars, &obs, &actions, &steps, &noise)?;
         if !value.is_finite() {
-            return Err(PolicyError::NonFiniteLoss { step: self.step + 1, loss: value });
+            return Err(PolicyError::NonFiniteLoss { step: self.step + 1, loss: value, kept: self.saved_step });
         }
         self.optimizer.set_learning_rate(learning_rate(c.learning_rate, c.warmup_steps, c.train_steps, self.step));
         self.optimizer.step(&grads, &mut self.ema, c.ema.decay(self.step + 1))?;
@@ -133,12 +137,14 @@ impl Trainer {
 
     /// Writes the checkpoint (EMA weights, config, normalisers) and the state to resume from,
     /// every file atomically.
-    pub fn save(&self, dir: &Path, normalizers: &Normalizers, loss: f32) -> Result<()> {
+    pub fn save(&mut self, dir: &Path, normalizers: &Normalizers, loss: f32) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(PolicyError::io(dir, "create the folder"))?;
         checkpoint::save_meta(dir, &self.config, normalizers)?;
         checkpoint::save_tensors(&dir.join(MODEL_FILE), &self.ema)?;
         checkpoint::save_tensors(&dir.join(STATE_FILE), &snapshot(&self.varmap)?)?;
-        checkpoint::save_state(dir, &TrainState { step: self.step, loss })
+        checkpoint::save_state(dir, &TrainState { step: self.step, loss })?;
+        self.saved_step = Some(self.step);
+        Ok(())
     }
 }
 
