@@ -142,7 +142,7 @@ fn bad_names_and_backends_are_reported_with_the_valid_choices() {
     assert!(!output.status.success());
     assert!(stderr(&output).contains("MUJOCO_GL='vulkan' is not supported; valid: egl, osmesa"), "{}", stderr(&output));
     let output = m4d(&["render", "--size", "2000", "--out", out]);
-    assert!(stderr(&output).contains("exceeds the offscreen buffer 1280x960"), "{}", stderr(&output));
+    assert!(stderr(&output).contains("is out of range: expected 1x1 to 1280x960"), "{}", stderr(&output));
 }
 
 #[test]

@@ -35,11 +35,11 @@ pub enum EnvError {
     /// The controller config (field `controller`) is invalid.
     #[error("config field 'controller': {0}")]
     Controller(#[from] m4d_controllers::ControllerError),
-    /// The requested image is larger than the model's offscreen buffer.
+    /// The requested image is empty or larger than the model's offscreen buffer.
     #[error(
-        "image size {width}x{height} exceeds the offscreen buffer {max_width}x{max_height} of the model (<visual><global offwidth offheight>)"
+        "image size {width}x{height} is out of range: expected 1x1 to {max_width}x{max_height}, the offscreen buffer of the model (<visual><global offwidth offheight>)"
     )]
-    ImageTooLarge { width: usize, height: usize, max_width: usize, max_height: usize },
+    ImageSize { width: usize, height: usize, max_width: usize, max_height: usize },
     /// `MUJOCO_GL` names a backend this build does not offer.
     #[error("MUJOCO_GL='{value}' is not supported; valid: egl, osmesa")]
     UnknownGlBackend { value: String },

@@ -14,8 +14,8 @@ fn every_camera_renders_a_distinct_non_blank_image() {
 fn an_image_larger_than_the_offscreen_buffer_is_an_error() {
     let config = EnvConfig { image_width: 2048, image_height: 64, ..small_config(GlBackend::Egl) };
     match Env::new(config) {
-        Err(EnvError::ImageTooLarge { width: 2048, height: 64, max_width: 1280, max_height: 960 }) => {}
-        other => panic!("expected ImageTooLarge, got {other:?}"),
+        Err(EnvError::ImageSize { width: 2048, height: 64, max_width: 1280, max_height: 960 }) => {}
+        other => panic!("expected ImageSize, got {other:?}"),
     }
 }
 

@@ -62,6 +62,19 @@ def observation_space(c: dict[str, Any]) -> spaces.Dict:
     return spaces.Dict(fields)
 
 
+def _render_size(width: Any, height: Any, buffer: tuple[int, int]) -> tuple[int, int]:
+    """``render()``'s frame size, checked at construction: whole numbers from 1 px to the
+    model's offscreen buffer (:class:`ConfigError` naming the argument otherwise)."""
+    size = []
+    for name, value, largest in (("render_width", width, buffer[0]), ("render_height", height, buffer[1])):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 1 <= value <= largest:
+            raise ConfigError(
+                f"{name}={value!r}: expected a whole number of pixels from 1 to {largest} (the scene's offscreen buffer)"
+            )
+        size.append(int(value))
+    return size[0], size[1]
+
+
 class M4DEnv(gymnasium.Env):
     """The simulated DARKO robot in one of the shipped scenes, as a Gymnasium environment.
 
@@ -89,7 +102,6 @@ class M4DEnv(gymnasium.Env):
     ):
         if render_mode not in (None, "rgb_array"):
             raise ConfigError(f"render_mode={render_mode!r} is not supported; valid: None, 'rgb_array'")
-        self._render_size = (int(render_width), int(render_height))
         self._render_robot_cameras = bool(render_robot_cameras)
         if image_size is not None:
             config.setdefault("image_width", image_size)
@@ -100,6 +112,7 @@ class M4DEnv(gymnasium.Env):
         check_config_numbers(config)
         self._env = _core.Env(json.dumps(config), controller)
         self._config = json.loads(self._env.config_json())
+        self._render_size = _render_size(render_width, render_height, self._env.offscreen_size())
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self._env.env_dt)}
         low, high = self._env.action_bounds()
         self.action_space = spaces.Box(low=low, high=high, dtype=np.float64)

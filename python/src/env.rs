@@ -130,6 +130,12 @@ impl PyEnv {
         self.config.action_mode.layout()
     }
 
+    /// The model's offscreen buffer (width, height in px): the largest image it renders.
+    fn offscreen_size(&mut self) -> PyResult<(usize, usize)> {
+        let global = &self.env()?.physics().model().vis().global;
+        Ok((global.offwidth as usize, global.offheight as usize))
+    }
+
     /// Env step period (s).
     #[getter]
     fn env_dt(&self) -> f64 {

@@ -40,9 +40,7 @@ fn kind_of(error: &EnvError) -> Kind {
         EnvError::NonFiniteAction { .. } | EnvError::ActionLength { .. } | EnvError::InvalidAction { .. } => {
             Kind::Action
         }
-        EnvError::GlUnavailable { .. } | EnvError::ImageTooLarge { .. } | EnvError::UnknownGlBackend { .. } => {
-            Kind::Render
-        }
+        EnvError::GlUnavailable { .. } | EnvError::ImageSize { .. } | EnvError::UnknownGlBackend { .. } => Kind::Render,
         EnvError::StepBeforeReset
         | EnvError::EpisodeEnded
         | EnvError::ActionModeMismatch { .. }

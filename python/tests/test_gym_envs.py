@@ -116,8 +116,11 @@ def test_configuration_errors_name_what_is_wrong():
         m4diffuser.M4DEnv(image_widht=64)
     with pytest.raises(ConfigError, match="baseline, elim-slacks"):
         m4diffuser.M4DEnv(action_mode="ee_goal", controller="fastest")
-    with pytest.raises(M4DError, match="exceeds the offscreen buffer"):
+    with pytest.raises(M4DError, match="image size 4096x4096 is out of range: expected 1x1 to 1280x960"):
         m4diffuser.M4DEnv(image_size=4096)
+    for size in ({"render_width": 0}, {"render_height": 961}, {"render_width": 64.5}):
+        with pytest.raises(ConfigError, match=f"{next(iter(size))}=.*from 1 to"):
+            m4diffuser.M4DEnv(render_mode="rgb_array", **size)
     with pytest.raises(ConfigError, match="render_mode"):
         m4diffuser.M4DEnv(render_mode="human")
 

@@ -89,7 +89,7 @@ impl Renderer {
         let global = &model.vis().global;
         let (max_width, max_height) = (global.offwidth as usize, global.offheight as usize);
         if width == 0 || height == 0 || width > max_width || height > max_height {
-            return Err(EnvError::ImageTooLarge { width, height, max_width, max_height });
+            return Err(EnvError::ImageSize { width, height, max_width, max_height });
         }
         // MuJoCo exits the process when the driver refuses its offscreen buffer; no GL driver
         // takes one beyond this side (llvmpipe's and most GPUs' renderbuffer limit)
