@@ -22,6 +22,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import sys
 import tempfile
 from collections.abc import Sequence
@@ -35,6 +36,9 @@ from m4diffuser import _core
 from m4diffuser.errors import ConfigError
 
 CODEBASE_VERSION = "v3.0"
+#: The file in a staging folder that names the exporting process, so that a later export can
+#: tell an abandoned staging folder from a running one's.
+STAGING_OWNER = ".m4d-export-pid"
 #: Files per chunk folder, and the size at which a data or video file is closed (LeRobot's).
 CHUNKS_SIZE = 1000
 DATA_FILE_SIZE_MB = 100
@@ -215,18 +219,56 @@ def export(
     cameras = spec["cameras"]
     video_keys = [f"observation.images.{c}" for c in cameras]
     tasks = list(dict.fromkeys(index["spec"]["task"] for _, index in indexes))
-    out.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        blocker = next(p for p in (out.parent, *out.parent.parents) if p.exists())
+        raise ConfigError(f"{out}: cannot create its parent folder: {blocker} is a file, not a folder") from None
+    except OSError as error:
+        raise ConfigError(f"{out}: cannot create its parent folder {out.parent} ({error.strerror})") from None
+    _remove_abandoned_staging(out)
+    # an interrupt or SIGTERM waits until the staging folder is named and inside the `try`, so
+    # that the folder is always cleaned up or marked with its owner for a later export to remove
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
+        try:
+            (staging / STAGING_OWNER).write_text(str(os.getpid()))
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, held)
         info = _write(
             av, pandas, pyarrow, parquet, staging, indexes, tasks, fps, (width, height), video_keys, codec, crf, g, robot_type
         )
         (staging / "meta" / "info.json").write_text(json.dumps(info, indent=4))
+        (staging / STAGING_OWNER).unlink()
         os.replace(staging, out)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
     return info
+
+
+def _remove_abandoned_staging(out: Path) -> None:
+    """Removes the staging folders (``.<out name>.<random>``) of earlier exports to ``out``
+    whose process is gone (killed before it could clean up); those of a running export stay."""
+    for staging in out.parent.glob(f".{out.name}.*"):
+        try:
+            owner = int((staging / STAGING_OWNER).read_text())
+        except (OSError, ValueError):
+            continue  # not a staging folder of this exporter
+        if not _process_alive(owner):
+            shutil.rmtree(staging, ignore_errors=True)
+            print(f"removed {staging}, left by an export (process {owner}) that was killed", file=sys.stderr)
+
+
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def _write(
@@ -379,6 +421,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     from m4diffuser.errors import M4DError
 
+    # a terminated export unwinds like an interrupted one, so that its staging folder goes
+    signal.signal(signal.SIGTERM, _exit_on_signal)
+
     try:
         info = export(args.sources, args.out, codec=args.codec, crf=args.crf, g=args.g)
     except (M4DError, ValueError) as error:
@@ -389,6 +434,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"{info['total_frames']} frames at {info['fps']} fps, {info['total_tasks']} tasks"
     )
     return 0
+
+
+def _exit_on_signal(signum: int, _frame: Any) -> None:
+    raise SystemExit(128 + signum)
 
 
 if __name__ == "__main__":

@@ -5,6 +5,9 @@ count, index and timestamp consistent."""
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import time
 from fractions import Fraction
 
 import av
@@ -12,7 +15,7 @@ import numpy as np
 import pandas
 import pyarrow.parquet as pq
 import pytest
-from cluster_support import m4d
+from cluster_support import M4D, m4d
 
 import m4diffuser
 from m4diffuser import _core, lerobot
@@ -140,3 +143,67 @@ def test_m4d_dataset_export_runs_the_same_export(source, tmp_path):
     lerobot.export(source[0], tmp_path / "py")
     for name in ("meta/info.json", "meta/stats.json", "data/chunk-000/file-000.parquet"):
         assert (tmp_path / "cli" / name).read_bytes() == (tmp_path / "py" / name).read_bytes(), name
+
+
+def test_an_out_whose_parent_is_a_file_is_named(source, tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    with pytest.raises(m4diffuser.ConfigError, match="a-file is a file, not a folder"):
+        lerobot.export(source, blocker / "sub" / "out")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file"]
+
+
+def test_a_staging_folder_left_by_a_killed_export_is_removed_by_the_next(source, tmp_path):
+    gone = subprocess.Popen(["true"])
+    gone.wait()
+    abandoned = tmp_path / ".out.abc123"
+    abandoned.mkdir()
+    (abandoned / lerobot.STAGING_OWNER).write_text(str(gone.pid))
+    running = tmp_path / ".out.def456"
+    running.mkdir()
+    (running / lerobot.STAGING_OWNER).write_text(str(os.getpid()))
+    lerobot.export(source[0], tmp_path / "out", codec="h264")
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".out.def456", "out"]
+
+
+def wait_for_staging(parent, name, process):
+    """The staging folder of an export to ``parent/name`` once the process has made it."""
+    for _ in range(12000):
+        found = [p for p in parent.glob(f".{name}.*") if (p / lerobot.STAGING_OWNER).exists()]
+        if found or process.poll() is not None:
+            return found
+        time.sleep(0.005)
+    return []
+
+
+def test_m4d_dataset_export_from_another_folder_and_killed_leaves_nothing(source, tmp_path):
+    # from another working folder, without M4D_PYTHON: the checkout's interpreter is found
+    env = {k: v for k, v in os.environ.items() if k not in ("M4D_PYTHON", "PYTHONPATH")}
+    export = [str(M4D), "dataset", "export", str(source[0]), "--format", "lerobot", "--codec", "h264"]
+    done = subprocess.run([*export, "--out", str(tmp_path / "elsewhere")], cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "elsewhere" / "meta" / "info.json").is_file()
+    # an interpreter without the package: named, with what to set
+    bare = subprocess.run(
+        [*export, "--out", str(tmp_path / "bare")], env={**env, "M4D_PYTHON": "/usr/bin/python3"}, capture_output=True, text=True
+    )
+    assert bare.returncode == 1 and "cannot import the exporter m4diffuser.lerobot" in bare.stderr, bare.stderr
+    assert "M4D_PYTHON" in bare.stderr and not (tmp_path / "bare").exists()
+    # m4d killed mid-export: its Python child goes too, and takes its staging folder with it
+    # (at LeRobot's AV1 codec, slower to encode than h264, so the kill comes mid-export)
+    av1 = export[: export.index("--codec")]
+    m4d_process = subprocess.Popen([*av1, "--out", str(tmp_path / "killed")], env=env, stderr=subprocess.DEVNULL)
+    staging = wait_for_staging(tmp_path, "killed", m4d_process)
+    m4d_process.kill()
+    m4d_process.wait()
+    assert staging, "the export made its staging folder"
+
+    def exporters():
+        return subprocess.run(["pgrep", "-f", str(tmp_path / "killed")], capture_output=True, text=True).stdout
+
+    for _ in range(400):
+        if not staging[0].exists() and not exporters():
+            break
+        time.sleep(0.05)
+    assert not staging[0].exists() and not (tmp_path / "killed").exists()
+    assert exporters() == "", "an orphaned exporter"

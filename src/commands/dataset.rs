@@ -2,7 +2,7 @@
 //! replay`: how closely a checkpoint reproduces a dataset's actions open loop; `m4d dataset
 //! export`: the datasets in another format (LeRobotDataset v3.0), through the Python package.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 
@@ -62,13 +62,55 @@ pub enum ExportFormat {
     Lerobot,
 }
 
-/// The Python interpreter that runs the package's exporters.
+/// The Python interpreter that runs the package's exporters: `M4D_PYTHON`, else the checkout's
+/// `.venv/bin/python` (in the working folder, or above this executable, so that the export runs
+/// from any folder), else `python3`.
 fn python() -> PathBuf {
     if let Some(python) = std::env::var_os("M4D_PYTHON") {
         return python.into();
     }
-    let venv = PathBuf::from(".venv/bin/python");
-    if venv.is_file() { venv } else { PathBuf::from("python3") }
+    let venv = Path::new(".venv/bin/python");
+    let beside_binary = std::env::current_exe()
+        .ok()
+        .and_then(|exe| exe.ancestors().skip(1).map(|dir| dir.join(venv)).find(|candidate| candidate.is_file()));
+    if venv.is_file() { venv.to_owned() } else { beside_binary.unwrap_or_else(|| PathBuf::from("python3")) }
+}
+
+/// Checks that `python` can import the exporter, naming the interpreter and what to do.
+fn check_exporter(python: &Path) -> Result<()> {
+    let hint = "set M4D_PYTHON to a Python with m4diffuser[lerobot] installed";
+    let probe = std::process::Command::new(python)
+        .args(["-c", "import m4diffuser.lerobot"])
+        .output()
+        .with_context(|| format!("cannot run {} ({hint})", python.display()))?;
+    if !probe.status.success() {
+        let stderr = String::from_utf8_lossy(&probe.stderr);
+        let reason = stderr.lines().rev().find(|line| !line.trim().is_empty()).unwrap_or("no message");
+        bail!("{} cannot import the exporter m4diffuser.lerobot ({reason}); {hint}", python.display());
+    }
+    Ok(())
+}
+
+/// Starts `command` as a child that is sent SIGTERM if this process dies first (killed, say),
+/// so that an export is never left running orphaned; the exporter cleans up on SIGTERM.
+fn spawn_bound_to_parent(command: &mut std::process::Command) -> std::io::Result<std::process::Child> {
+    use std::os::unix::process::CommandExt;
+    let parent = std::process::id();
+    // SAFETY: the closure runs in the forked child before exec and calls only prctl and getppid,
+    // which are async-signal-safe; it touches no memory shared with other threads.
+    unsafe {
+        command.pre_exec(move || {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            // the parent may have died between fork and prctl
+            if libc::getppid() as u32 != parent {
+                libc::raise(libc::SIGTERM);
+            }
+            Ok(())
+        });
+    }
+    command.spawn()
 }
 
 /// Names of the action dimensions of a policy, in its layout (HoMeR's mode scalar last).
@@ -163,16 +205,19 @@ pub fn run(command: Command) -> Result<()> {
         Command::Export { dirs, format: ExportFormat::Lerobot, out, codec, crf, g } => {
             super::refuse_repeats("datasets", &dirs, |d| super::same_folder_key(d), |d| d.display().to_string())?;
             let python = python();
-            let status = std::process::Command::new(&python)
-                .args(["-m", "m4diffuser.lerobot", "export"])
-                .args(&dirs)
-                .arg("--out")
-                .arg(&out)
-                .args(["--codec", &codec, "--crf", &crf.to_string(), "--g", &g.to_string()])
-                .status()
-                .with_context(|| {
-                    format!("cannot run {} (set M4D_PYTHON to a Python with m4diffuser[lerobot])", python.display())
-                })?;
+            check_exporter(&python)?;
+            let mut export = std::process::Command::new(&python);
+            export.args(["-m", "m4diffuser.lerobot", "export"]).args(&dirs).arg("--out").arg(&out).args([
+                "--codec",
+                &codec,
+                "--crf",
+                &crf.to_string(),
+                "--g",
+                &g.to_string(),
+            ]);
+            let status = spawn_bound_to_parent(&mut export)
+                .and_then(|mut child| child.wait())
+                .with_context(|| format!("cannot run the export with {}", python.display()))?;
             if !status.success() {
                 bail!("the LeRobot export by {} failed ({status})", python.display());
             }
