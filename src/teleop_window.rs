@@ -95,6 +95,15 @@ pub fn check_display() -> Result<()> {
     Ok(())
 }
 
+/// The display variables that are set, as `NAME='value'`.
+fn display_names() -> String {
+    let set: Vec<String> = ["DISPLAY", "WAYLAND_DISPLAY"]
+        .into_iter()
+        .filter_map(|name| std::env::var(name).ok().filter(|v| !v.is_empty()).map(|v| format!("{name}='{v}'")))
+        .collect();
+    set.join(" and ")
+}
+
 /// Opens the window and runs the session until the window closes (Ctrl+Q or its close button).
 pub fn run(
     session: &mut TeleopSession,
@@ -111,10 +120,22 @@ pub fn run(
     let opened = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         MjViewer::builder().window_name(title.clone()).build_passive(model)
     }));
-    let mut viewer = match opened {
-        Ok(Ok(viewer)) => viewer,
-        Ok(Err(error)) => bail!("the teleoperation window did not open: {error} ({error:?})"),
-        Err(_) => bail!("the teleoperation window did not open: the display offers no usable OpenGL configuration"),
+    let problem = match opened {
+        Ok(Ok(viewer)) => Ok(viewer),
+        Ok(Err(error)) => Err(format!("cannot open a window there ({error})")),
+        Err(_) => Err("the display offers no usable OpenGL configuration".to_owned()),
+    };
+    let mut viewer = match problem {
+        Ok(viewer) => viewer,
+        Err(problem) => {
+            // nothing was recorded: the dataset folder is left as it was
+            session.abandon_recording();
+            bail!(
+                "the teleoperation window did not open on the display {}: {problem}; check that the display is \
+                 reachable, or run under a virtual display (xvfb-run), or use --device script:FILE, which needs no window",
+                display_names()
+            );
+        }
     };
     let keys = Arc::new(Mutex::new(Keys::default()));
     let hud = Arc::new(Mutex::new(session.hud()));

@@ -165,6 +165,28 @@ fn missing_devices_displays_and_bad_scripts_are_clear_errors_that_write_nothing(
     }
 }
 
+#[test]
+fn a_display_that_cannot_be_reached_is_named_and_the_recording_folder_is_left_as_it_was() {
+    let dir = tempfile::tempdir().unwrap();
+    let empty = dir.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    for record in [dir.path().join("new"), empty.clone()] {
+        let output = Command::new(env!("CARGO_BIN_EXE_m4d"))
+            .args(["teleop", "--task", "reach-easy", "--size", "32", "--record", record.to_str().unwrap()])
+            // a display number no X server serves (its socket is absent)
+            .env("DISPLAY", ":54321")
+            .env_remove("WAYLAND_DISPLAY")
+            .output()
+            .unwrap();
+        let message = text(&output);
+        assert!(!output.status.success() && output.status.code() == Some(1), "{message}");
+        assert!(message.contains("did not open on the display DISPLAY=':54321'"), "{message}");
+        assert!(!message.contains("panicked") && !message.contains(".cargo"), "{message}");
+    }
+    assert!(!dir.path().join("new").exists(), "a folder the session made is taken away");
+    assert_eq!(std::fs::read_dir(&empty).unwrap().count(), 0, "an empty folder stays empty");
+}
+
 /// A started X server on a free display, stopped when dropped.
 struct VirtualDisplay {
     server: std::process::Child,

@@ -205,6 +205,14 @@ impl TeleopSession {
         self.kept
     }
 
+    /// Ends the recording of a session that could not run (its window did not open): a
+    /// recording that kept nothing leaves its folder as it found it.
+    pub fn abandon_recording(&mut self) {
+        if let Some(writer) = self.dataset.take() {
+            writer.abandon_if_unused();
+        }
+    }
+
     /// Starts the episode of the first seed from `from` that the recording does not hold.
     fn start_episode(&mut self, from: u64) -> Result<()> {
         let mut seed = from;

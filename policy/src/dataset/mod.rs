@@ -184,7 +184,17 @@ pub struct DatasetWriter {
     dir: PathBuf,
     index: DatasetIndex,
     /// The dataset's lock, held while the writer lives: a second writer is refused.
-    _lock: crate::folder_lock::FolderLock,
+    lock: crate::folder_lock::FolderLock,
+    /// What `open` made that was not there before: the folder, the index.
+    made: Made,
+}
+
+/// What [`DatasetWriter::open`] made, so that [`DatasetWriter::abandon_if_unused`] can take it
+/// away again.
+#[derive(Debug, Clone, Copy)]
+struct Made {
+    folder: bool,
+    index: bool,
 }
 
 impl DatasetWriter {
@@ -193,10 +203,12 @@ impl DatasetWriter {
     /// index are validated and indexed, index entries whose file is gone are dropped, and
     /// leftover temporary files are removed.
     pub fn open(dir: &Path, spec: DatasetSpec, resume: bool) -> Result<Self> {
+        let made_folder = !dir.exists();
         let lock = crate::folder_lock::FolderLock::acquire(dir)?;
+        let made = Made { folder: made_folder, index: !dir.join(INDEX_FILE).exists() };
         match Self::index_to_write(dir, spec, resume) {
             Ok(index) => {
-                let writer = Self { dir: dir.to_owned(), index, _lock: lock };
+                let writer = Self { dir: dir.to_owned(), index, lock, made };
                 writer.write_index()?;
                 Ok(writer)
             }
@@ -290,6 +302,24 @@ impl DatasetWriter {
         }
         index.episodes.sort_by_key(|e| e.seed);
         Ok(index)
+    }
+
+    /// Closes a writer that recorded nothing, leaving the folder as it was before
+    /// [`DatasetWriter::open`]: the index, the lock file and the folder go if the open made
+    /// them. For a session that could not start after its dataset was opened (a teleoperation
+    /// window that did not open, say). A writer that holds episodes is closed as it is.
+    pub fn abandon_if_unused(self) {
+        if !self.index.episodes.is_empty() {
+            return;
+        }
+        if self.made.index {
+            let _ = std::fs::remove_file(self.dir.join(INDEX_FILE));
+        }
+        self.lock.abandon();
+        if self.made.folder {
+            // only if empty: nothing else of the user's can go
+            let _ = std::fs::remove_dir(&self.dir);
+        }
     }
 
     /// The dataset's folder.
