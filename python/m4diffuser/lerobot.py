@@ -150,7 +150,7 @@ class _VideoWriter:
 
     def add_episode(self, frames: np.ndarray) -> tuple[dict[str, int], float, float]:
         """Appends an episode's frames; returns its file's location and its from/to timestamps."""
-        if self.frames and self.path.stat().st_size > VIDEO_FILE_SIZE_MB * 1024 * 1024:
+        if self.frames and self._bytes_written() > VIDEO_FILE_SIZE_MB * 1024 * 1024:
             self._open_next()
         start = self.frames
         for image in frames:
@@ -160,6 +160,11 @@ class _VideoWriter:
             self._container.mux(self._stream.encode(frame))
             self.frames += 1
         return dict(self.location), start / self._fps, self.frames / self._fps
+
+    def _bytes_written(self) -> int:
+        """The size of the file so far: none until the encoder has given its first packet (an
+        AV1 encoder holds the frames of a short episode back for its look-ahead)."""
+        return self.path.stat().st_size if self.path.exists() else 0
 
     def close(self) -> None:
         if self._container is not None:

@@ -131,6 +131,30 @@ def test_bad_exports_are_refused_and_leave_nothing(source, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["other-size", "taken"]
 
 
+def test_a_short_first_episode_exports_at_the_default_codec(source, tmp_path):
+    # ten teleoperated steps: too few for the AV1 encoder to emit a packet before the next episode
+    script = tmp_path / "ten-steps.txt"
+    script.write_text("0 0 0 0 0 0 1 0\n" * 10 + "save\n")
+    short = tmp_path / "short"
+    m4d(
+        "teleop",
+        "--task",
+        "reach-easy",
+        "--device",
+        f"script:{script}",
+        "--size",
+        "32",
+        "--cameras",
+        ",".join(CAMERAS),
+        "--record",
+        str(short),
+    )
+    info = lerobot.export([short, source[0]], tmp_path / "out")
+    assert info["total_episodes"] == 3
+    frames = decode(tmp_path / "out" / "videos/observation.images.wrist/chunk-000/file-000.mp4")
+    assert len(frames) == info["total_frames"]
+
+
 def test_h264_is_an_option(source, tmp_path):
     info = lerobot.export(source[:1], tmp_path / "h264", codec="h264", crf=18)
     frames = decode(tmp_path / "h264" / "videos/observation.images.front/chunk-000/file-000.mp4")
