@@ -160,6 +160,72 @@ def write_json(path: Path, value: object) -> None:
     os.replace(tmp, path)
 
 
+def check_recipe(recipe: object, path: Path) -> dict:
+    """The recipe, once every field has been checked; a Failure names the file, the field, its
+    value and what it must be."""
+
+    def fail(field: str, value: object, expected: str) -> Failure:
+        return Failure(f"{path}: {field} = {json.dumps(value)}: expected {expected}")
+
+    def whole(field: str, value: object, low: int, high: float = math.inf) -> int:
+        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+            span = f"from {low}" + ("" if high == math.inf else f" to {high}")
+            raise fail(field, value, f"a whole number {span}")
+        return value
+
+    def mapping(field: str, value: object) -> dict:
+        if not isinstance(value, dict):
+            raise fail(field, value, "an object")
+        return value
+
+    recipe = mapping("the recipe", recipe)
+    for field in ("image_size", "point_clouds", "demonstrations", "budget_samples", "agents", "eval"):
+        if field not in recipe:
+            raise Failure(f"{path}: the field {field!r} is missing")
+    whole("image_size", recipe["image_size"], 1, 960)
+    whole("point_clouds", recipe["point_clouds"], 0, 1 << 20)
+    demos = recipe["demonstrations"]
+    if not isinstance(demos, list) or not demos:
+        raise fail("demonstrations", demos, "a list of at least one demonstration set")
+    names = set()
+    for k, demo in enumerate(demos):
+        field = f"demonstrations[{k}]"
+        demo = mapping(field, demo)
+        name = demo.get("name")
+        if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_-]+", name) or name in names:
+            raise fail(f"{field}.name", name, "a name of letters, digits, - and _, each set's own")
+        names.add(name)
+        whole(f"{field}.first_seed", demo.get("first_seed"), 0, 2**63)
+        whole(f"{field}.episodes", demo.get("episodes"), 1, 1_000_000)
+        noise = demo.get("goal_noise")
+        if isinstance(noise, bool) or not isinstance(noise, (int, float)) or not 0 <= noise <= 1:
+            raise fail(f"{field}.goal_noise", noise, "a number from 0 to 1 (m)")
+    whole("budget_samples", recipe["budget_samples"], 1)
+    for agent, spec in mapping("agents", recipe["agents"]).items():
+        field = f"agents.{agent}"
+        spec = mapping(field, spec)
+        for key in ("config", "keypose_config"):
+            if key in spec and not (isinstance(spec[key], str) and (ROOT / spec[key]).is_file()):
+                raise fail(f"{field}.{key}", spec.get(key), "the path of a config file (from the checkout)")
+        if "config" not in spec:
+            raise Failure(f"{path}: the field {field}.config is missing")
+        if "data" in spec:
+            data = spec["data"]
+            if not isinstance(data, list) or not data or any(d not in names for d in data):
+                raise fail(f"{field}.data", data, f"a list of the demonstration sets {', '.join(sorted(names))}")
+        if "eval_points" in spec:
+            whole(f"{field}.eval_points", spec["eval_points"], 1, 1000)
+    evaluation = mapping("eval", recipe["eval"])
+    whole("eval.trials", evaluation.get("trials"), 1, 100_000)
+    whole("eval.curve_trials", evaluation.get("curve_trials"), 1, 100_000)
+    blocks = evaluation.get("seed_blocks")
+    if not isinstance(blocks, list) or not blocks:
+        raise fail("eval.seed_blocks", blocks, "a list of first seeds")
+    for k, block in enumerate(blocks):
+        whole(f"eval.seed_blocks[{k}]", block, 0, 2**64 - 1 - evaluation["trials"])
+    return recipe
+
+
 class Throughput:
     """What this machine measured last time, kept in the cache, else the reference figures."""
 
@@ -666,6 +732,8 @@ def main() -> int:
                 raise Failure(f"--curve {args.curve}: expected one of {', '.join(AGENTS)}")
             print(curve_svg(args.task, args.curve), end="")
             return 0
+        if args.task is None:
+            raise Failure(f"name the task: one of {', '.join(PAPER)}")
         if args.task not in PAPER:
             raise Failure(f"task {args.task!r}: expected one of {', '.join(PAPER)}")
         stages = [s for s in args.stages.split(",") if s]
@@ -674,9 +742,12 @@ def main() -> int:
             unknown = [x for x in given if x not in known]
             if unknown or not given:
                 raise Failure(f"{name} {','.join(given)}: expected some of {', '.join(known)}")
+            repeated = sorted({x for x in given if given.count(x) > 1})
+            if repeated:
+                raise Failure(f"{name} {','.join(given)}: {', '.join(repeated)} listed twice; expected each once")
         if args.jobs < 1:
             raise Failure(f"--jobs {args.jobs}: expected at least 1")
-        recipe = read_json(args.recipe)
+        recipe = check_recipe(read_json(args.recipe), args.recipe)
         missing = [a for a in agents if a not in recipe.get("agents", {})]
         if missing:
             raise Failure(f"{args.recipe}: no recipe for the agents {', '.join(missing)}")
@@ -696,6 +767,10 @@ def main() -> int:
         return 0
     except Failure as e:
         print(f"table3: {e}", file=sys.stderr)
+        return 1
+    except OSError as e:
+        # the cache or the checkout cannot be written (a full disk, a read-only M4D_CACHE)
+        print(f"table3: {e.filename or ''}: {e.strerror or e} (the cache is {cache_root()}, M4D_CACHE)", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("table3: interrupted; run the same command again to carry on", file=sys.stderr)

@@ -95,3 +95,40 @@ def test_bad_input_names_what_is_wrong(row_env):
     ):
         done = subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True)
         assert done.returncode == 1 and message in done.stderr, done.stderr
+    for args, message in (
+        (["--plan"], "name the task: one of reach-easy"),
+        (["reach-easy", "--agents", "homer,homer", "--plan"], "homer listed twice"),
+    ):
+        done = subprocess.run([sys.executable, str(SCRIPT), *args], capture_output=True, text=True)
+        assert done.returncode == 1 and message in done.stderr, done.stderr
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda r: r.pop("demonstrations"), "the field 'demonstrations' is missing"),
+        (lambda r: r.update(budget_samples=-5), "budget_samples = -5: expected a whole number from 1"),
+        (lambda r: r["demonstrations"][0].update(episodes="many"), 'demonstrations[0].episodes = "many"'),
+        (lambda r: r["demonstrations"][1].update(name="clean"), 'demonstrations[1].name = "clean"'),
+        (lambda r: r["demonstrations"][0].update(goal_noise=-1), "goal_noise = -1: expected a number from 0 to 1"),
+        (lambda r: r["agents"]["dp-single"].update(data=["dirty"]), 'agents.dp-single.data = ["dirty"]'),
+        (lambda r: r["agents"]["m4diffuser"].update(config="configs/nope.json"), 'config = "configs/nope.json"'),
+        (lambda r: r["eval"].update(seed_blocks=[]), "eval.seed_blocks = []"),
+    ],
+)
+def test_a_bad_recipe_names_the_field_before_anything_runs(row_env, change, message):
+    run, tmp_path = row_env
+    recipe = json.loads(json.dumps(RECIPE))
+    change(recipe)
+    (tmp_path / "recipe.json").write_text(json.dumps(recipe))
+    done = run("reach-easy", "--plan")
+    assert done.returncode == 1 and message in done.stderr and "Traceback" not in done.stderr, done.stderr
+    assert not (tmp_path / "cache").exists(), "nothing is made before the recipe is checked"
+
+
+def test_a_cache_that_cannot_be_written_is_named(tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    env = dict(os.environ, M4D_CACHE=str(blocker / "cache"))
+    done = subprocess.run([sys.executable, str(SCRIPT), "reach-easy", "--plan"], env=env, capture_output=True, text=True)
+    assert done.returncode == 1 and "Traceback" not in done.stderr and "M4D_CACHE" in done.stderr, done.stderr
