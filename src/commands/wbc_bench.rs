@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use m4d_agents::wbc::{MOTION_FILTER, Phase, WbcEpisode, WbcOptions, run_with_controller};
 use m4d_controllers::{ControllerConfig, Preset};
@@ -293,7 +293,7 @@ fn run_all(
 ) -> Result<Vec<(Variant, WbcEpisode)>> {
     let work: Vec<(Variant, u64)> = variants.iter().flat_map(|v| (0..seeds).map(move |s| (*v, s))).collect();
     let next = AtomicUsize::new(0);
-    let results = Mutex::new((0..work.len()).map(|_| None).collect::<Vec<Option<Result<WbcEpisode, String>>>>());
+    let results = Mutex::new((0..work.len()).map(|_| None).collect::<Vec<Option<Result<WbcEpisode>>>>());
     std::thread::scope(|scope| {
         for _ in 0..jobs.max(1).min(work.len().max(1)) {
             scope.spawn(|| {
@@ -304,7 +304,7 @@ fn run_all(
                     let Variant { preset, stiffness } = variant;
                     let config = ControllerConfig::preset_with_stiffness(preset, stiffness);
                     let outcome = run_with_controller(preset, config, seed, chosen)
-                        .map_err(|e| format!("{} k={stiffness} seed {seed}: {e}", preset.name()));
+                        .with_context(|| format!("{} k={stiffness} seed {seed}", preset.name()));
                     results.lock().expect("no worker panics while holding the lock")[index] = Some(outcome);
                     progress.inc(1);
                 }
@@ -312,10 +312,7 @@ fn run_all(
         }
     });
     let episodes = results.into_inner().expect("workers finished");
-    work.iter()
-        .zip(episodes)
-        .map(|(&(variant, _), r)| r.expect("every item ran").map(|e| (variant, e)).map_err(|e| anyhow!(e)))
-        .collect()
+    work.iter().zip(episodes).map(|(&(variant, _), r)| r.expect("every item ran").map(|e| (variant, e))).collect()
 }
 
 /// Total time against filtered jerk, one curve per preset through its stiffnesses.

@@ -13,7 +13,7 @@ use m4d_env::task::{TaskId, door_angle};
 
 use super::map::ClearanceMap;
 use super::navigation::{BaseFootprint, plan_path, point_at, progress_of};
-use super::plan::{PlanStep, StepKind, door_goal, door_target, plan};
+use super::plan::{NoBasePath, PlanStep, StepKind, door_goal, door_target, plan};
 
 /// How far ahead of the TCP, along the base's path, its goal is put (m): far enough that the
 /// servo runs near full speed and the controller drives the base, near enough that the arm
@@ -45,7 +45,7 @@ pub struct ScriptedExpert {
     /// The TCP pose when the current step started.
     step_start_pose: Isometry3<f64>,
     /// Why the expert could not plan the episode, if it could not.
-    failure: Option<String>,
+    failure: Option<NoBasePath>,
     /// Whether it labels states another agent drives to (see [`ScriptedExpert::labeller`]).
     labelling: bool,
 }
@@ -85,8 +85,8 @@ impl ScriptedExpert {
 
     /// Why the expert could not plan the episode (no base path around the obstacles), if so:
     /// it then holds still and the episode runs into its time limit.
-    pub fn failure(&self) -> Option<&str> {
-        self.failure.as_deref()
+    pub fn failure(&self) -> Option<&NoBasePath> {
+        self.failure.as_ref()
     }
 
     /// Whether the current step is finished in this state.

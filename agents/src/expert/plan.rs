@@ -86,7 +86,7 @@ struct PlanBuilder<'a> {
     heading: f64,
     steps: Vec<PlanStep>,
     /// Why the plan cannot be carried out, if it cannot.
-    failure: Option<String>,
+    failure: Option<NoBasePath>,
 }
 
 impl<'a> PlanBuilder<'a> {
@@ -125,9 +125,7 @@ impl<'a> PlanBuilder<'a> {
     ) -> Result<()> {
         let turn = approach.behind(FINAL_LEG);
         let Some(mut path) = plan_path(&self.map, self.base, turn, &self.footprint) else {
-            self.failure.get_or_insert_with(|| {
-                format!("the expert found no base path from {:.2?} to {:.2?} around the obstacles", self.base, turn)
-            });
+            self.failure.get_or_insert(NoBasePath { from: self.base, to: turn });
             return Ok(());
         };
         let stand = approach.behind(STAND_OFF);
@@ -197,9 +195,23 @@ impl<'a> PlanBuilder<'a> {
     }
 }
 
+/// Why the expert has no plan: no path for the base's footprint around the obstacles.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("the expert found no base path from {from:.2?} to {to:.2?} around the obstacles")]
+pub struct NoBasePath {
+    /// Where the base stands (x, y in m).
+    pub from: [f64; 2],
+    /// The turning point before the goal it could not reach (x, y in m).
+    pub to: [f64; 2],
+}
+
 /// The plan of `task` from the current (just reset) state, or why there is none (no base path
 /// around the obstacles).
-pub fn plan(task: TaskId, physics: &Physics, object: ObjectKind) -> Result<std::result::Result<Vec<PlanStep>, String>> {
+pub fn plan(
+    task: TaskId,
+    physics: &Physics,
+    object: ObjectKind,
+) -> Result<std::result::Result<Vec<PlanStep>, NoBasePath>> {
     let mut builder = PlanBuilder::new(physics);
     let current = physics.ee_pose().to_isometry().rotation;
     const PLUS_X: [f64; 2] = [1.0, 0.0];

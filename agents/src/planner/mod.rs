@@ -6,9 +6,11 @@
 //! is found, it stops and reports why (the failure modes of the paper's Fig. 5).
 
 mod arm;
+mod failure;
 mod markers;
 
 pub use arm::{ArmQ, CollisionChecker, inverse_kinematics, plan_arm_path};
+pub use failure::PlanFailure;
 pub use markers::{Estimate, Marker, observe};
 
 use std::collections::VecDeque;
@@ -133,7 +135,7 @@ pub struct DecoupledPlanner {
     gripper: f64,
     estimates: [Estimate; 3],
     rng: ChaCha8Rng,
-    failure: Option<String>,
+    failure: Option<PlanFailure>,
     started: bool,
 }
 
@@ -159,8 +161,8 @@ impl DecoupledPlanner {
     }
 
     /// Why the planner gave up, if it did.
-    pub fn failure(&self) -> Option<&str> {
-        self.failure.as_deref()
+    pub fn failure(&self) -> Option<&PlanFailure> {
+        self.failure.as_ref()
     }
 
     fn estimate(&self, target: Target) -> &Estimate {
@@ -319,8 +321,8 @@ impl DecoupledPlanner {
         }
     }
 
-    /// Starts goal `goal`; Err(reason) when it cannot be done.
-    fn start(&mut self, goal: &Goal, physics: &Physics) -> std::result::Result<Motion, String> {
+    /// Starts goal `goal`; Err(why) when it cannot be done.
+    fn start(&mut self, goal: &Goal, physics: &Physics) -> std::result::Result<Motion, PlanFailure> {
         let base = physics.base_pose();
         let q = physics.arm_qpos();
         match goal {
@@ -335,7 +337,7 @@ impl DecoupledPlanner {
                 let stand = [front[0] - stand_off * facing[0], front[1] - stand_off * facing[1]];
                 let map = ClearanceMap::new(physics, &[[base[0], base[1]]]);
                 let path = plan_path(&map, [base[0], base[1]], stand, &PLANNER_FOOTPRINT)
-                    .ok_or_else(|| format!("no base path to {stand:.2?}"))?;
+                    .ok_or(PlanFailure::NoBasePath(stand))?;
                 Ok(Motion::Driving { path, facing: *facing })
             }
             Goal::Survey { height, pitch, yaw } => {
@@ -344,13 +346,13 @@ impl DecoupledPlanner {
             }
             Goal::Look { .. } => Ok(Motion::Looking { since: physics.time() }),
             Goal::Reach { pose, gripper } => {
-                let pose = self.pose(*pose, physics).ok_or("a target was not localised")?;
+                let pose = self.pose(*pose, physics).ok_or(PlanFailure::NotLocalised)?;
                 let mut starts = vec![q, panda::READY];
                 starts.extend((0..IK_RESTARTS).map(|_| random_configuration(&mut self.rng)));
                 let solution = starts
                     .iter()
                     .find_map(|start| inverse_kinematics(base, start, &pose))
-                    .ok_or_else(|| format!("the TCP pose {:.2?} is out of the arm's reach", pose.translation.vector))?;
+                    .ok_or_else(|| PlanFailure::OutOfReach(pose.translation.vector.into()))?;
                 self.arm_path(physics, &solution, *gripper)
             }
             Goal::Grip { gripper, seconds } => {
@@ -358,15 +360,14 @@ impl DecoupledPlanner {
                 Ok(Motion::Gripping { gripper: *gripper, until: physics.time() + seconds })
             }
             Goal::PullDoor => {
-                let handle = self.estimate(Target::Handle).pose().ok_or("the handle was not localised")?;
+                let handle = self.estimate(Target::Handle).pose().ok_or(PlanFailure::HandleNotLocalised)?;
                 let current = physics.ee_pose().to_isometry().rotation;
                 let mut waypoints = vec![q];
                 let mut angle = DOOR_STEP;
                 while angle <= DOOR_TARGET {
                     let pose = handle_grasp(&handle, angle, -HANDLE_DEPTH, &current);
                     let last = *waypoints.last().expect("starts with q");
-                    let next = inverse_kinematics(base, &last, &pose)
-                        .ok_or_else(|| format!("the door arc leaves the arm's reach at {angle:.2} rad"))?;
+                    let next = inverse_kinematics(base, &last, &pose).ok_or(PlanFailure::DoorArcOutOfReach(angle))?;
                     waypoints.push(next);
                     angle += DOOR_STEP;
                 }
@@ -375,11 +376,11 @@ impl DecoupledPlanner {
         }
     }
 
-    fn arm_path(&mut self, physics: &Physics, goal: &ArmQ, gripper: f64) -> std::result::Result<Motion, String> {
+    fn arm_path(&mut self, physics: &Physics, goal: &ArmQ, gripper: f64) -> std::result::Result<Motion, PlanFailure> {
         let allowed = [self.object.name(), "microwave_door"];
         let checker = CollisionChecker::new(physics, &allowed);
-        let waypoints = plan_arm_path(&checker, &physics.arm_qpos(), goal, &mut self.rng)
-            .ok_or("no collision-free arm path to the goal")?;
+        let waypoints =
+            plan_arm_path(&checker, &physics.arm_qpos(), goal, &mut self.rng).ok_or(PlanFailure::NoArmPath)?;
         Ok(Motion::Following { waypoints, next: 1, gripper })
     }
 
@@ -525,8 +526,7 @@ impl Agent for DecoupledPlanner {
                             self.goals.push_front(Goal::Survey { height, pitch, yaw: SCAN_YAWS[k] });
                         }
                         None => {
-                            self.failure =
-                                Some(format!("the {target:?} marker was not seen by the wrist or front camera"));
+                            self.failure = Some(PlanFailure::MarkerNotSeen(format!("{target:?}")));
                             continue;
                         }
                     }

@@ -29,6 +29,22 @@ impl Section {
     }
 }
 
+/// A filter design that cannot be made.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FilterDesignError {
+    /// The order is odd or outside 2 to 16.
+    #[error("Butterworth order {0}: expected an even order from 2 to 16")]
+    Order(usize),
+    /// The cutoff is not between 0 and the Nyquist frequency of the sampling rate.
+    #[error("cutoff {cutoff} Hz at {rate} Hz sampling: expected 0 < cutoff < {} Hz", rate / 2.0)]
+    Cutoff {
+        /// The -3 dB frequency asked for (Hz).
+        cutoff: f64,
+        /// The sampling rate (Hz).
+        rate: f64,
+    },
+}
+
 /// A Butterworth low-pass filter of even order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Butterworth {
@@ -38,12 +54,12 @@ pub struct Butterworth {
 impl Butterworth {
     /// A low-pass of `order` (even, 2 to 16) with its -3 dB point at `cutoff` Hz for signals
     /// sampled at `rate` Hz (`cutoff` below the Nyquist frequency).
-    pub fn low_pass(order: usize, cutoff: f64, rate: f64) -> Result<Self, String> {
+    pub fn low_pass(order: usize, cutoff: f64, rate: f64) -> Result<Self, FilterDesignError> {
         if !(2..=16).contains(&order) || !order.is_multiple_of(2) {
-            return Err(format!("Butterworth order {order}: expected an even order from 2 to 16"));
+            return Err(FilterDesignError::Order(order));
         }
         if !(cutoff > 0.0 && rate.is_finite() && cutoff < rate / 2.0) {
-            return Err(format!("cutoff {cutoff} Hz at {rate} Hz sampling: expected 0 < cutoff < {} Hz", rate / 2.0));
+            return Err(FilterDesignError::Cutoff { cutoff, rate });
         }
         // pre-warped analog cutoff for the bilinear transform s = 2 fs (z - 1) / (z + 1)
         let k = (PI * cutoff / rate).tan();
@@ -168,7 +184,7 @@ mod tests {
 
     #[test]
     fn bad_designs_are_refused() {
-        assert!(Butterworth::low_pass(3, 10.0, 100.0).unwrap_err().contains("even order"));
-        assert!(Butterworth::low_pass(4, 60.0, 100.0).unwrap_err().contains("cutoff"));
+        assert!(Butterworth::low_pass(3, 10.0, 100.0).unwrap_err().to_string().contains("even order"));
+        assert!(Butterworth::low_pass(4, 60.0, 100.0).unwrap_err().to_string().contains("cutoff"));
     }
 }
