@@ -40,23 +40,23 @@ impl SeededVarMap {
         let values: Vec<f32> = match init {
             Init::Const(v) => vec![v as f32; n],
             Init::Randn { mean, stdev } => {
-                let d = Normal::new(mean, stdev.max(1e-12)).map_err(|e| candle_core::Error::Msg(e.to_string()))?;
+                let d = Normal::new(mean, stdev.max(1e-12)).map_err(candle_core::Error::wrap)?;
                 (0..n).map(|_| d.sample(&mut rng) as f32).collect()
             }
             Init::Uniform { lo, up } => {
-                let d = Uniform::new(lo, up.max(lo + 1e-12)).map_err(|e| candle_core::Error::Msg(e.to_string()))?;
+                let d = Uniform::new(lo, up.max(lo + 1e-12)).map_err(candle_core::Error::wrap)?;
                 (0..n).map(|_| d.sample(&mut rng) as f32).collect()
             }
             Init::Kaiming { dist, fan, non_linearity } => {
                 let std = non_linearity.gain() / (fan.for_shape(shape) as f64).sqrt();
                 match dist {
                     NormalOrUniform::Normal => {
-                        let d = Normal::new(0.0, std).map_err(|e| candle_core::Error::Msg(e.to_string()))?;
+                        let d = Normal::new(0.0, std).map_err(candle_core::Error::wrap)?;
                         (0..n).map(|_| d.sample(&mut rng) as f32).collect()
                     }
                     NormalOrUniform::Uniform => {
                         let bound = 3f64.sqrt() * std;
-                        let d = Uniform::new(-bound, bound).map_err(|e| candle_core::Error::Msg(e.to_string()))?;
+                        let d = Uniform::new(-bound, bound).map_err(candle_core::Error::wrap)?;
                         (0..n).map(|_| d.sample(&mut rng) as f32).collect()
                     }
                 }

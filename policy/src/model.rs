@@ -37,9 +37,8 @@ pub struct ObsBatch {
 
 impl DiffusionModel {
     /// The networks of a validated `config`, their weights in `vb`.
-    pub fn new(config: &DiffusionConfig, vb: VarBuilder) -> Result<Self> {
-        let schedule = NoiseSchedule::squaredcos_cap_v2(config.diffusion_steps)
-            .map_err(|e| candle_core::Error::Msg(e.to_string()))?;
+    pub fn new(config: &DiffusionConfig, vb: VarBuilder) -> crate::error::Result<Self> {
+        let schedule = NoiseSchedule::squaredcos_cap_v2(config.diffusion_steps)?;
         let (encoder, denoiser) = match config.network {
             Network::Transformer => (
                 ObsEncoder::new(config, true, vb.pp("encoder"))?,
@@ -105,12 +104,9 @@ impl DiffusionModel {
 
     /// Samples `(B, H, A)` normalised action sequences by DDIM (eta = 0) with the config's
     /// inference steps, starting from `initial` noise.
-    pub fn sample_ddim(&self, obs: &ObsBatch, initial: &Tensor) -> Result<Tensor> {
+    pub fn sample_ddim(&self, obs: &ObsBatch, initial: &Tensor) -> crate::error::Result<Tensor> {
         let condition = self.condition(obs)?;
-        let timesteps = self
-            .schedule
-            .ddim_timesteps(self.config.inference_steps)
-            .map_err(|e| candle_core::Error::Msg(e.to_string()))?;
+        let timesteps = self.schedule.ddim_timesteps(self.config.inference_steps)?;
         let shape = initial.dims().to_vec();
         let b = shape[0];
         let device = initial.device();
@@ -121,7 +117,7 @@ impl DiffusionModel {
             let eps: Vec<f32> = self.predict_noise(&xt, &steps, &condition)?.flatten_all()?.to_vec1()?;
             x = self.schedule.ddim_step(&x, &eps, t, timesteps.get(k + 1).copied(), self.config.clip_sample);
         }
-        Tensor::from_vec(x, shape.as_slice(), device)
+        Ok(Tensor::from_vec(x, shape.as_slice(), device)?)
     }
 }
 

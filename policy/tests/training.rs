@@ -116,7 +116,7 @@ fn training_repeats_from_its_seed_and_checkpoints_round_trip() {
         (trainer, losses)
     };
     let (_, a) = run(5);
-    let (trainer, b) = run(config.train_steps);
+    let (mut trainer, b) = run(config.train_steps);
     assert_eq!(a[..], b[..5], "the same seed gives the same run, bit for bit");
     let early: f32 = b[..10].iter().sum::<f32>() / 10.0;
     let late: f32 = b[b.len() - 10..].iter().sum::<f32>() / 10.0;

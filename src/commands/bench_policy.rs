@@ -106,7 +106,7 @@ pub fn bench_config(path: &Path, quick: bool) -> Result<PolicyReport> {
             let start = Instant::now();
             model.sample_ddim(&obs, &noise).map(|_| start.elapsed().as_secs_f64() * 1e3)
         })
-        .collect::<candle_core::Result<_>>()?;
+        .collect::<m4d_policy::Result<_>>()?;
     times.sort_by(f64::total_cmp);
     let chunk_ms_median = times[times.len() / 2];
     Ok(PolicyReport {

@@ -7,6 +7,7 @@ use std::path::Path;
 
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 
+use super::episode_error::EpisodeFileError;
 use crate::error::{PolicyError, Result};
 
 /// Values of the env's flat `ee_goal` action: TCP position, quaternion (w, x, y, z), gripper,
@@ -238,30 +239,30 @@ impl EpisodeData {
     /// metadata implies.
     pub fn read(path: &Path) -> Result<Self> {
         let bytes = std::fs::read(path).map_err(PolicyError::io(path, "read"))?;
-        Self::from_bytes(&bytes).map_err(|reason| PolicyError::File { path: path.to_owned(), reason })
+        Self::from_bytes(&bytes).map_err(|error| PolicyError::File { path: path.to_owned(), reason: error.to_string() })
     }
 
     /// Parses and validates the bytes of an episode file.
-    pub fn from_bytes(bytes: &[u8]) -> std::result::Result<Self, String> {
-        let (_, header) =
-            SafeTensors::read_metadata(bytes).map_err(|e| format!("not a complete safetensors file ({e})"))?;
-        let text =
-            header.metadata().as_ref().and_then(|m| m.get("episode")).ok_or("the header has no 'episode' metadata")?;
-        let meta: EpisodeMeta = serde_json::from_str(text).map_err(|e| format!("metadata 'episode': {e}"))?;
+    pub fn from_bytes(bytes: &[u8]) -> std::result::Result<Self, EpisodeFileError> {
+        let (_, header) = SafeTensors::read_metadata(bytes).map_err(EpisodeFileError::Container)?;
+        let text = header.metadata().as_ref().and_then(|m| m.get("episode")).ok_or(EpisodeFileError::NoMetadata)?;
+        let meta: EpisodeMeta = serde_json::from_str(text).map_err(EpisodeFileError::Metadata)?;
         if meta.format != FORMAT {
-            return Err(format!("format '{}', expected '{FORMAT}'", meta.format));
+            return Err(EpisodeFileError::Format { found: meta.format, expected: FORMAT });
         }
-        let tensors = SafeTensors::deserialize(bytes).map_err(|e| format!("not a complete safetensors file ({e})"))?;
+        let tensors = SafeTensors::deserialize(bytes).map_err(EpisodeFileError::Container)?;
         let t = meta.steps;
         let [width, height] = meta.image_size;
-        let get = |name: &str, dtype: Dtype, shape: Vec<usize>| -> std::result::Result<Vec<u8>, String> {
-            let tensor = tensors.tensor(name).map_err(|_| format!("tensor '{name}' is missing"))?;
+        let get = |name: &str, dtype: Dtype, shape: Vec<usize>| -> std::result::Result<Vec<u8>, EpisodeFileError> {
+            let tensor = tensors.tensor(name).map_err(|_| EpisodeFileError::MissingTensor(name.to_owned()))?;
             if tensor.dtype() != dtype || tensor.shape() != shape.as_slice() {
-                return Err(format!(
-                    "tensor '{name}' is {:?} {:?}, expected {dtype:?} {shape:?}",
-                    tensor.dtype(),
-                    tensor.shape()
-                ));
+                return Err(EpisodeFileError::TensorLayout {
+                    name: name.to_owned(),
+                    dtype: tensor.dtype(),
+                    shape: tensor.shape().to_vec(),
+                    expected_dtype: dtype,
+                    expected_shape: shape,
+                });
             }
             Ok(tensor.data().to_vec())
         };
@@ -278,7 +279,7 @@ impl EpisodeData {
         let joint_velocity = floats(get("action.joint_velocity", Dtype::F32, vec![t, JOINT_VELOCITY_LEN])?);
         let phase = get("phase", Dtype::U8, vec![t])?;
         if let Some(bad) = phase.iter().find(|&&p| p as usize >= meta.phases.len()) {
-            return Err(format!("phase index {bad} beyond the {} phase names", meta.phases.len()));
+            return Err(EpisodeFileError::PhaseIndex { index: *bad, phases: meta.phases.len() });
         }
         for (name, values, width) in [
             ("proprio", &proprio, PROPRIO_FIELDS.len()),
@@ -286,33 +287,36 @@ impl EpisodeData {
             ("action.joint_velocity", &joint_velocity, JOINT_VELOCITY_LEN),
         ] {
             if let Some(i) = values.iter().position(|x| !x.is_finite()) {
-                return Err(format!(
-                    "tensor '{name}' holds {} at step {}, column {}: expected finite values",
-                    values[i],
-                    i / width,
-                    i % width
-                ));
+                return Err(EpisodeFileError::NotFinite {
+                    tensor: name,
+                    value: values[i],
+                    step: i / width,
+                    column: i % width,
+                });
             }
         }
         let (mut cloud_steps, mut clouds) = (Vec::new(), Vec::new());
         if meta.cloud_points > 0 {
-            let k =
-                tensors.tensor("cloud.step").map_err(|_| "tensor 'cloud.step' is missing")?.shape().first().copied();
+            let k = tensors
+                .tensor("cloud.step")
+                .map_err(|_| EpisodeFileError::MissingTensor("cloud.step".to_owned()))?
+                .shape()
+                .first()
+                .copied();
             let k = k.unwrap_or(0);
             cloud_steps = get("cloud.step", Dtype::U32, vec![k])?
                 .chunks_exact(4)
                 .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
                 .collect();
             if cloud_steps.windows(2).any(|w| w[0] >= w[1]) || cloud_steps.last().is_some_and(|&s| s as usize >= t) {
-                return Err(format!("tensor 'cloud.step' {cloud_steps:?}: expected ascending steps below {t}"));
+                return Err(EpisodeFileError::CloudSteps { steps: cloud_steps, limit: t });
             }
             clouds = floats(get("cloud.points", Dtype::F32, vec![k, meta.cloud_points, POINT_LEN])?);
             if let Some(i) = clouds.iter().position(|x| !x.is_finite()) {
-                return Err(format!(
-                    "tensor 'cloud.points' holds {} at cloud {}: expected finite values",
-                    clouds[i],
-                    i / (meta.cloud_points * POINT_LEN)
-                ));
+                return Err(EpisodeFileError::CloudNotFinite {
+                    value: clouds[i],
+                    cloud: i / (meta.cloud_points * POINT_LEN),
+                });
             }
         }
         Ok(Self { meta, rgb, proprio, ee_goal, joint_velocity, phase, cloud_steps, clouds })

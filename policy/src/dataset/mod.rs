@@ -2,9 +2,11 @@
 //! and an `index.json` that lists them with their checksums. A collection run that is killed
 //! keeps every finished episode; `--resume` carries on without redoing or duplicating any.
 
+mod episode_error;
 mod episode_file;
 pub mod keyposes;
 
+pub use episode_error::EpisodeFileError;
 pub use episode_file::{
     EE_GOAL_LEN, EpisodeData, EpisodeMeta, FORMAT as EPISODE_FORMAT, JOINT_VELOCITY_LEN, POINT_LEN, PROPRIO_FIELDS,
 };
@@ -454,7 +456,7 @@ pub fn validate(dir: &Path) -> Result<DatasetSummary> {
                     *summary.phase_steps.entry(data.meta.phases[p as usize].clone()).or_default() += 1;
                 }
             }
-            Err(reason) => summary.invalid.push((entry.file.clone(), reason)),
+            Err(reason) => summary.invalid.push((entry.file.clone(), reason.to_string())),
         }
     }
     Ok(summary)
@@ -476,7 +478,7 @@ pub fn read_episode(dir: &Path, seed: u64) -> Result<EpisodeData> {
         .find(|e| e.seed == seed)
         .ok_or_else(|| bad(&path, format!("lists no episode with seed {seed}")))?;
     let file = dir.join(&entry.file);
-    check_episode(&file, entry, &index.spec).map(|(data, _)| data).map_err(|reason| bad(&file, reason))
+    check_episode(&file, entry, &index.spec).map(|(data, _)| data).map_err(|reason| bad(&file, reason.to_string()))
 }
 
 /// Loads every episode of a dataset, refusing it if any file is invalid.
@@ -485,7 +487,7 @@ pub fn load_episodes(dir: &Path) -> Result<(DatasetSpec, Vec<EpisodeData>)> {
     let mut episodes = Vec::with_capacity(index.episodes.len());
     for entry in &index.episodes {
         let path = dir.join(&entry.file);
-        let (data, _) = check_episode(&path, entry, &index.spec).map_err(|reason| bad(&path, reason))?;
+        let (data, _) = check_episode(&path, entry, &index.spec).map_err(|reason| bad(&path, reason.to_string()))?;
         episodes.push(data);
     }
     Ok((index.spec, episodes))
@@ -495,22 +497,22 @@ fn check_episode(
     path: &Path,
     entry: &IndexEntry,
     spec: &DatasetSpec,
-) -> std::result::Result<(EpisodeData, u64), String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read: {e}"))?;
+) -> std::result::Result<(EpisodeData, u64), EpisodeFileError> {
+    let bytes = std::fs::read(path).map_err(EpisodeFileError::Read)?;
     let crc = crc32fast::hash(&bytes);
     if crc != entry.crc32 {
-        return Err(format!("checksum {crc:08x} differs from the index's {:08x}: the file is corrupt", entry.crc32));
+        return Err(EpisodeFileError::Checksum { found: crc, indexed: entry.crc32 });
     }
     let data = EpisodeData::from_bytes(&bytes)?;
     let m = &data.meta;
     if m.seed != entry.seed || m.steps != entry.steps || m.success != entry.success {
-        return Err("seed, steps or success differ from the index".into());
+        return Err(EpisodeFileError::IndexMismatch);
     }
     if m.task != spec.task || m.cameras != spec.cameras || m.image_size != spec.image_size || m.agent != spec.agent {
-        return Err("task, agent, cameras or image size differ from the dataset's".into());
+        return Err(EpisodeFileError::SpecMismatch);
     }
     if m.cloud_points != spec.cloud_points {
-        return Err(format!("point clouds of {} points, the dataset's have {}", m.cloud_points, spec.cloud_points));
+        return Err(EpisodeFileError::CloudPoints { found: m.cloud_points, expected: spec.cloud_points });
     }
     Ok((data, bytes.len() as u64))
 }

@@ -61,7 +61,12 @@ impl ObsEncoder {
     /// `(B, T, P)` (normalised).
     pub fn forward(&self, images: &Tensor, proprio: &Tensor) -> Result<Tensor> {
         let &[b, t, v, c, h, w] = images.dims() else {
-            return Err(candle_core::Error::Msg(format!("images must be (B, T, V, 3, H, W), got {:?}", images.dims())));
+            // images are (B, T, V, 3, H, W)
+            return Err(candle_core::Error::UnexpectedNumberOfDims {
+                expected: 6,
+                got: images.rank(),
+                shape: images.shape().clone(),
+            });
         };
         let mut per_view = Vec::with_capacity(v);
         for (k, encoder) in self.views.iter().enumerate() {
