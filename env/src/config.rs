@@ -228,7 +228,7 @@ impl EnvConfig {
             serde_json::from_str(&text)
                 .map_err(|e| EnvError::ConfigFile { path: path.to_owned(), reason: e.to_string() })?
         } else {
-            toml_from_str(&text).map_err(|reason| EnvError::ConfigFile { path: path.to_owned(), reason })?
+            toml::from_str(&text).map_err(|e| EnvError::ConfigFile { path: path.to_owned(), reason: e.to_string() })?
         };
         parsed.validate()?;
         Ok(parsed)
@@ -246,10 +246,6 @@ pub const MAX_LIDAR_BEAMS: usize = 4096;
 pub const CONTROL_DT_RANGE: (f64, f64) = (1e-4, 0.1);
 /// Env step periods (s): up to one second per step.
 pub const ENV_DT_RANGE: (f64, f64) = (1e-4, 1.0);
-
-fn toml_from_str(text: &str) -> std::result::Result<EnvConfig, String> {
-    toml::from_str(text).map_err(|e| e.to_string())
-}
 
 fn ratio(a: f64, b: f64) -> usize {
     (a / b).round() as usize

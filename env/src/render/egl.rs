@@ -20,23 +20,49 @@ const PLATFORM_SURFACELESS: egl::Enum = 0x31DD;
 
 type QueryDevices = unsafe extern "system" fn(i32, *mut *mut c_void, *mut i32) -> egl::Boolean;
 
+/// An EGL call that failed while making a context on one display.
+#[derive(Debug, thiserror::Error)]
+enum EglCallError {
+    /// The call returned an error.
+    #[error("{name}: {error}")]
+    Call {
+        /// The EGL function.
+        name: &'static str,
+        /// What EGL reported.
+        error: egl::Error,
+    },
+    /// The display offers no configuration the renderer can use.
+    #[error("no RGBA8 + depth24 configuration")]
+    NoConfig,
+}
+
 fn unavailable(reason: impl std::fmt::Display) -> EnvError {
     EnvError::GlUnavailable { backend: "egl", reason: reason.to_string() }
 }
 
+/// Why the EGL library could not be loaded (kept, and given to every later caller).
+#[derive(Debug, Clone, thiserror::Error)]
+enum LoadFailure {
+    /// The library is not installed or cannot be opened.
+    #[error("cannot open libEGL.so.1 ({0}); install libegl1 and libegl-mesa0")]
+    Open(String),
+    /// The library is older than EGL 1.5.
+    #[error("libEGL.so.1 lacks EGL 1.5: {0}")]
+    Version(String),
+}
+
 /// The process-wide EGL library, loaded once.
 fn instance() -> Result<&'static EglInstance> {
-    static INSTANCE: OnceLock<std::result::Result<EglInstance, String>> = OnceLock::new();
+    static INSTANCE: OnceLock<std::result::Result<EglInstance, LoadFailure>> = OnceLock::new();
     INSTANCE
         .get_or_init(|| {
             use libloading::os::unix::{Library, RTLD_GLOBAL, RTLD_NOW};
             // SAFETY: libEGL's initialisers have no preconditions; the handle stays open for the
             // life of the process because the instance lives in a static.
             let library = unsafe { Library::open(Some("libEGL.so.1"), RTLD_NOW | RTLD_GLOBAL) }
-                .map_err(|e| format!("cannot open libEGL.so.1 ({e}); install libegl1 and libegl-mesa0"))?;
+                .map_err(|e| LoadFailure::Open(e.to_string()))?;
             // SAFETY: the library is the system's libEGL, which implements the EGL 1.5 API.
-            unsafe { EglInstance::load_required_from(library.into()) }
-                .map_err(|e| format!("libEGL.so.1 lacks EGL 1.5: {e}"))
+            unsafe { EglInstance::load_required_from(library.into()) }.map_err(|e| LoadFailure::Version(e.to_string()))
         })
         .as_ref()
         .map_err(unavailable)
@@ -55,17 +81,19 @@ impl EglContext {
     pub fn new() -> Result<Self> {
         let egl = instance()?;
         let mut errors = Vec::new();
-        for display in candidate_displays(egl, &mut errors).map_err(unavailable)? {
+        for display in candidate_displays(egl, &mut errors)? {
             match Self::on_display(egl, display) {
                 Ok(context) => return Ok(context),
-                Err(e) => errors.push(e),
+                Err(e) => errors.push(e.to_string()),
             }
         }
         Err(unavailable(if errors.is_empty() { "no EGL display".to_owned() } else { errors.join("; ") }))
     }
 
-    fn on_display(egl: &EglInstance, display: egl::Display) -> std::result::Result<Self, String> {
-        egl.initialize(display).map_err(|e| format!("eglInitialize: {e}"))?;
+    /// A context on `display`; the error names the EGL call that failed.
+    fn on_display(egl: &EglInstance, display: egl::Display) -> std::result::Result<Self, EglCallError> {
+        let call = |name: &'static str| move |error: egl::Error| EglCallError::Call { name, error };
+        egl.initialize(display).map_err(call("eglInitialize"))?;
         let attributes = [
             egl::SURFACE_TYPE,
             egl::PBUFFER_BIT,
@@ -87,11 +115,10 @@ impl EglContext {
         ];
         let config = egl
             .choose_first_config(display, &attributes)
-            .map_err(|e| format!("eglChooseConfig: {e}"))?
-            .ok_or("no RGBA8 + depth24 configuration")?;
-        egl.bind_api(egl::OPENGL_API).map_err(|e| format!("eglBindAPI(OpenGL): {e}"))?;
-        let context =
-            egl.create_context(display, config, None, &[egl::NONE]).map_err(|e| format!("eglCreateContext: {e}"))?;
+            .map_err(call("eglChooseConfig"))?
+            .ok_or(EglCallError::NoConfig)?;
+        egl.bind_api(egl::OPENGL_API).map_err(call("eglBindAPI(OpenGL)"))?;
+        let context = egl.create_context(display, config, None, &[egl::NONE]).map_err(call("eglCreateContext"))?;
         Ok(Self { display, context })
     }
 
@@ -122,20 +149,20 @@ impl Drop for EglContext {
 
 /// The device `MUJOCO_EGL_DEVICE_ID` chooses among `count`, if set; as MuJoCo's Python bindings
 /// do, anything but an index below the number of devices is an error.
-fn chosen_device(count: usize) -> std::result::Result<Option<usize>, String> {
+fn chosen_device(count: usize) -> Result<Option<usize>> {
     let Ok(value) = std::env::var("MUJOCO_EGL_DEVICE_ID") else { return Ok(None) };
     match value.trim().parse::<usize>() {
         Ok(index) if index < count => Ok(Some(index)),
-        _ => Err(format!(
+        _ => Err(unavailable(format!(
             "MUJOCO_EGL_DEVICE_ID = {value:?}: expected an integer from 0 to {} (this machine has {count} EGL devices)",
             count as isize - 1
-        )),
+        ))),
     }
 }
 
 /// Displays to try, in order: the chosen device, or every EGL device then the surfaceless
 /// platform.
-fn candidate_displays(egl: &EglInstance, errors: &mut Vec<String>) -> std::result::Result<Vec<egl::Display>, String> {
+fn candidate_displays(egl: &EglInstance, errors: &mut Vec<String>) -> Result<Vec<egl::Display>> {
     let mut displays = Vec::new();
     let devices = query_devices(egl);
     let chosen = chosen_device(devices.len())?;

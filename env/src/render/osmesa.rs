@@ -26,19 +26,31 @@ fn unavailable(reason: impl std::fmt::Display) -> EnvError {
     EnvError::GlUnavailable { backend: "osmesa", reason: reason.to_string() }
 }
 
+/// Why libOSMesa could not be loaded (kept, and given to every later caller).
+#[derive(Debug, Clone, thiserror::Error)]
+enum LoadFailure {
+    /// The library is not installed or cannot be opened.
+    #[error("cannot open libOSMesa.so.8 ({0}); install libosmesa6")]
+    Open(String),
+    /// The library lacks a function the renderer calls.
+    #[error("libOSMesa: {0}")]
+    Symbol(String),
+}
+
 fn api() -> Result<&'static OsMesaApi> {
-    static API: OnceLock<std::result::Result<OsMesaApi, String>> = OnceLock::new();
+    static API: OnceLock<std::result::Result<OsMesaApi, LoadFailure>> = OnceLock::new();
     API.get_or_init(|| {
         use libloading::os::unix::{Library, RTLD_GLOBAL, RTLD_NOW};
         // SAFETY: libOSMesa's initialisers have no preconditions; the handle lives in a static.
         let library = unsafe { Library::open(Some("libOSMesa.so.8"), RTLD_NOW | RTLD_GLOBAL) }
             .or_else(|_| unsafe { Library::open(Some("libOSMesa.so"), RTLD_NOW | RTLD_GLOBAL) })
-            .map_err(|e| format!("cannot open libOSMesa.so.8 ({e}); install libosmesa6"))?;
+            .map_err(|e| LoadFailure::Open(e.to_string()))?;
         // SAFETY: the symbols are looked up by their OSMesa names and cast to the C signatures of
         // osmesa.h; the function pointers stay valid while `library` is open.
         unsafe {
-            let symbol =
-                |name: &[u8]| library.get::<*mut c_void>(name).map(|s| *s).map_err(|e| format!("libOSMesa: {e}"));
+            let symbol = |name: &[u8]| {
+                library.get::<*mut c_void>(name).map(|s| *s).map_err(|e| LoadFailure::Symbol(e.to_string()))
+            };
             let create_context_ext =
                 std::mem::transmute::<*mut c_void, CreateContextExt>(symbol(b"OSMesaCreateContextExt\0")?);
             let make_current = std::mem::transmute::<*mut c_void, MakeCurrent>(symbol(b"OSMesaMakeCurrent\0")?);
