@@ -70,10 +70,13 @@ fn python() -> PathBuf {
         return python.into();
     }
     let venv = Path::new(".venv/bin/python");
-    let beside_binary = std::env::current_exe()
+    if venv.is_file() {
+        return venv.to_owned();
+    }
+    std::env::current_exe()
         .ok()
-        .and_then(|exe| exe.ancestors().skip(1).map(|dir| dir.join(venv)).find(|candidate| candidate.is_file()));
-    if venv.is_file() { venv.to_owned() } else { beside_binary.unwrap_or_else(|| PathBuf::from("python3")) }
+        .and_then(|exe| exe.ancestors().skip(1).map(|dir| dir.join(venv)).find(|candidate| candidate.is_file()))
+        .unwrap_or_else(|| PathBuf::from("python3"))
 }
 
 /// Checks that `python` can import the exporter, naming the interpreter and what to do.
