@@ -232,15 +232,19 @@ def export(
     except OSError as error:
         raise ConfigError(f"{out}: cannot create its parent folder {out.parent} ({error.strerror})") from None
     _remove_abandoned_staging(out)
-    # an interrupt or SIGTERM waits until the staging folder is named and inside the `try`, so
-    # that the folder is always cleaned up or marked with its owner for a later export to remove
+    # an interrupt or SIGTERM waits until the staging folder is marked with its owner, so that
+    # the folder is always cleaned up, or left marked for a later export to remove
     held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
+        staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
         try:
             (staging / STAGING_OWNER).write_text(str(os.getpid()))
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, held)
+        except BaseException:
+            shutil.rmtree(staging, ignore_errors=True)
+            raise
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+    try:
         info = _write(
             av, pandas, pyarrow, parquet, staging, indexes, tasks, fps, (width, height), video_keys, codec, crf, g, robot_type
         )
