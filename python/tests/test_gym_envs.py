@@ -38,10 +38,9 @@ def test_render_is_the_third_person_view_with_the_robot_cameras_as_an_option(sma
     first = both.unwrapped._env.render()[0]
     index = np.arange(120) * 32 // 120
     np.testing.assert_array_equal(frame[:, 160:280], first[index][:, index])
-    too_large = gym.make("m4diffuser/ReachEasy-v0", render_mode="rgb_array", render_width=2000, **small)
-    too_large.reset(seed=0)
-    with pytest.raises(M4DError, match="offscreen"):
-        too_large.render()
+    # a frame larger than the offscreen buffer is refused when the env is made, not at render()
+    with pytest.raises(ConfigError, match="render_width=2000: .* from 1 to 1280 .*offscreen buffer"):
+        gym.make("m4diffuser/ReachEasy-v0", render_mode="rgb_array", render_width=2000, **small)
 
 
 def flatten(obs):
