@@ -19,7 +19,9 @@ rollout() { # task (- for a bare scene), agent, seed, extra flags
   "$bin" rollout "${flags[@]}" ${4:-} >/dev/null 2>&1 || { echo "$task $agent $seed FAILED"; return; }
   echo "$task $agent $seed $(digest "$d/episode.json")"
 }
-for task in wbc-two-table reach-easy reach-kitchen pick-place-easy pick-place-kitchen open-door-kitchen; do
+# every registered task, as `m4d info` lists them
+tasks=$("$bin" info --json | "$python" -c 'import json, sys; print(" ".join(t["name"] for t in json.load(sys.stdin)["tasks"]))')
+for task in $tasks; do
   for agent in expert planner; do for seed in 0 7; do rollout $task $agent $seed; done; done
 done
 rollout - random 3; rollout - zero 0; rollout - random 5 "--scene kitchen"

@@ -184,7 +184,7 @@ pub fn run(
             let command = mapper.command_with_hand(held.iter().copied(), pressed.iter().copied(), &hand_input);
             release_glx_context();
             if let Some(end) = session.tick(&command)? {
-                crate::commands::teleop::print_end(&end);
+                println!("{end}");
                 mapper.episode_started();
             }
             *hud.lock().unwrap_or_else(PoisonError::into_inner) = session.hud();

@@ -16,7 +16,7 @@ fn png_size(path: &Path) -> (u32, u32) {
 }
 
 #[test]
-fn info_json_lists_scenes_cameras_joints_and_action_modes() {
+fn info_json_lists_scenes_cameras_joints_tasks_and_action_modes() {
     let output = m4d(&["info", "--json"]);
     assert!(output.status.success(), "{}", stderr(&output));
     let report: serde_json::Value = serde_json::from_slice(&output.stdout).expect("JSON");
@@ -33,6 +33,12 @@ fn info_json_lists_scenes_cameras_joints_and_action_modes() {
     }
     assert_eq!(report["action_modes"][0]["name"], "joint_velocity");
     assert_eq!(report["action_modes"][0]["upper"].as_array().unwrap().len(), 12);
+    let tasks = report["tasks"].as_array().unwrap();
+    let rows: Vec<&str> =
+        tasks.iter().filter(|t| t["table_iii"] == true).map(|t| t["name"].as_str().unwrap()).collect();
+    assert_eq!(rows, ["reach-easy", "reach-kitchen", "pick-place-easy", "pick-place-kitchen", "open-door-kitchen"]);
+    let benchmark = tasks.iter().find(|t| t["name"] == "wbc-two-table").unwrap();
+    assert_eq!((benchmark["scene"].as_str(), benchmark["time_limit_s"].as_f64()), (Some("two_table"), Some(180.0)));
 }
 
 #[test]
@@ -129,7 +135,7 @@ fn bad_names_and_backends_are_reported_with_the_valid_choices() {
     let out = dir.path().to_str().unwrap();
     let output = m4d(&["render", "--scene", "garage", "--out", out]);
     assert!(!output.status.success());
-    assert!(stderr(&output).contains("valid: two_table, kitchen"), "{}", stderr(&output));
+    assert!(stderr(&output).contains("possible values: two_table, kitchen"), "{}", stderr(&output));
     let output = m4d(&["rollout", "--agent", "teleport", "--out", out]);
     assert!(stderr(&output).contains("valid: zero, random"), "{}", stderr(&output));
     let output = m4d(&["rollout", "--task", "reach-easy", "--agent", "teleport", "--out", out]);
@@ -228,5 +234,9 @@ fn wbc_bench_writes_tables_that_match_its_results() {
     assert!(png_size(&out.join("trajectories.png")).0 >= 1000);
     assert!(png_size(&out.join("frames/rem-qp/contact_sheet.png")).1 > 128);
     let output = m4d(&["wbc-bench", "--controllers", "fastest", "--out", out.to_str().unwrap()]);
-    assert!(stderr(&output).contains("valid: baseline, elim-slacks, baseline-icn, rem-qp"), "{}", stderr(&output));
+    assert!(
+        stderr(&output).contains("possible values: baseline, elim-slacks, baseline-icn, rem-qp"),
+        "{}",
+        stderr(&output)
+    );
 }

@@ -123,9 +123,9 @@ fn unknown_names_and_another_runs_folder_are_refused() {
     let out = dir.path().to_str().unwrap();
     for (args, expected) in [
         (vec!["eval", "--agents", "oracle", "--out", out], "valid: expert"),
-        (vec!["eval", "--tasks", "juggle", "--out", out], "valid: wbc-two-table, reach-easy"),
-        (vec!["eval", "--object", "apple", "--out", out], "valid: banana, croissant, eggplant"),
-        (vec!["eval", "--placement", "moved", "--out", out], "valid: nominal, shifted"),
+        (vec!["eval", "--tasks", "juggle", "--out", out], "possible values: wbc-two-table, reach-easy"),
+        (vec!["eval", "--object", "apple", "--out", out], "possible values: banana, croissant, eggplant"),
+        (vec!["eval", "--placement", "moved", "--out", out], "possible values: nominal, shifted"),
         (
             vec!["collect", "--task", "reach-easy", "--episodes", "1", "--agent", "oracle", "--out", out],
             "valid: expert",

@@ -4,14 +4,10 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::{AgentError, Result};
-use crate::expert::ScriptedExpert;
-use crate::planner::DecoupledPlanner;
 use m4d_controllers::Preset;
 use m4d_env::action::{Action, ActionMode, EeGoalAction, EeTwistAction, JointVelocityAction};
-use m4d_env::objects::ObjectKind;
 use m4d_env::observation::Observation;
 use m4d_env::physics::Physics;
-use m4d_env::task::TaskId;
 
 /// Maps observations to actions. `physics` is the privileged simulator state: scripted
 /// experts read it, learned policies must not.
@@ -38,24 +34,6 @@ pub trait Agent {
     fn reset(&mut self, _seed: u64) {}
     /// The action for the current observation.
     fn act(&mut self, obs: &Observation, physics: &Physics) -> Result<Action>;
-}
-
-/// Names of the built-in task agents: the scripted expert and the decoupled planner baseline.
-pub const BUILTIN_AGENTS: [&str; 2] = ["expert", "planner"];
-
-/// The built-in agent `name` for episodes of `task` with `object`; an unknown name lists the
-/// valid ones.
-pub fn builtin(name: &str, task: TaskId, object: ObjectKind) -> Result<Box<dyn Agent + Send>> {
-    Ok(match name {
-        "expert" => Box::new(ScriptedExpert::new(task, object)),
-        "planner" => Box::new(DecoupledPlanner::new(task, object)),
-        _ => {
-            return Err(AgentError::UnknownAgent {
-                name: name.to_owned(),
-                valid: BUILTIN_AGENTS.iter().map(|n| n.to_string()).collect(),
-            });
-        }
-    })
 }
 
 /// Sends the zero action: the base stands, the arm holds (in `ee_goal` mode: the goal is the

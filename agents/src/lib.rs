@@ -21,7 +21,7 @@ pub mod sweep;
 pub mod teleop;
 pub mod wbc;
 
-pub use agent::{Agent, BUILTIN_AGENTS, RandomAgent, ZeroAgent};
+pub use agent::{Agent, RandomAgent, ZeroAgent};
 pub use collection::{CollectionSpec, Collector, RecordedEpisode};
 pub use episode::{EpisodeOutcome, Transition, no_hook, run_episode, run_relabelled_episode};
 pub use episode_layout::EpisodeLayout;
@@ -29,5 +29,5 @@ pub use error::{AgentError, Result};
 pub use expert::ScriptedExpert;
 pub use planner::DecoupledPlanner;
 pub use policy_agent::PolicyAgent;
-pub use registry::{POLICY_AGENTS, checkpoint_dir, checkpoint_for};
+pub use registry::{BUILTIN_AGENTS, POLICY_AGENTS, checkpoint_dir, checkpoint_for};
 pub use sweep::{EpisodeRecord, Sweep, SweepSpec};

@@ -7,12 +7,32 @@ use std::path::{Path, PathBuf};
 
 use m4d_env::{ActionMode, ObjectKind, TaskId};
 
-use crate::agent::{Agent, BUILTIN_AGENTS, builtin};
+use crate::agent::Agent;
 use crate::error::{AgentError, Result};
+use crate::expert::ScriptedExpert;
 use crate::homer::agent::{DENSE_DIR, KEYPOSE_DIR};
 use crate::homer::{HomerAgent, is_homer_checkpoint};
+use crate::planner::DecoupledPlanner;
 use crate::policy_agent::PolicyAgent;
 use m4d_controllers::Preset;
+
+/// Names of the built-in task agents: the scripted expert and the decoupled planner baseline.
+pub const BUILTIN_AGENTS: [&str; 2] = ["expert", "planner"];
+
+/// The built-in agent `name` for episodes of `task` with `object`; an unknown name lists the
+/// valid ones.
+pub fn builtin(name: &str, task: TaskId, object: ObjectKind) -> Result<Box<dyn Agent + Send>> {
+    Ok(match name {
+        "expert" => Box::new(ScriptedExpert::new(task, object)),
+        "planner" => Box::new(DecoupledPlanner::new(task, object)),
+        _ => {
+            return Err(AgentError::UnknownAgent {
+                name: name.to_owned(),
+                valid: BUILTIN_AGENTS.iter().map(|n| n.to_string()).collect(),
+            });
+        }
+    })
+}
 
 /// The trained agents of Table III, each loaded from `checkpoints/<name>` (`homer` is a HoMeR
 /// folder of a keypose and a dense policy, the others diffusion policies).
@@ -35,7 +55,7 @@ fn is_checkpoint(dir: &Path) -> bool {
 
 /// The tasks that have a checkpoint of their own in `dir` (a `<task>/` checkpoint each).
 fn tasks_with_checkpoints(dir: &Path) -> Vec<TaskId> {
-    TaskId::ALL.into_iter().filter(|task| is_checkpoint(&dir.join(task.name()))).collect()
+    TaskId::ALL.iter().copied().filter(|task| is_checkpoint(&dir.join(task.name()))).collect()
 }
 
 /// The folder of a policy agent name or path: `checkpoints/<name>` for a policy of Table III,

@@ -14,7 +14,7 @@ fn expert_env(task: TaskId) -> Env {
 
 #[test]
 fn the_expert_solves_each_task_for_a_fixed_seed() {
-    for task in TaskId::TABLE_III {
+    for task in TaskId::table_iii() {
         let mut env = expert_env(task);
         let mut expert = ScriptedExpert::new(task, ObjectKind::Banana);
         let mut phases = Vec::new();

@@ -4,7 +4,7 @@
 mod common;
 
 use common::{headless_config, joint_action};
-use m4d_env::task::{Phase, door_angle, object_held, object_in_region};
+use m4d_env::task::{Mission, Phase, door_angle, object_held, object_in_region};
 use m4d_env::{Env, EnvConfig, ObjectKind, Placement, Pose, TaskId};
 use mujoco_rs::prelude::MjtObjBase;
 
@@ -22,7 +22,7 @@ fn object_joint(env: &Env) -> usize {
 
 #[test]
 fn every_task_resets_to_a_sane_deterministic_start() {
-    for task in TaskId::ALL {
+    for &task in TaskId::ALL {
         let mut env = task_env(task);
         assert_eq!(env.config().effective_scene(), task.scene());
         let (a, info) = env.reset(4).unwrap();
@@ -144,4 +144,52 @@ fn the_episode_length_is_the_time_limit_of_the_task_or_scene() {
     assert_eq!(EnvConfig::default().episode_steps(), 600, "a scene: 60 s");
     let capped = EnvConfig { task: Some(TaskId::WbcTwoTable), max_episode_steps: 50, ..EnvConfig::default() };
     assert_eq!(capped.episode_steps(), 50);
+}
+
+#[test]
+fn the_registry_names_each_task_once_and_reads_its_names_back() {
+    let names: Vec<&str> = TaskId::ALL.iter().map(|task| task.name()).collect();
+    for (k, name) in names.iter().enumerate() {
+        assert!(!names[..k].contains(name), "{name} is registered twice");
+        let task = TaskId::parse(name).unwrap();
+        assert_eq!(task, TaskId::ALL[k]);
+        let json = serde_json::to_string(&task).unwrap();
+        assert_eq!(json, format!("\"{name}\""));
+        assert_eq!(serde_json::from_str::<TaskId>(&json).unwrap(), task);
+    }
+    let unknown = serde_json::from_str::<TaskId>("\"pick-place-hard\"").unwrap_err().to_string();
+    assert!(unknown.contains("unknown task 'pick-place-hard'") && unknown.contains("reach-easy"), "{unknown}");
+    let rows: Vec<&str> = TaskId::table_iii().map(TaskId::name).collect();
+    assert_eq!(rows, ["reach-easy", "reach-kitchen", "pick-place-easy", "pick-place-kitchen", "open-door-kitchen"]);
+}
+
+#[test]
+fn each_mission_agrees_with_the_reset_and_the_scene() {
+    for &task in TaskId::ALL {
+        let env = task_env(task);
+        let scene = env.physics().scene();
+        let layout = task.rules().layout();
+        match task.mission() {
+            Mission::Deliver(delivery) => {
+                assert_eq!(layout.object, delivery.pickup.map(|pickup| pickup.object), "{}", task.name());
+                assert_eq!(task.starts_holding(), delivery.pickup.is_none(), "{}", task.name());
+                assert_eq!(task.goal_site(), Some(delivery.goal.site), "{}", task.name());
+                let goal = layout.goal.unwrap();
+                assert_eq!((goal.0, goal.1), (delivery.goal.body, delivery.goal.stand), "{}", task.name());
+                let mut bodies = vec![delivery.goal.body];
+                bodies.extend(delivery.pickup.map(|pickup| pickup.table));
+                bodies.extend(delivery.approach.map(|approach| approach.landmark));
+                for body in bodies {
+                    scene.body(body).unwrap_or_else(|e| panic!("{}: {e}", task.name()));
+                }
+                scene.surface(delivery.goal.survey).unwrap();
+                scene.site(delivery.goal.site).unwrap();
+            }
+            Mission::OpenDoor(door) => {
+                assert!(layout.goal.is_none() && task.goal_site().is_none() && !task.starts_holding());
+                scene.body(door.appliance).unwrap();
+                scene.door().unwrap();
+            }
+        }
+    }
 }

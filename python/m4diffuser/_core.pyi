@@ -12,6 +12,7 @@ __all__ = [
     "controller_presets",
     "builtin_agents",
     "policy_agents",
+    "tasks",
     "table_iii_tasks",
     "proprio_layout",
     "default_config_json",
@@ -55,6 +56,9 @@ def builtin_agents() -> list[str]:
 
 def policy_agents() -> list[str]:
     """Names of the trained policies of Table III, shipped under ``checkpoints/<name>``."""
+
+def tasks() -> list[str]:
+    """Names of every registered task, in the order of registration."""
 
 def table_iii_tasks() -> list[str]:
     """Names of the five tasks of Table III, in its row order."""

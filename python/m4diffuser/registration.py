@@ -6,20 +6,22 @@ import gymnasium
 
 from m4diffuser import _core
 
-#: The keyword arguments each registered id stands for. The task ids default to the paper's
-#: hybrid action space (``ee_goal`` through ReM-QP); pass ``action_mode="joint_velocity"`` for
-#: the Diffusion Policy baseline's.
+
+def _camel_case(task: str) -> str:
+    """``pick-place-easy`` -> ``PickPlaceEasy``."""
+    return "".join(part.capitalize() for part in task.split("-"))
+
+
+#: The keyword arguments each registered id stands for: the two scenes, and every task of the
+#: Rust task registry (``_core.tasks()``). The task ids default to the paper's hybrid action
+#: space (``ee_goal`` through ReM-QP); pass ``action_mode="joint_velocity"`` for the Diffusion
+#: Policy baseline's.
 _KWARGS = {
     "m4diffuser/TwoTable-v0": {"scene": "two_table"},
     "m4diffuser/Kitchen-v0": {"scene": "kitchen"},
     "m4diffuser/TwoTableEeGoal-v0": {"scene": "two_table", "action_mode": "ee_goal"},
     "m4diffuser/KitchenEeGoal-v0": {"scene": "kitchen", "action_mode": "ee_goal"},
-    "m4diffuser/WbcTwoTable-v0": {"task": "wbc-two-table", "action_mode": "ee_goal"},
-    "m4diffuser/ReachEasy-v0": {"task": "reach-easy", "action_mode": "ee_goal"},
-    "m4diffuser/ReachKitchen-v0": {"task": "reach-kitchen", "action_mode": "ee_goal"},
-    "m4diffuser/PickPlaceEasy-v0": {"task": "pick-place-easy", "action_mode": "ee_goal"},
-    "m4diffuser/PickPlaceKitchen-v0": {"task": "pick-place-kitchen", "action_mode": "ee_goal"},
-    "m4diffuser/OpenDoorKitchen-v0": {"task": "open-door-kitchen", "action_mode": "ee_goal"},
+    **{f"m4diffuser/{_camel_case(task)}-v0": {"task": task, "action_mode": "ee_goal"} for task in _core.tasks()},
 }
 
 #: Registered ids: their keyword arguments and their episode length in 10 Hz steps (the task's

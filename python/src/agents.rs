@@ -31,7 +31,7 @@ impl PyAgent {
         let env = env.env()?;
         let task = task_of(env)?;
         let agent =
-            m4d_agents::agent::builtin(name, task, env.config().object).map_err(|e| errors::agent_to_py(py, e))?;
+            m4d_agents::registry::builtin(name, task, env.config().object).map_err(|e| errors::agent_to_py(py, e))?;
         if agent.action_mode() != env.config().action_mode {
             return Err(ConfigError::new_err(format!(
                 "agent '{name}' sends '{}' actions but the env's action_mode is '{}'",

@@ -37,10 +37,16 @@ fn policy_agents() -> Vec<&'static str> {
     m4d_agents::POLICY_AGENTS.to_vec()
 }
 
+/// Names of every registered task, in the order of registration.
+#[pyfunction]
+fn tasks() -> Vec<&'static str> {
+    m4d_env::TaskId::ALL.iter().map(|task| task.name()).collect()
+}
+
 /// Names of the five tasks of Table III, in its row order.
 #[pyfunction]
 fn table_iii_tasks() -> Vec<&'static str> {
-    m4d_env::TaskId::TABLE_III.iter().map(|t| t.name()).collect()
+    m4d_env::TaskId::table_iii().map(m4d_env::TaskId::name).collect()
 }
 
 /// The proprioception fields in the order policies read them, with their lengths.
@@ -70,6 +76,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(controller_presets, m)?)?;
     m.add_function(wrap_pyfunction!(builtin_agents, m)?)?;
     m.add_function(wrap_pyfunction!(policy_agents, m)?)?;
+    m.add_function(wrap_pyfunction!(tasks, m)?)?;
     m.add_function(wrap_pyfunction!(table_iii_tasks, m)?)?;
     m.add_function(wrap_pyfunction!(proprio_layout, m)?)?;
     m.add_function(wrap_pyfunction!(default_config_json, m)?)?;

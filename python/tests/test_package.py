@@ -49,3 +49,7 @@ def test_agent_and_task_names_come_from_rust():
         "open-door-kitchen",
     )
     assert set(m4diffuser.agents.BUILTIN_AGENTS) == {"expert", "planner"}
+    task_ids = {kwargs["task"]: env_id for env_id, (kwargs, _) in m4diffuser.ENVIRONMENTS.items() if "task" in kwargs}
+    assert list(task_ids) == m4diffuser._core.tasks()
+    assert task_ids["wbc-two-table"] == "m4diffuser/WbcTwoTable-v0"
+    assert task_ids["open-door-kitchen"] == "m4diffuser/OpenDoorKitchen-v0"

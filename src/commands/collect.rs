@@ -15,7 +15,7 @@ use m4d_policy::dataset::DatasetWriter;
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Task to demonstrate.
-    #[arg(long)]
+    #[arg(long, value_parser = super::choices::tasks())]
     pub task: String,
     /// Number of episodes (seeds `--seed` .. `--seed + episodes`).
     #[arg(long)]

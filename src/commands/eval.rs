@@ -14,7 +14,7 @@ use m4d_agents::sweep::{Sweep, SweepSpec};
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Tasks, comma separated (default: the five tasks of Table III).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', value_parser = super::choices::tasks())]
     pub tasks: Vec<String>,
     /// Agents, comma separated.
     #[arg(long, value_delimiter = ',', default_value = "expert")]
@@ -54,7 +54,7 @@ pub struct Args {
 /// Runs `m4d eval`.
 pub fn run(args: Args) -> Result<()> {
     let tasks = if args.tasks.is_empty() {
-        TaskId::TABLE_III.to_vec()
+        TaskId::table_iii().collect()
     } else {
         args.tasks.iter().map(|t| TaskId::parse(t)).collect::<m4d_env::Result<Vec<_>>>()?
     };

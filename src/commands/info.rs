@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use m4d_env::summary::SceneSummary;
-use m4d_env::{ActionMode, ObjectKind, SceneId, VisualProfile};
+use m4d_env::{ActionMode, ObjectKind, SceneId, TaskId, VisualProfile};
 use serde::Serialize;
 
 /// Arguments of `m4d info`.
@@ -21,10 +21,21 @@ struct Mode {
     upper: Vec<f64>,
 }
 
+/// A registered task.
+#[derive(Serialize)]
+struct TaskEntry {
+    name: &'static str,
+    label: &'static str,
+    scene: &'static str,
+    time_limit_s: f64,
+    table_iii: bool,
+}
+
 #[derive(Serialize)]
 struct Report {
     version: &'static str,
     scenes: Vec<SceneSummary>,
+    tasks: Vec<TaskEntry>,
     action_modes: Vec<Mode>,
     objects: Vec<&'static str>,
     visual_profiles: Vec<&'static str>,
@@ -41,9 +52,20 @@ pub fn run(args: Args) -> Result<()> {
             Mode { name: mode.name(), layout: mode.layout(), lower, upper }
         })
         .collect();
+    let tasks = TaskId::ALL
+        .iter()
+        .map(|task| TaskEntry {
+            name: task.name(),
+            label: task.label(),
+            scene: task.scene().name(),
+            time_limit_s: task.time_limit(),
+            table_iii: task.rules().in_table_iii(),
+        })
+        .collect();
     let report = Report {
         version: env!("CARGO_PKG_VERSION"),
         scenes,
+        tasks,
         action_modes,
         objects: ObjectKind::ALL.iter().map(|o| o.name()).collect(),
         visual_profiles: VisualProfile::ALL.iter().map(|p| p.name()).collect(),
@@ -72,6 +94,11 @@ pub fn run(args: Args) -> Result<()> {
         for a in &scene.actuators {
             println!("    {:<14} ctrl [{:.4}, {:.4}]", a.name, a.ctrl_range[0], a.ctrl_range[1]);
         }
+    }
+    println!("\ntasks:");
+    for t in &report.tasks {
+        let row = if t.table_iii { ", a row of Table III" } else { "" };
+        println!("  {:<20} {} ({}, {:.0} s{row})", t.name, t.label, t.scene, t.time_limit_s);
     }
     println!("\naction modes:");
     for m in &report.action_modes {

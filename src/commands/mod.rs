@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod bench_policy;
+pub mod choices;
 pub mod collect;
 pub mod dataset;
 pub mod eval;
@@ -41,27 +42,26 @@ use m4d_env::{EnvConfig, ObjectKind, Placement, SceneId, TaskId, VisualProfile};
 /// Options shared by the commands that build an env.
 #[derive(clap::Args, Debug, Clone)]
 pub struct SceneArgs {
-    /// Scene: two_table or kitchen.
-    #[arg(long, default_value = "two_table")]
+    /// Scene.
+    #[arg(long, default_value = "two_table", value_parser = choices::scenes())]
     pub scene: String,
-    /// A task (sets the scene): wbc-two-table, reach-easy, reach-kitchen, pick-place-easy,
-    /// pick-place-kitchen, open-door-kitchen.
-    #[arg(long)]
+    /// A task (sets the scene).
+    #[arg(long, value_parser = choices::tasks())]
     pub task: Option<String>,
-    /// Goal placement of the task: nominal or shifted.
-    #[arg(long, default_value = "nominal")]
+    /// Goal placement of the task.
+    #[arg(long, default_value = "nominal", value_parser = choices::placements())]
     pub placement: String,
     /// Load this MJCF file instead of the embedded scene (it must keep the scene's names).
     #[arg(long)]
     pub mjcf: Option<std::path::PathBuf>,
-    /// Object in use: banana, croissant or eggplant.
-    #[arg(long, default_value = "banana")]
+    /// Object in use.
+    #[arg(long, default_value = "banana", value_parser = choices::objects())]
     pub object: String,
     /// Image size in pixels (square).
     #[arg(long, default_value_t = 128)]
     pub size: usize,
-    /// Visual profile: fast or quality.
-    #[arg(long, default_value = "fast")]
+    /// Visual profile.
+    #[arg(long, default_value = "fast", value_parser = choices::profiles())]
     pub profile: String,
     /// Cameras to render, comma separated.
     #[arg(long, value_delimiter = ',', default_value = "wrist,front,rear")]
@@ -89,15 +89,15 @@ impl SceneArgs {
 /// The controller and task variant of the commands that run task episodes.
 #[derive(clap::Args, Debug, Clone)]
 pub struct EpisodeVariant {
-    /// Controller preset that executes `ee_goal` (and teleoperation's `ee_twist`) actions:
-    /// baseline, elim-slacks, baseline-icn, rem-qp, or diff-ik (HoMeR's differential IK).
-    #[arg(long, default_value = "rem-qp")]
+    /// Controller preset that executes `ee_goal` (and teleoperation's `ee_twist`) actions
+    /// (diff-ik: HoMeR's differential IK).
+    #[arg(long, default_value = "rem-qp", value_parser = choices::controllers())]
     pub controller: String,
-    /// Object: banana, croissant or eggplant.
-    #[arg(long, default_value = "banana")]
+    /// Object.
+    #[arg(long, default_value = "banana", value_parser = choices::objects())]
     pub object: String,
-    /// Goal placement: nominal or shifted.
-    #[arg(long, default_value = "nominal")]
+    /// Goal placement.
+    #[arg(long, default_value = "nominal", value_parser = choices::placements())]
     pub placement: String,
 }
 

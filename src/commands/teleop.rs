@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use m4d_agents::teleop::gamepad::Gamepad;
 use m4d_agents::teleop::spacemouse::SpaceMouse;
-use m4d_agents::teleop::{EpisodeEnd, ScriptDevice, TeleopScale, TeleopSession, TeleopSpec};
+use m4d_agents::teleop::{ScriptDevice, TeleopScale, TeleopSession, TeleopSpec};
 
 use crate::teleop_window::{self, HandDevice};
 
@@ -31,7 +31,7 @@ fn key_help() -> String {
 #[command(after_help = key_help())]
 pub struct Args {
     /// Task to demonstrate.
-    #[arg(long)]
+    #[arg(long, value_parser = super::choices::tasks())]
     pub task: String,
     /// Input device: keyboard, spacemouse, gamepad (each in a viewer window), or script:FILE
     /// (no window: one line per env step, `vx vy vz wx wy wz gripper cam_pan` in the base
@@ -137,23 +137,11 @@ pub fn run(args: Args) -> Result<()> {
 fn run_script(session: &mut TeleopSession, script: ScriptDevice) -> Result<()> {
     for command in script {
         if let Some(end) = session.tick(&command)? {
-            print_end(&end);
+            println!("{end}");
         }
     }
     if session.steps() > 0 {
         println!("the script ended during episode {} ({}); it is not kept", session.seed(), session.hud());
     }
     Ok(())
-}
-
-/// One line for an episode that ended.
-pub fn print_end(end: &EpisodeEnd) {
-    let kept = match &end.file {
-        Some(file) => format!("kept as {}", file.display()),
-        None => "not kept".into(),
-    };
-    println!(
-        "episode {}: {} after {} steps (success {}, collided {}), {kept}",
-        end.seed, end.reason, end.steps, end.success, end.collided
-    );
 }

@@ -17,9 +17,14 @@ use crate::{output, plots};
 /// Arguments of `m4d wbc-bench`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Controller presets, comma separated: baseline, elim-slacks, baseline-icn, rem-qp (the
-    /// paper's four, the default) or diff-ik (HoMeR's differential IK).
-    #[arg(long, value_delimiter = ',', default_value = "baseline,elim-slacks,baseline-icn,rem-qp")]
+    /// Controller presets, comma separated (default: the paper's four; diff-ik: HoMeR's
+    /// differential IK).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "baseline,elim-slacks,baseline-icn,rem-qp",
+        value_parser = super::choices::controllers()
+    )]
     pub controllers: Vec<String>,
     /// Number of seeds (episodes per controller), seeds 0..N.
     #[arg(long, default_value_t = 10)]
@@ -33,7 +38,7 @@ pub struct Args {
     #[arg(long)]
     pub jobs: Option<usize>,
     /// Object to move.
-    #[arg(long, default_value = "banana")]
+    #[arg(long, default_value = "banana", value_parser = super::choices::objects())]
     pub object: String,
     /// Render the cameras of each controller's seed-0 episode every this many control ticks
     /// (100 Hz) into frames/ and a contact sheet.

@@ -6,7 +6,7 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use crate::error::Result;
 use m4d_env::objects::ObjectKind;
 use m4d_env::physics::Physics;
-use m4d_env::task::TaskId;
+use m4d_env::task::{Delivery, GoalShape, Mission, TaskId};
 
 use crate::manip::{
     APPROACH_HEIGHT, CARRY_HEIGHT, DOOR_TARGET, FINGERTIP_CLEARANCE, GOAL_FLOOR, HANDLE_DEPTH, RELEASE_CLEARANCE,
@@ -193,6 +193,66 @@ impl<'a> PlanBuilder<'a> {
         self.hold("open", goal, 1.0, 0.8);
         self.reach("retreat", at(spot[0], spot[1], carry_height, orientation), 1.0);
     }
+
+    /// Bring the object to the goal of `delivery`: pick it up (unless it is in the hand),
+    /// drive to the goal when it is not within reach, and put it down there.
+    fn deliver(&mut self, delivery: &Delivery, object: ObjectKind) -> Result<()> {
+        let current = self.physics.ee_pose().to_isometry().rotation;
+        let goal = self.body(delivery.goal.body)?;
+        // carried clear of the goal and of the surface the object was picked from
+        let mut floor = goal[2];
+        if let Some(pickup) = &delivery.pickup {
+            floor = floor.max(self.surface_height(pickup.object.support)?);
+        }
+        let carry = floor + CARRY_HEIGHT;
+        let mut orientation = match &delivery.pickup {
+            Some(pickup) => self.pick(object, pickup.facing, carry)?,
+            None => top_down_across(current * Vector3::x(), &current),
+        };
+        if let Some(approach) = &delivery.approach {
+            orientation = self.turned(orientation, approach.facing);
+            let target = Approach { target: [goal[0], goal[1]], facing: approach.facing };
+            self.navigate(target, carry, orientation, 0.0)?;
+        }
+        let spot = match delivery.goal.shape {
+            GoalShape::Vessel => [goal[0], goal[1], goal[2] + GOAL_FLOOR],
+            GoalShape::Mark => goal,
+        };
+        self.place(object, spot, carry, orientation);
+        Ok(())
+    }
+
+    /// Open the door: drive to the handle, grasp it, pull the door open about its hinge.
+    fn open_door(&mut self) -> Result<()> {
+        let current = self.physics.ee_pose().to_isometry().rotation;
+        let door_ids = self.physics.scene().door()?;
+        let door_body = door_ids.body;
+        let [w, i, j, k] = self.physics.data().xquat()[door_body];
+        let door = Isometry3::from_parts(
+            Translation3::from(Vector3::from(self.physics.data().xpos()[door_body])),
+            UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, i, j, k)),
+        );
+        let handle_site = door_ids.handle_site;
+        let handle_local = door.inverse() * Point3::from(Vector3::from(self.physics.data().site_xpos()[handle_site]));
+        let rotation = handle_grasp_rotation(&door.rotation, &current);
+        let grasp =
+            Isometry3::from_parts(Translation3::from(handle_local.coords + Vector3::y() * HANDLE_DEPTH), rotation);
+        let world_grasp = door * grasp;
+        let approach_dir = world_grasp.rotation * Vector3::z();
+        let facing = [approach_dir.x, approach_dir.y];
+        let norm = facing[0].hypot(facing[1]);
+        let facing = [facing[0] / norm, facing[1] / norm];
+        let target = world_grasp.translation.vector;
+        let height = target.z;
+        self.navigate(Approach { target: [target.x, target.y], facing }, height, world_grasp.rotation, 1.0)?;
+        let pre =
+            Isometry3::from_parts(Translation3::from(target - approach_dir * HANDLE_APPROACH), world_grasp.rotation);
+        self.reach("pre_handle", pre, 1.0);
+        self.close_in("grasp_handle", world_grasp, 1.0);
+        self.hold("close", world_grasp, 0.0, 1.0);
+        self.push("pull_door", 30.0, StepKind::PullDoor { door, grasp });
+        Ok(())
+    }
 }
 
 /// Why the expert has no plan: no path for the base's footprint around the obstacles.
@@ -213,74 +273,9 @@ pub fn plan(
     object: ObjectKind,
 ) -> Result<std::result::Result<Vec<PlanStep>, NoBasePath>> {
     let mut builder = PlanBuilder::new(physics);
-    let current = physics.ee_pose().to_isometry().rotation;
-    const PLUS_X: [f64; 2] = [1.0, 0.0];
-    const PLUS_Y: [f64; 2] = [0.0, 1.0];
-    match task {
-        TaskId::WbcTwoTable | TaskId::PickPlaceEasy => {
-            let support = builder.surface_height("table_a_surface")?;
-            let carry = support + CARRY_HEIGHT;
-            let orientation = builder.pick(object, PLUS_X, carry)?;
-            let container = builder.body("container")?;
-            let orientation = if task == TaskId::WbcTwoTable {
-                let carried = builder.turned(orientation, PLUS_Y);
-                builder.navigate(
-                    Approach { target: [container[0], container[1]], facing: PLUS_Y },
-                    carry,
-                    carried,
-                    0.0,
-                )?;
-                carried
-            } else {
-                orientation
-            };
-            builder.place(object, [container[0], container[1], container[2] + GOAL_FLOOR], carry, orientation);
-        }
-        TaskId::ReachEasy | TaskId::ReachKitchen => {
-            let goal = builder.body(if task == TaskId::ReachEasy { "container" } else { "pot" })?;
-            let carry = goal[2] + CARRY_HEIGHT;
-            let orientation = builder.turned(top_down_across(current * Vector3::x(), &current), PLUS_Y);
-            builder.navigate(Approach { target: [goal[0], goal[1]], facing: PLUS_Y }, carry, orientation, 0.0)?;
-            builder.place(object, [goal[0], goal[1], goal[2] + GOAL_FLOOR], carry, orientation);
-        }
-        TaskId::PickPlaceKitchen => {
-            let mark = builder.body("target_mark")?;
-            let carry = mark[2].max(builder.surface_height("table_surface")?) + CARRY_HEIGHT;
-            let grasped = builder.pick(object, PLUS_X, carry)?;
-            let orientation = builder.turned(grasped, PLUS_Y);
-            builder.navigate(Approach { target: [mark[0], mark[1]], facing: PLUS_Y }, carry, orientation, 0.0)?;
-            builder.place(object, mark, carry, orientation);
-        }
-        TaskId::OpenDoorKitchen => {
-            let door_ids = physics.scene().door()?;
-            let door_body = door_ids.body;
-            let [w, i, j, k] = physics.data().xquat()[door_body];
-            let door = Isometry3::from_parts(
-                Translation3::from(Vector3::from(physics.data().xpos()[door_body])),
-                UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, i, j, k)),
-            );
-            let handle_site = door_ids.handle_site;
-            let handle_local = door.inverse() * Point3::from(Vector3::from(physics.data().site_xpos()[handle_site]));
-            let rotation = handle_grasp_rotation(&door.rotation, &current);
-            let grasp =
-                Isometry3::from_parts(Translation3::from(handle_local.coords + Vector3::y() * HANDLE_DEPTH), rotation);
-            let world_grasp = door * grasp;
-            let approach_dir = world_grasp.rotation * Vector3::z();
-            let facing = [approach_dir.x, approach_dir.y];
-            let norm = facing[0].hypot(facing[1]);
-            let facing = [facing[0] / norm, facing[1] / norm];
-            let target = world_grasp.translation.vector;
-            let height = target.z;
-            builder.navigate(Approach { target: [target.x, target.y], facing }, height, world_grasp.rotation, 1.0)?;
-            let pre = Isometry3::from_parts(
-                Translation3::from(target - approach_dir * HANDLE_APPROACH),
-                world_grasp.rotation,
-            );
-            builder.reach("pre_handle", pre, 1.0);
-            builder.close_in("grasp_handle", world_grasp, 1.0);
-            builder.hold("close", world_grasp, 0.0, 1.0);
-            builder.push("pull_door", 30.0, StepKind::PullDoor { door, grasp });
-        }
+    match task.mission() {
+        Mission::Deliver(delivery) => builder.deliver(delivery, object)?,
+        Mission::OpenDoor(_) => builder.open_door()?,
     }
     Ok(match builder.failure {
         Some(reason) => Err(reason),

@@ -32,7 +32,7 @@ use m4d_env::action::{Action, ActionMode, JointVelocityAction};
 use m4d_env::objects::ObjectKind;
 use m4d_env::observation::Observation;
 use m4d_env::physics::Physics;
-use m4d_env::task::TaskId;
+use m4d_env::task::{Delivery, GoalShape, Mission, PLUS_Y, TaskId};
 
 /// Height of the pre-grasp pose above the grasp point, and of the carry above the object and
 /// the goal (m). Lower than the expert's ([`crate::manip::APPROACH_HEIGHT`],
@@ -169,16 +169,31 @@ impl DecoupledPlanner {
         &self.estimates[target as usize]
     }
 
-    fn marker(&self, physics: &Physics, target: Target) -> Result<Marker> {
-        match target {
-            Target::Object => markers::body_marker(physics, self.object.name(), 0.0),
-            // container and pot markers sit on their walls
-            Target::Goal => {
-                let lift = if self.task == TaskId::PickPlaceKitchen { 0.0 } else { 0.05 };
-                markers::body_marker(physics, goal_body(self.task), lift)
-            }
-            Target::Handle => markers::site_marker(physics, "handle_grasp"),
-        }
+    /// The marker of `target`, or None when the task has no such target (no object to pick
+    /// up, no goal, no handle).
+    fn marker(&self, physics: &Physics, target: Target) -> Result<Option<Marker>> {
+        let mission = self.task.mission();
+        Ok(match target {
+            Target::Object => match mission.delivery() {
+                Some(Delivery { pickup: Some(_), .. }) => Some(markers::body_marker(physics, self.object.name(), 0.0)?),
+                _ => None,
+            },
+            Target::Goal => match mission.delivery() {
+                Some(Delivery { goal, .. }) => {
+                    // container and pot markers sit on their walls
+                    let lift = match goal.shape {
+                        GoalShape::Vessel => 0.05,
+                        GoalShape::Mark => 0.0,
+                    };
+                    Some(markers::body_marker(physics, goal.body, lift)?)
+                }
+                None => None,
+            },
+            Target::Handle => match mission.door() {
+                Some(_) => Some(markers::site_marker(physics, "handle_grasp")?),
+                None => None,
+            },
+        })
     }
 
     /// The sequence of the task, from the known map.
@@ -187,8 +202,6 @@ impl DecoupledPlanner {
             let p = physics.data().xpos()[physics.scene().body(name)?];
             Ok([p[0], p[1]])
         };
-        const PLUS_X: [f64; 2] = [1.0, 0.0];
-        const PLUS_Y: [f64; 2] = [0.0, 1.0];
         let top = |support: &str| -> Result<f64> { Ok(physics.scene().surface(support)?.height) };
         let survey = |surface: f64| Goal::Survey { height: (surface + 0.45).min(1.3), pitch: 1.3, yaw: 0.0 };
         let look = |target| Goal::Look { target, attempt: 0 };
@@ -216,35 +229,27 @@ impl DecoupledPlanner {
             target,
         };
         let mut goals = VecDeque::from([Goal::Tuck]);
-        match self.task {
-            TaskId::PickPlaceEasy | TaskId::WbcTwoTable => {
-                goals.extend([drive(body("table_a")?, PLUS_X, 0.4, None), survey(top("table_a_surface")?)]);
-                goals.extend(grasp);
-                if self.task == TaskId::WbcTwoTable {
-                    goals.extend([Goal::Tuck, drive(body("table_b")?, PLUS_Y, 0.4, None)]);
-                    goals.extend(place(top("table_b_surface")?));
-                } else {
-                    goals.extend(place(top("table_a_surface")?));
+        match self.task.mission() {
+            Mission::Deliver(delivery) => {
+                if let Some(pickup) = delivery.pickup {
+                    goals.extend([
+                        drive(body(pickup.table)?, pickup.facing, pickup.depth, None),
+                        survey(top(pickup.object.support)?),
+                    ]);
+                    goals.extend(grasp);
                 }
+                if let Some(approach) = delivery.approach {
+                    if delivery.pickup.is_some() {
+                        goals.push_back(Goal::Tuck);
+                    }
+                    let target = approach.aim_at_goal.then_some(Target::Goal);
+                    goals.push_back(drive(body(approach.landmark)?, approach.facing, approach.depth, target));
+                }
+                goals.extend(place(top(delivery.goal.survey)?));
             }
-            TaskId::ReachEasy => {
-                goals.push_back(drive(body("table_b")?, PLUS_Y, 0.4, None));
-                goals.extend(place(top("table_b_surface")?));
-            }
-            TaskId::ReachKitchen => {
-                // the pot stands on the stove, which stands on the counter: survey from the counter
-                goals.push_back(drive(body("stove")?, PLUS_Y, 0.25, None));
-                goals.extend(place(top("counter_surface")?));
-            }
-            TaskId::PickPlaceKitchen => {
-                goals.extend([drive(body("table")?, PLUS_X, 0.45, None), survey(top("table_surface")?)]);
-                goals.extend(grasp);
-                goals.extend([Goal::Tuck, drive(body("counter")?, PLUS_Y, 0.3, Some(Target::Goal))]);
-                goals.extend(place(top("counter_surface")?));
-            }
-            TaskId::OpenDoorKitchen => {
+            Mission::OpenDoor(door) => {
                 // the handle of the known microwave model, at the door's closed pose
-                let [mx, my] = body("microwave")?;
+                let [mx, my] = body(door.appliance)?;
                 goals.push_back(Goal::Drive {
                     prior: [mx + 0.05, my - 0.25],
                     facing: PLUS_Y,
@@ -444,15 +449,6 @@ fn random_configuration(rng: &mut ChaCha8Rng) -> ArmQ {
     std::array::from_fn(|i| rng.random_range(panda::Q_MIN[i] + 0.1..panda::Q_MAX[i] - 0.1))
 }
 
-/// The body carrying the goal marker of a task.
-fn goal_body(task: TaskId) -> &'static str {
-    match task {
-        TaskId::ReachKitchen => "pot",
-        TaskId::PickPlaceKitchen => "target_mark",
-        _ => "container",
-    }
-}
-
 /// The TCP pose on the handle (marker pose at the closed door) with the door open by `angle`,
 /// `back` metres in front of the handle (negative: past its axis), in the known geometry of
 /// the microwave door: hinge 0.45 m to the left of the handle and 0.05 m behind it.
@@ -485,15 +481,12 @@ impl Agent for DecoupledPlanner {
         }
         // keep reading markers whenever they are in view
         for target in [Target::Object, Target::Goal, Target::Handle] {
-            let relevant = match target {
-                Target::Object => !self.task.starts_holding() && self.task != TaskId::OpenDoorKitchen,
-                Target::Goal => self.task != TaskId::OpenDoorKitchen,
-                Target::Handle => self.task == TaskId::OpenDoorKitchen,
-            };
             // the object is read before it is grasped; goals whenever they come into view
             let before_grasp = target != Target::Object || self.gripper > 0.5;
-            if relevant && before_grasp && self.estimate(target).count() < DETECTIONS {
-                let marker = self.marker(physics, target)?;
+            if before_grasp
+                && self.estimate(target).count() < DETECTIONS
+                && let Some(marker) = self.marker(physics, target)?
+            {
                 observe(physics, marker, &mut self.estimates[target as usize], &mut self.rng);
             }
         }

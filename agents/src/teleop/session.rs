@@ -69,6 +69,22 @@ pub struct EpisodeEnd {
     pub file: Option<PathBuf>,
 }
 
+/// One line for the console: `episode 3: saved after 120 steps (success true, collided false),
+/// kept as ...`.
+impl std::fmt::Display for EpisodeEnd {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "episode {}: {} after {} steps (success {}, collided {}), ",
+            self.seed, self.reason, self.steps, self.success, self.collided
+        )?;
+        match &self.file {
+            Some(file) => write!(f, "kept as {}", file.display()),
+            None => write!(f, "not kept"),
+        }
+    }
+}
+
 /// The counters of the episode running, for the heads-up line.
 #[derive(Debug, Clone, Default)]
 struct Counters {

@@ -1,19 +1,18 @@
-//! The paper's tasks (Sec. IV-B and IV-D), one file each behind the [`Task`] trait: its scene,
-//! its seeded reset distribution (robot start, object, obstacles, goal placement), its time
-//! limit, its phases, its success predicate and its collision rules. Adding a task is its file
-//! and one line in [`TaskId::rules`].
+//! The paper's tasks (Sec. IV-B and IV-D), one file each behind the [`Task`] trait: its name,
+//! its scene, its seeded reset distribution (robot start, object, obstacles, goal placement),
+//! its time limit, its [`Mission`] (what the expert and the planner read), its phases, its
+//! success predicate and its collision rules. The object tasks are one type with data
+//! (`delivery.rs`). Adding a task is its file and one line in the [`register_tasks!`] list at
+//! the end of this file (`docs/adding-a-task.md`).
 
+mod delivery;
+mod mission;
 mod object_task;
-mod open_door_kitchen;
 mod phase;
-mod pick_place_easy;
-mod pick_place_kitchen;
 mod predicates;
-mod reach_easy;
-mod reach_kitchen;
 mod reset;
-mod wbc_two_table;
 
+pub use mission::{Approach, Delivery, DeliveryGoal, DoorOpening, GoalShape, Mission, PLUS_X, PLUS_Y, Pickup};
 pub use phase::Phase;
 pub use predicates::{door_angle, object_held, object_in_region, object_position, object_released, object_speed};
 use reset::on;
@@ -29,6 +28,16 @@ pub const DOOR_OPEN_ANGLE: f64 = 1.05;
 
 /// The rules of one task.
 pub trait Task: Sync {
+    /// The task's name as configs and the command line spell it (kebab-case, unique).
+    fn name(&self) -> &'static str;
+    /// The task's row label in Table III.
+    fn label(&self) -> &'static str;
+    /// Whether the task is a row of the paper's Table III.
+    fn in_table_iii(&self) -> bool {
+        false
+    }
+    /// What the robot has to do, as the expert and the planner read it.
+    fn mission(&self) -> Mission<'_>;
     /// The scene the task is set in.
     fn scene(&self) -> SceneId;
     /// Time limit in seconds of simulated time.
@@ -47,28 +56,6 @@ pub trait Task: Sync {
     }
     /// Success and phase in the current state.
     fn status(&self, physics: &Physics, object: ObjectKind) -> Result<TaskStatus>;
-}
-
-/// A task of the paper.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum TaskId {
-    /// The four-phase controller benchmark: carry the object from Table A into the container
-    /// on Table B.
-    WbcTwoTable,
-    /// Start holding the object, navigate around obstacles, place it into the container on
-    /// Table B.
-    ReachEasy,
-    /// Start holding the object, navigate around obstacles, place it into the pot on the stove.
-    ReachKitchen,
-    /// Navigate around obstacles, grasp the object from Table A, place it into the container on
-    /// the same table.
-    PickPlaceEasy,
-    /// Navigate around obstacles, grasp the object from the dining table, deliver it to the
-    /// marked place on the counter.
-    PickPlaceKitchen,
-    /// Navigate to the microwave and open its door past 60 degrees.
-    OpenDoorKitchen,
 }
 
 /// Where the goal (container, pot or mark) stands: as in training, or shifted (Sec. IV-G).
@@ -110,64 +97,29 @@ pub struct TaskStatus {
 }
 
 impl TaskId {
-    /// Every task.
-    pub const ALL: [TaskId; 6] = [
-        TaskId::WbcTwoTable,
-        TaskId::ReachEasy,
-        TaskId::ReachKitchen,
-        TaskId::PickPlaceEasy,
-        TaskId::PickPlaceKitchen,
-        TaskId::OpenDoorKitchen,
-    ];
-
     /// The task's name as configs and the command line spell it.
     pub fn name(self) -> &'static str {
-        match self {
-            TaskId::WbcTwoTable => "wbc-two-table",
-            TaskId::ReachEasy => "reach-easy",
-            TaskId::ReachKitchen => "reach-kitchen",
-            TaskId::PickPlaceEasy => "pick-place-easy",
-            TaskId::PickPlaceKitchen => "pick-place-kitchen",
-            TaskId::OpenDoorKitchen => "open-door-kitchen",
-        }
+        self.rules().name()
     }
 
-    /// The five tasks of the paper's Table III, in its row order.
-    pub const TABLE_III: [TaskId; 5] = [
-        TaskId::ReachEasy,
-        TaskId::ReachKitchen,
-        TaskId::PickPlaceEasy,
-        TaskId::PickPlaceKitchen,
-        TaskId::OpenDoorKitchen,
-    ];
+    /// The tasks of the paper's Table III, in its row order (the order of registration).
+    pub fn table_iii() -> impl Iterator<Item = TaskId> {
+        Self::ALL.iter().copied().filter(|task| task.rules().in_table_iii())
+    }
 
     /// The task's row label in Table III.
     pub fn label(self) -> &'static str {
-        match self {
-            TaskId::WbcTwoTable => "WBC benchmark (two tables)",
-            TaskId::ReachEasy => "Reaching (easy)",
-            TaskId::ReachKitchen => "Reaching (kitchen)",
-            TaskId::PickPlaceEasy => "Pick-and-Place (easy)",
-            TaskId::PickPlaceKitchen => "Pick-and-Place (kitchen)",
-            TaskId::OpenDoorKitchen => "Open Door (kitchen)",
-        }
+        self.rules().label()
+    }
+
+    /// What the robot has to do, as the expert and the planner read it.
+    pub fn mission(self) -> Mission<'static> {
+        self.rules().mission()
     }
 
     /// Parses a task name, listing the valid ones on error.
     pub fn parse(name: &str) -> Result<Self> {
-        parse_named("task", name, &Self::ALL, Self::name)
-    }
-
-    /// The task's rules: the one place a task is registered.
-    pub fn rules(self) -> &'static dyn Task {
-        match self {
-            TaskId::WbcTwoTable => &wbc_two_table::WbcTwoTable,
-            TaskId::ReachEasy => &reach_easy::ReachEasy,
-            TaskId::ReachKitchen => &reach_kitchen::ReachKitchen,
-            TaskId::PickPlaceEasy => &pick_place_easy::PickPlaceEasy,
-            TaskId::PickPlaceKitchen => &pick_place_kitchen::PickPlaceKitchen,
-            TaskId::OpenDoorKitchen => &open_door_kitchen::OpenDoorKitchen,
-        }
+        parse_named("task", name, Self::ALL, Self::name)
     }
 
     /// The scene the task is set in.
@@ -200,4 +152,64 @@ impl TaskId {
     pub fn status(self, physics: &Physics, object: ObjectKind) -> Result<TaskStatus> {
         self.rules().status(physics, object)
     }
+}
+
+impl serde::Serialize for TaskId {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.name())
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for TaskId {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
+        let name = String::deserialize(deserializer)?;
+        TaskId::parse(&name).map_err(serde::de::Error::custom)
+    }
+}
+
+/// Declares the tasks, one line each: `Id => module::RULES`, where `module` is the task's file
+/// and `RULES` the value implementing [`Task`] in it; the line's doc comment documents the id.
+/// It makes the modules, the [`TaskId`] enum, [`TaskId::ALL`] in this order, and
+/// [`TaskId::rules`].
+macro_rules! register_tasks {
+    ($($(#[$doc:meta])* $id:ident => $module:ident::$rules:ident,)+) => {
+        $(mod $module;)+
+
+        /// A task: one of those registered at the end of `env/src/task/mod.rs`.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        pub enum TaskId {
+            $($(#[$doc])* $id,)+
+        }
+
+        impl TaskId {
+            /// Every task, in the order of registration.
+            pub const ALL: &'static [TaskId] = &[$(TaskId::$id,)+];
+
+            /// The task's rules.
+            pub fn rules(self) -> &'static dyn Task {
+                match self {
+                    $(TaskId::$id => &$module::$rules,)+
+                }
+            }
+        }
+    };
+}
+
+register_tasks! {
+    /// The four-phase controller benchmark: carry the object from Table A into the container
+    /// on Table B.
+    WbcTwoTable => wbc_two_table::WBC_TWO_TABLE,
+    /// Start holding the object, navigate around obstacles, place it into the container on
+    /// Table B.
+    ReachEasy => reach_easy::REACH_EASY,
+    /// Start holding the object, navigate around obstacles, place it into the pot on the stove.
+    ReachKitchen => reach_kitchen::REACH_KITCHEN,
+    /// Navigate around obstacles, grasp the object from Table A, place it into the container on
+    /// the same table.
+    PickPlaceEasy => pick_place_easy::PICK_PLACE_EASY,
+    /// Navigate around obstacles, grasp the object from the dining table, deliver it to the
+    /// marked place on the counter.
+    PickPlaceKitchen => pick_place_kitchen::PICK_PLACE_KITCHEN,
+    /// Navigate to the microwave and open its door past 60 degrees.
+    OpenDoorKitchen => open_door_kitchen::OpenDoorKitchen,
 }

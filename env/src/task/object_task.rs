@@ -7,7 +7,6 @@ use crate::physics::Physics;
 use super::predicates::{
     distance, horizontal_distance, object_held, object_in_region, object_position, object_released, object_speed,
 };
-use super::{Phase, TaskStatus};
 
 /// Largest object speed that counts as at rest (m/s).
 const REST_SPEED: f64 = 0.05;
@@ -44,19 +43,5 @@ impl ObjectState {
             near_object: distance(physics.ee_pose().pos, position) < NEAR_OBJECT,
             position,
         })
-    }
-
-    /// The status of a task that brings the object to the goal: placing near the goal,
-    /// carrying it once held (navigating, for a task that starts holding it), grasping near
-    /// it, navigating otherwise.
-    pub fn delivery_status(&self, starts_holding: bool) -> TaskStatus {
-        let phase = match (self.held, self.near_goal) {
-            (_, true) => Phase::Place,
-            (true, false) if starts_holding => Phase::Navigate,
-            (true, false) => Phase::Carry,
-            (false, false) if self.near_object => Phase::Grasp,
-            (false, false) => Phase::Navigate,
-        };
-        TaskStatus { success: self.success, phase }
     }
 }

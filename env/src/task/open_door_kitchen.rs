@@ -8,6 +8,7 @@ use crate::objects::ObjectKind;
 use crate::physics::Physics;
 
 use super::predicates::{distance, door_angle};
+use super::mission::{DoorOpening, Mission};
 use super::{DOOR_OPEN_ANGLE, Phase, ResetLayout, Task, TaskStatus};
 
 /// Distance of the TCP from the handle within which the task is grasping (m).
@@ -16,9 +17,25 @@ const NEAR_HANDLE: f64 = 0.25;
 const DOOR_MOVED: f64 = 0.17;
 
 /// The rules of `open-door-kitchen`.
-pub struct OpenDoorKitchen;
+pub(super) struct OpenDoorKitchen;
 
 impl Task for OpenDoorKitchen {
+    fn name(&self) -> &'static str {
+        "open-door-kitchen"
+    }
+
+    fn label(&self) -> &'static str {
+        "Open Door (kitchen)"
+    }
+
+    fn in_table_iii(&self) -> bool {
+        true
+    }
+
+    fn mission(&self) -> Mission<'_> {
+        Mission::OpenDoor(DoorOpening { appliance: "microwave" })
+    }
+
     fn scene(&self) -> SceneId {
         SceneId::Kitchen
     }

@@ -4,47 +4,33 @@
 use std::f64::consts::FRAC_PI_2;
 
 use crate::assets::SceneId;
-use crate::error::Result;
-use crate::objects::ObjectKind;
-use crate::physics::Physics;
 
-use super::object_task::ObjectState;
-use super::{ResetLayout, Task, TaskStatus, on};
-
-/// The site the object must end in.
-const GOAL_SITE: &str = "pot_inside";
+use super::delivery::{DeliveryTask, delivery_phases};
+use super::mission::{Approach, Delivery, DeliveryGoal, GoalShape, PLUS_Y};
+use super::on;
 
 /// The rules of `reach-kitchen`.
-pub struct ReachKitchen;
-
-impl Task for ReachKitchen {
-    fn scene(&self) -> SceneId {
-        SceneId::Kitchen
-    }
-
-    fn time_limit(&self) -> f64 {
-        60.0
-    }
-
-    fn layout(&self) -> ResetLayout {
-        ResetLayout {
-            robot: [2.0, 0.6, FRAC_PI_2],
-            object: None,
-            goal: Some(("pot", on("stove_surface", [0.45, 2.85]), [0.3, 0.0])),
-            obstacles: &[[1.2, 1.3]],
-            obstacle_jitter: 0.15,
-        }
-    }
-
-    fn starts_holding(&self) -> bool {
-        true
-    }
-
-    fn goal_site(&self) -> Option<&'static str> {
-        Some(GOAL_SITE)
-    }
-
-    fn status(&self, physics: &Physics, object: ObjectKind) -> Result<TaskStatus> {
-        Ok(ObjectState::measure(physics, object, GOAL_SITE)?.delivery_status(true))
-    }
-}
+pub(super) const REACH_KITCHEN: DeliveryTask = DeliveryTask {
+    name: "reach-kitchen",
+    label: "Reaching (kitchen)",
+    in_table_iii: true,
+    scene: SceneId::Kitchen,
+    time_limit: 60.0,
+    robot: [2.0, 0.6, FRAC_PI_2],
+    obstacles: &[[1.2, 1.3]],
+    obstacle_jitter: 0.15,
+    delivery: Delivery {
+        pickup: None,
+        goal: DeliveryGoal {
+            body: "pot",
+            stand: on("stove_surface", [0.45, 2.85]),
+            shift: [0.3, 0.0],
+            site: "pot_inside",
+            shape: GoalShape::Vessel,
+            // the pot stands on the stove, which stands on the counter: survey from the counter
+            survey: "counter_surface",
+        },
+        approach: Some(Approach { landmark: "stove", facing: PLUS_Y, depth: 0.25, aim_at_goal: false }),
+    },
+    phases: delivery_phases,
+};

@@ -36,7 +36,7 @@ impl OnSupport {
 }
 
 /// A goal standing at `xy` on the surface site `support` (goals stand square: yaw 0).
-pub(super) fn on(support: &'static str, xy: [f64; 2]) -> OnSupport {
+pub(super) const fn on(support: &'static str, xy: [f64; 2]) -> OnSupport {
     OnSupport { xy, support, yaw: 0.0 }
 }
 

@@ -5,55 +5,56 @@ use std::f64::consts::FRAC_PI_2;
 
 use crate::assets::SceneId;
 use crate::error::Result;
-use crate::objects::ObjectKind;
 use crate::physics::Physics;
 
+use super::delivery::DeliveryTask;
+use super::mission::{Approach, Delivery, DeliveryGoal, GoalShape, PLUS_X, PLUS_Y, Pickup};
 use super::object_task::ObjectState;
 use super::predicates::horizontal_distance;
-use super::{OnSupport, Phase, ResetLayout, Task, TaskStatus, on};
+use super::{OnSupport, Phase, on};
 
-/// The site the object must end in.
-const GOAL_SITE: &str = "container_inside";
 /// Horizontal distance of the held object from Table A's centre within which the benchmark is
 /// still at the desk (m).
 const AT_TABLE_A: f64 = 0.7;
 
 /// The rules of `wbc-two-table`.
-pub struct WbcTwoTable;
+pub(super) const WBC_TWO_TABLE: DeliveryTask = DeliveryTask {
+    name: "wbc-two-table",
+    label: "WBC benchmark (two tables)",
+    in_table_iii: false,
+    scene: SceneId::TwoTable,
+    time_limit: 180.0,
+    robot: [0.0, 0.0, 0.0],
+    obstacles: &[],
+    obstacle_jitter: 0.0,
+    delivery: Delivery {
+        pickup: Some(Pickup {
+            object: OnSupport { xy: [2.78, 0.0], support: "table_a_surface", yaw: FRAC_PI_2 },
+            table: "table_a",
+            facing: PLUS_X,
+            depth: 0.4,
+        }),
+        goal: DeliveryGoal {
+            body: "container",
+            stand: on("table_b_surface", [0.5, 2.85]),
+            shift: [0.3, 0.0],
+            site: "container_inside",
+            shape: GoalShape::Vessel,
+            survey: "table_b_surface",
+        },
+        approach: Some(Approach { landmark: "table_b", facing: PLUS_Y, depth: 0.4, aim_at_goal: false }),
+    },
+    phases: benchmark_phases,
+};
 
-impl Task for WbcTwoTable {
-    fn scene(&self) -> SceneId {
-        SceneId::TwoTable
-    }
-
-    fn time_limit(&self) -> f64 {
-        180.0
-    }
-
-    fn layout(&self) -> ResetLayout {
-        ResetLayout {
-            robot: [0.0, 0.0, 0.0],
-            object: Some(OnSupport { xy: [2.78, 0.0], support: "table_a_surface", yaw: FRAC_PI_2 }),
-            goal: Some(("container", on("table_b_surface", [0.5, 2.85]), [0.3, 0.0])),
-            obstacles: &[],
-            obstacle_jitter: 0.0,
-        }
-    }
-
-    fn goal_site(&self) -> Option<&'static str> {
-        Some(GOAL_SITE)
-    }
-
-    fn status(&self, physics: &Physics, object: ObjectKind) -> Result<TaskStatus> {
-        let state = ObjectState::measure(physics, object, GOAL_SITE)?;
-        let table_a = physics.data().xpos()[physics.scene().body("table_a")?];
-        let phase = match (state.held, state.near_goal) {
-            (_, true) => Phase::DeskB,
-            (true, false) if horizontal_distance(state.position, table_a) < AT_TABLE_A => Phase::DeskA,
-            (true, false) => Phase::NavB,
-            (false, false) if state.near_object => Phase::DeskA,
-            (false, false) => Phase::NavA,
-        };
-        Ok(TaskStatus { success: state.success, phase })
-    }
+/// The benchmark's four phases: to Table A, at Table A, to Table B, at Table B.
+fn benchmark_phases(state: &ObjectState, physics: &Physics, _delivery: &Delivery) -> Result<Phase> {
+    let table_a = physics.data().xpos()[physics.scene().body("table_a")?];
+    Ok(match (state.held, state.near_goal) {
+        (_, true) => Phase::DeskB,
+        (true, false) if horizontal_distance(state.position, table_a) < AT_TABLE_A => Phase::DeskA,
+        (true, false) => Phase::NavB,
+        (false, false) if state.near_object => Phase::DeskA,
+        (false, false) => Phase::NavA,
+    })
 }
