@@ -12,27 +12,7 @@ use crate::robot::CAMERAS;
 use crate::task::{Placement, TaskId};
 use m4d_controllers::ControllerConfig;
 
-/// Ranges of the seeded reset randomisation (uniform, symmetric about the nominal pose).
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ResetNoise {
-    /// Base start position, each axis (m). Default 0.1.
-    pub base_xy: f64,
-    /// Base start yaw (rad). Default 0.1.
-    pub base_yaw: f64,
-    /// Arm joints around the ready pose (rad). Default 0.05.
-    pub arm: f64,
-    /// Object position on its support, each axis (m). Default 0.04.
-    pub object_xy: f64,
-    /// Object yaw (rad). Default 0.3.
-    pub object_yaw: f64,
-}
-
-impl Default for ResetNoise {
-    fn default() -> Self {
-        Self { base_xy: 0.1, base_yaw: 0.1, arm: 0.05, object_xy: 0.04, object_yaw: 0.3 }
-    }
-}
+pub use crate::placing::ResetNoise;
 
 /// The configuration of an [`crate::Env`].
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -141,7 +141,14 @@ impl Env {
     pub fn reset(&mut self, seed: u64) -> Result<(Observation, Info)> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         match self.config.task {
-            Some(task) => task::reset(task, &mut self.physics, &self.config, self.config.placement, &mut rng)?,
+            Some(task) => task::reset(
+                task,
+                &mut self.physics,
+                self.config.object,
+                &self.config.reset_noise,
+                self.config.placement,
+                &mut rng,
+            )?,
             None => reset::randomize(&mut self.physics, &self.config, &self.layout, &mut rng)?,
         }
         self.episode = Some(Episode::default());

@@ -2,7 +2,8 @@
 //! place on its support, taken from the tasks set in the scene.
 
 use crate::assets::SceneId;
-use crate::task::{OnSupport, TaskId};
+use crate::placing::OnSupport;
+use crate::task::TaskId;
 
 /// Nominal placements of a scene.
 #[derive(Debug, Clone, Copy, PartialEq)]

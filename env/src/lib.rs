@@ -14,6 +14,7 @@ pub mod mujoco_errors;
 pub mod objects;
 pub mod observation;
 pub mod physics;
+pub mod placing;
 pub mod point_cloud;
 pub mod proximity;
 pub mod render;

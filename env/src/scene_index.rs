@@ -3,11 +3,10 @@
 //! obstacles, the named goal bodies and sites, the door, and the table tops with their
 //! heights and extents, read from the compiled MJCF.
 
-use mujoco_rs::prelude::{MjtGeomBase, MjtObjBase};
+use mujoco_rs::prelude::{MjData, MjModel, MjtGeomBase, MjtObjBase};
 
 use crate::error::{EnvError, Result};
 use crate::objects::ObjectKind;
-use crate::physics::SimData;
 
 /// The body and free joint of one graspable object.
 #[derive(Debug, Clone, Copy, Default)]
@@ -81,7 +80,7 @@ pub struct SceneIndex {
 impl SceneIndex {
     /// Looks the elements up in the model of `data`, after a forward pass (for the table tops,
     /// which are static); `source_name` names the model in errors.
-    pub fn new(data: &SimData, source_name: &str) -> Result<Self> {
+    pub fn new(data: &MjData<Box<MjModel>>, source_name: &str) -> Result<Self> {
         let model = data.model();
         let missing = |kind: &'static str, name: &str| EnvError::MissingElement {
             source_name: source_name.to_owned(),

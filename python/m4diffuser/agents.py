@@ -7,41 +7,22 @@ import json
 import os
 import tempfile
 from collections.abc import Iterable
-from pathlib import Path
 from typing import Any
 
 import gymnasium
 import numpy as np
 
 from m4diffuser import _core
+from m4diffuser._sweep import (
+    BUILTIN_AGENTS,
+    POLICY_AGENTS,
+    TABLE_III_TASKS,
+    agent_paths,
+    checkpoint_root,
+    finish_sweep,
+)
 from m4diffuser.env import PROPRIO_FIELDS
 from m4diffuser.errors import ConfigError
-
-#: The built-in agents; any other name is a trained policy (names from the Rust crates).
-BUILTIN_AGENTS = tuple(_core.builtin_agents())
-
-#: The trained policies of the paper's Table III, shipped under ``checkpoints/<name>``.
-POLICY_AGENTS = tuple(_core.policy_agents())
-
-#: The checkpoints of the source tree, for a package installed from it in editable mode (used
-#: when ``M4D_CHECKPOINTS`` is not set).
-_SOURCE_TREE_CHECKPOINTS = Path(__file__).resolve().parents[2] / "checkpoints"
-
-
-def checkpoint_root() -> Path:
-    """Where policy names are looked up: ``M4D_CHECKPOINTS`` when it is set, else the
-    ``checkpoints/`` folder of the source tree the package was installed from in editable
-    mode. A package installed from a wheel has no source tree: :class:`ConfigError` then names
-    both places."""
-    if "M4D_CHECKPOINTS" in os.environ:
-        return Path(os.environ["M4D_CHECKPOINTS"])
-    if _SOURCE_TREE_CHECKPOINTS.is_dir():
-        return _SOURCE_TREE_CHECKPOINTS
-    raise ConfigError(
-        f"no folder of trained policies: M4D_CHECKPOINTS is not set and {_SOURCE_TREE_CHECKPOINTS} does not exist "
-        "(an installed package has no source tree); set M4D_CHECKPOINTS to the repository's checkpoints/ folder "
-        "(or one laid out like it: <policy>/<task>/config.json), or pass a checkpoint path instead of a name"
-    )
 
 
 def resolve_agent(name: str, task: str | None = None) -> str:
@@ -54,10 +35,6 @@ def resolve_agent(name: str, task: str | None = None) -> str:
     if name in POLICY_AGENTS:
         name = str(checkpoint_root() / name)
     return str(_core.checkpoint_dir(name, task))
-
-
-#: The five tasks of the paper's Table III, in its row order.
-TABLE_III_TASKS = tuple(_core.table_iii_tasks())
 
 
 class Agent:
@@ -183,26 +160,6 @@ def make_agent(name: str, env: gymnasium.Env) -> Agent | PolicyAgent:
     return PolicyAgent(name, env)
 
 
-def _agent_paths(agents: Iterable[str]) -> dict[str, str]:
-    """The name the Rust sweep gets for each agent: policy names as the path of their folder
-    under :func:`checkpoint_root`, every other name as it is."""
-    return {agent: str(checkpoint_root() / agent) if agent in POLICY_AGENTS else agent for agent in agents}
-
-
-def _finish_sweep(
-    folder: str, records: list[dict[str, Any]], tasks: list[str], agents: list[str], paths: dict[str, str]
-) -> list[dict[str, Any]]:
-    """The sweep's records under the agents' own names, in task, agent, trial order; writes
-    the folder's ``results.json``, ``table.md`` and ``success.png`` from them."""
-    names = {path: agent for agent, path in paths.items()}
-    for record in records:
-        record["agent"] = names[record["agent"]]
-    order = {(task, agent): k for k, (task, agent) in enumerate((t, a) for t in tasks for a in agents)}
-    records.sort(key=lambda r: (order[r["task"], r["agent"]], r["trial"]))
-    _core.write_sweep_report(folder, json.dumps(records), tasks, agents)
-    return records
-
-
 def _seed(seed: int | None) -> int:
     """An episode seed: None as 0, else a whole number in 0 to 2**64 - 1 (ValueError otherwise)."""
     if seed is None:
@@ -283,13 +240,13 @@ def evaluate(
         from m4diffuser import cluster as ray_cluster
 
         return ray_cluster.evaluate(tasks, agents, trials, seed, controller, object, placement, out, resume, address=cluster)
-    paths = _agent_paths(agents)
+    paths = agent_paths(agents)
 
     def sweep(folder: str) -> list[dict[str, Any]]:
         records = json.loads(
             _core.run_sweep(tasks, list(paths.values()), trials, seed, controller, object, placement, jobs, folder, resume)
         )
-        return _finish_sweep(folder, records, tasks, agents, paths)
+        return finish_sweep(folder, records, tasks, agents, paths)
 
     if out is not None:
         return sweep(os.fspath(out))

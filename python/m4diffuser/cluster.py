@@ -32,6 +32,7 @@ from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 from m4diffuser import _core
+from m4diffuser._sweep import TABLE_III_TASKS, agent_paths, finish_sweep
 from m4diffuser.errors import ConfigError, EpisodeError
 
 #: Environment variables handed to every worker: the GL backend and the checkpoint root.
@@ -200,13 +201,12 @@ def evaluate(
     ``results.json``, ``table.md`` and ``success.png`` as ``m4d eval`` writes them. Returns
     the records in task, agent, trial order. ``progress(finished, total)`` is called after
     every episode."""
-    from m4diffuser.agents import TABLE_III_TASKS, _agent_paths, _finish_sweep
 
     if out is None:
         raise ValueError("a cluster sweep needs an output folder (out=...): it is where the records are kept")
     tasks = list(TABLE_III_TASKS if tasks is None else tasks)
     agents = list(agents)
-    paths = _agent_paths(agents)
+    paths = agent_paths(agents)
     settings = json.dumps(
         {
             "tasks": tasks,
@@ -237,7 +237,7 @@ def evaluate(
                     progress(finished, total)
 
             _run_jobs(_SweepActor, settings, "run", pending, _worker_count(workers, len(pending)), on_result)
-        return _finish_sweep(os.fspath(out), json.loads(log.records_json()), tasks, agents, paths)
+        return finish_sweep(os.fspath(out), json.loads(log.records_json()), tasks, agents, paths)
     finally:
         # the log holds the folder's lock: let it go now, even while a traceback keeps this frame
         log = None

@@ -2,7 +2,7 @@
 //! object is picked up, where it goes and how the base gets there, or which door to open.
 //! A task states its mission once, and no agent matches on the task's id.
 
-use super::reset::OnSupport;
+use crate::placing::OnSupport;
 
 /// What the robot has to do in a task.
 #[derive(Debug, Clone, Copy, PartialEq)]

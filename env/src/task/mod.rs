@@ -12,11 +12,12 @@ mod phase;
 mod predicates;
 mod reset;
 
+pub use crate::placing::OnSupport;
 pub use mission::{Approach, Delivery, DeliveryGoal, DoorOpening, GoalShape, Mission, PLUS_X, PLUS_Y, Pickup};
 pub use phase::Phase;
 pub use predicates::{door_angle, object_held, object_in_region, object_position, object_released, object_speed};
 use reset::on;
-pub use reset::{OnSupport, ResetLayout, reset};
+pub use reset::{ResetLayout, reset};
 
 use crate::assets::SceneId;
 use crate::error::{Result, parse_named};

@@ -5,35 +5,15 @@ use m4d_controllers::panda;
 use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 use rand_chacha::ChaCha8Rng;
 
-use crate::config::EnvConfig;
 use crate::error::Result;
 use crate::objects::ObjectKind;
 use crate::physics::{Physics, Pose};
-use crate::reset::{jitter, object_on_support, place_robot, yaw_quat};
+use crate::placing::{OnSupport, ResetNoise, jitter, object_on_support, place_robot, yaw_quat};
 
 use super::{Placement, TaskId};
 
 /// Physics steps to let the scene settle after placing everything (0.2 s).
 const SETTLE_STEPS: usize = 100;
-
-/// Where something stands on a support: (x, y) on the table top (a `<name>_surface` site of
-/// the MJCF, whose height the reset reads) and its yaw.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct OnSupport {
-    /// Position in the plane (m).
-    pub xy: [f64; 2],
-    /// The support's surface site.
-    pub support: &'static str,
-    /// Yaw (rad).
-    pub yaw: f64,
-}
-
-impl OnSupport {
-    /// The position on the support's top in `physics` (m).
-    pub fn position(&self, physics: &Physics) -> Result<[f64; 3]> {
-        Ok([self.xy[0], self.xy[1], physics.scene().surface(self.support)?.height])
-    }
-}
 
 /// A goal standing at `xy` on the surface site `support` (goals stand square: yaw 0).
 pub(super) const fn on(support: &'static str, xy: [f64; 2]) -> OnSupport {
@@ -60,11 +40,11 @@ pub struct ResetLayout {
 pub fn reset(
     task: TaskId,
     physics: &mut Physics,
-    config: &EnvConfig,
+    object_in_use: ObjectKind,
+    noise: &ResetNoise,
     placement: Placement,
     rng: &mut ChaCha8Rng,
 ) -> Result<()> {
-    let noise = &config.reset_noise;
     let layout = task.rules().layout();
     place_robot(physics, layout.robot, noise, rng);
     if let Some((body, stand, shift)) = layout.goal {
@@ -89,7 +69,7 @@ pub fn reset(
     }
     for object in ObjectKind::ALL {
         let ids = physics.scene().object(object);
-        let in_use = object == config.object;
+        let in_use = object == object_in_use;
         let pose = match (in_use, layout.object) {
             (true, Some(start)) => object_on_support(physics, &start, object, noise, rng)?,
             (true, None) => Pose { pos: [0.0, 0.0, -1.0], quat: [1.0, 0.0, 0.0, 0.0] },
@@ -100,7 +80,7 @@ pub fn reset(
     }
     physics.forward();
     if task.starts_holding() {
-        put_in_hand(physics, config.object)?;
+        put_in_hand(physics, object_in_use)?;
     }
     physics.step(SETTLE_STEPS);
     physics.forward();

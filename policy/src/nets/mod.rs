@@ -22,6 +22,7 @@ pub mod row_bias;
 pub mod spatial_softmax;
 pub mod standardise;
 pub(crate) mod storage;
+mod taps;
 pub mod transformer;
 pub mod unet;
 pub mod vision;

@@ -9,7 +9,7 @@
 //! each row back onto its phase plane in the same order and interleaves the planes into the
 //! image, so values and sums are those of the line-by-line path.
 
-use super::patches::{PatchGeometry, Tap};
+use super::taps::{PatchGeometry, Tap};
 
 /// Where a kernel tap `d` of a `k`-long axis reads at stride 2: the input's parity and the
 /// shift, in outputs, within that phase.
