@@ -1,6 +1,7 @@
 //! Criterion benchmarks of the whole-body QP: one build + solve of the reduced problem (ReM-QP)
 //! with the active-set solver and with Clarabel, the slack formulation with both, and a full
 //! control tick (kinematics, ICN gradient, servo, constraints, acceleration bounds, solve).
+#![allow(missing_docs)] // criterion's macros generate undocumented functions
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use m4d_controllers::QpSolver;

@@ -1,5 +1,6 @@
 //! Criterion benchmarks of the env: one step without rendering against the bare `mj_step`
 //! calls it makes, and one three-camera render at 128 px in the fast profile.
+#![allow(missing_docs)] // criterion's macros generate undocumented functions
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use m4d_env::{Action, Env, EnvConfig, JointVelocityAction, Physics};

@@ -10,28 +10,80 @@ use std::path::PathBuf;
 pub enum EnvError {
     /// The MJCF file does not exist or cannot be read.
     #[error("cannot read MJCF file {path}: {reason}")]
-    MjcfUnreadable { path: PathBuf, reason: String },
+    MjcfUnreadable {
+        /// The file.
+        path: PathBuf,
+        /// Why it cannot be read.
+        reason: String,
+    },
     /// MuJoCo rejected the model.
     #[error("MuJoCo could not load {source_name}: {message}")]
-    MjcfInvalid { source_name: String, message: String },
+    MjcfInvalid {
+        /// The model's file or embedded name.
+        source_name: String,
+        /// MuJoCo's message.
+        message: String,
+    },
     /// The model lacks an element the robot or a scene needs.
     #[error("{source_name}: missing {kind} named '{name}'")]
-    MissingElement { source_name: String, kind: &'static str, name: String },
+    MissingElement {
+        /// The model's file or embedded name.
+        source_name: String,
+        /// The kind of element (body, site, joint, ...).
+        kind: &'static str,
+        /// The name looked up.
+        name: String,
+    },
     /// A name (scene, camera, profile, agent, ...) is not one of the valid ones.
     #[error("unknown {kind} '{value}'; valid: {}", valid.join(", "))]
-    UnknownName { kind: &'static str, value: String, valid: Vec<String> },
+    UnknownName {
+        /// What kind of name it is.
+        kind: &'static str,
+        /// The name given.
+        value: String,
+        /// The valid names.
+        valid: Vec<String>,
+    },
     /// An action holds a NaN or infinite value.
     #[error("action field '{field}'[{index}] is {value}, expected a finite number")]
-    NonFiniteAction { field: &'static str, index: usize, value: f64 },
+    NonFiniteAction {
+        /// The action's field.
+        field: &'static str,
+        /// The index within the field.
+        index: usize,
+        /// The value found.
+        value: f64,
+    },
     /// An action value is finite but unusable.
     #[error("action field '{field}': {reason}")]
-    InvalidAction { field: &'static str, reason: String },
+    InvalidAction {
+        /// The action's field.
+        field: &'static str,
+        /// Why it is unusable.
+        reason: String,
+    },
     /// A flat action vector has the wrong length for the action mode.
     #[error("action for mode '{mode}' has {got} values, expected {expected} ({layout})")]
-    ActionLength { mode: &'static str, got: usize, expected: usize, layout: &'static str },
+    ActionLength {
+        /// The action mode.
+        mode: &'static str,
+        /// The values given.
+        got: usize,
+        /// The values the mode takes.
+        expected: usize,
+        /// The mode's layout.
+        layout: &'static str,
+    },
     /// A configuration value is out of its valid range.
     #[error("config field '{field}' = {value}: {expected}")]
-    InvalidConfig { field: &'static str, value: String, expected: String },
+    InvalidConfig {
+        /// The config field.
+        field: &'static str,
+        /// Its value.
+        value: String,
+        /// What it must be.
+        expected: String,
+    },
     /// The controller config (field `controller`) is invalid.
     #[error("config field 'controller': {0}")]
     Controller(#[from] m4d_controllers::ControllerError),
@@ -39,13 +91,30 @@ pub enum EnvError {
     #[error(
         "image size {width}x{height} is out of range: expected 1x1 to {max_width}x{max_height}, the offscreen buffer of the model (<visual><global offwidth offheight>)"
     )]
-    ImageSize { width: usize, height: usize, max_width: usize, max_height: usize },
+    ImageSize {
+        /// The width asked for (px).
+        width: usize,
+        /// The height asked for (px).
+        height: usize,
+        /// The offscreen buffer's width (px).
+        max_width: usize,
+        /// The offscreen buffer's height (px).
+        max_height: usize,
+    },
     /// `MUJOCO_GL` names a backend this build does not offer.
     #[error("MUJOCO_GL='{value}' is not supported; valid: egl, osmesa")]
-    UnknownGlBackend { value: String },
+    UnknownGlBackend {
+        /// The value of `MUJOCO_GL`.
+        value: String,
+    },
     /// The OpenGL context could not be created or made current.
     #[error("{backend} rendering is not available: {reason}")]
-    GlUnavailable { backend: &'static str, reason: String },
+    GlUnavailable {
+        /// The backend (egl or osmesa).
+        backend: &'static str,
+        /// Why it is not available.
+        reason: String,
+    },
     /// `step` was called before the first `reset`.
     #[error("step called before reset")]
     StepBeforeReset,
@@ -74,7 +143,12 @@ pub enum EnvError {
     WorkerEnded,
     /// MuJoCo reported a fatal error (instead of exiting the process).
     #[error("MuJoCo error while {what}: {message}")]
-    Mujoco { what: &'static str, message: String },
+    Mujoco {
+        /// What the env was doing.
+        what: &'static str,
+        /// MuJoCo's message.
+        message: String,
+    },
     /// A file could not be read.
     #[error("{}: {source}", path.display())]
     Io {

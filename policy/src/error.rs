@@ -7,10 +7,24 @@ use std::path::PathBuf;
 pub enum PolicyError {
     /// Input data has the wrong shape.
     #[error("{what}: expected {expected} values, got {got}")]
-    Shape { what: String, expected: usize, got: usize },
+    Shape {
+        /// What the data is.
+        what: String,
+        /// The values expected.
+        expected: usize,
+        /// The values given.
+        got: usize,
+    },
     /// Input data holds a NaN or infinite value.
     #[error("{what}: value {index} is {value}, expected a finite number")]
-    NonFinite { what: String, index: usize, value: f64 },
+    NonFinite {
+        /// What the data is.
+        what: String,
+        /// The index of the value.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
     /// A file or folder could not be read, written or created.
     #[error("{}: cannot {action}: {source}", path.display())]
     Io {
@@ -24,7 +38,12 @@ pub enum PolicyError {
     },
     /// A file's content does not parse or is not of the expected layout.
     #[error("{path}: {reason}")]
-    File { path: PathBuf, reason: String },
+    File {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// A tensor operation failed.
     #[error("tensor: {0}")]
     Tensor(#[from] candle_core::Error),
@@ -34,7 +53,14 @@ pub enum PolicyError {
     /// Training stopped: the loss is not finite. `kept` is the step of the run's last
     /// checkpoint, which stays as it was (none when the run had not saved one yet).
     #[error("the training loss became {loss} at step {step}; {}", kept_checkpoint(*kept))]
-    NonFiniteLoss { step: u64, loss: f32, kept: Option<u64> },
+    NonFiniteLoss {
+        /// The step at which it happened.
+        step: u64,
+        /// The loss.
+        loss: f32,
+        /// The step of the checkpoint kept, if any.
+        kept: Option<u64>,
+    },
     /// Another process is writing into the folder (see [`crate::folder_lock::FolderLock`]).
     #[error("{}: in use by another writer ({holder}); wait for it to finish, or choose another folder", dir.display())]
     FolderInUse {
@@ -68,10 +94,22 @@ pub enum PolicyError {
     Encode(#[from] safetensors::SafeTensorError),
     /// A configuration value is invalid.
     #[error("config field '{field}': {reason}")]
-    Config { field: &'static str, reason: String },
+    Config {
+        /// The config field.
+        field: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// A field of a saved file is invalid.
     #[error("{path}: field '{field}' {reason}")]
-    InvalidField { path: PathBuf, field: &'static str, reason: String },
+    InvalidField {
+        /// The file.
+        path: PathBuf,
+        /// The field.
+        field: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
 }
 
 impl PolicyError {

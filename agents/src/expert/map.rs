@@ -17,9 +17,21 @@ const BORDER: f64 = 1.5;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Footprint {
     /// A rectangle: centre, unit x axis, half extents along its x and y axes.
-    Rectangle { centre: [f64; 2], axis: [f64; 2], half: [f64; 2] },
+    Rectangle {
+        /// Centre (x, y in m).
+        centre: [f64; 2],
+        /// Unit x axis.
+        axis: [f64; 2],
+        /// Half extents along its x and y axes (m).
+        half: [f64; 2],
+    },
     /// A circle: centre and radius.
-    Circle { centre: [f64; 2], radius: f64 },
+    Circle {
+        /// Centre (x, y in m).
+        centre: [f64; 2],
+        /// Radius (m).
+        radius: f64,
+    },
 }
 
 impl Footprint {

@@ -35,15 +35,47 @@ pub enum StepKind {
     /// on arrival, when the base faces `facing_yaw`, and on the way it is that turned about the
     /// vertical by the base's remaining turn, so the arm does not wind itself up holding a
     /// world-fixed orientation while the base turns under it.
-    Navigate { path: Vec<[f64; 2]>, height: f64, orientation: UnitQuaternion<f64>, facing_yaw: f64, gripper: f64 },
+    Navigate {
+        /// The base's path (x, y in m).
+        path: Vec<[f64; 2]>,
+        /// The TCP's height on the way (m).
+        height: f64,
+        /// The tool's orientation on arrival.
+        orientation: UnitQuaternion<f64>,
+        /// The base's heading on arrival (rad).
+        facing_yaw: f64,
+        /// The gripper command (0 closed, 1 open).
+        gripper: f64,
+    },
     /// Move the TCP to `goal`; done when within `tolerance` (m, rad). With a `speed`, the
     /// goal slides there from the pose the step started at, at that speed (m/s).
-    Reach { goal: Isometry3<f64>, gripper: f64, tolerance: (f64, f64), speed: Option<f64> },
+    Reach {
+        /// The TCP goal.
+        goal: Isometry3<f64>,
+        /// The gripper command (0 closed, 1 open).
+        gripper: f64,
+        /// Position (m) and orientation (rad) tolerance.
+        tolerance: (f64, f64),
+        /// The goal's speed from the step's start pose (m/s), if it slides.
+        speed: Option<f64>,
+    },
     /// Hold the TCP at `goal` for `seconds` (while the gripper moves).
-    Hold { goal: Isometry3<f64>, gripper: f64, seconds: f64 },
+    Hold {
+        /// The TCP goal.
+        goal: Isometry3<f64>,
+        /// The gripper command (0 closed, 1 open).
+        gripper: f64,
+        /// How long (s).
+        seconds: f64,
+    },
     /// Pull the grasped handle along the door's arc: `door` is the door frame at angle 0,
     /// `grasp` the TCP pose in that frame.
-    PullDoor { door: Isometry3<f64>, grasp: Isometry3<f64> },
+    PullDoor {
+        /// The door frame at angle 0.
+        door: Isometry3<f64>,
+        /// The TCP pose in the door frame.
+        grasp: Isometry3<f64>,
+    },
 }
 
 /// One step of the plan, with the phase it belongs to.

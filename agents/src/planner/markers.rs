@@ -23,7 +23,12 @@ const YAW_NOISE: f64 = 0.05;
 pub enum Marker {
     /// On a body, `lift` metres above its origin (on a container's wall), with its heading;
     /// readings give the body's origin.
-    Body { body: usize, lift: f64 },
+    Body {
+        /// The body's index.
+        body: usize,
+        /// Height above its origin (m).
+        lift: f64,
+    },
     /// At a site, with its body's heading.
     Site(usize),
 }
