@@ -5,7 +5,7 @@ use m4d_controllers::Preset;
 
 #[test]
 fn each_preset_completes_wbc_two_table() {
-    for preset in Preset::ALL {
+    for preset in Preset::PAPER {
         let episode = run_episode(preset, 0, &WbcOptions::default()).unwrap();
         let m = &episode.metrics;
         assert!(m.success, "{}: {:?}", preset.name(), m.failure);

@@ -27,7 +27,7 @@ pub fn reference_case() -> (JointVector, Isometry3<f64>) {
 /// acceleration bounds.
 pub fn tick_cases() -> Vec<(String, ControllerConfig)> {
     let mut cases: Vec<(String, ControllerConfig)> =
-        Preset::ALL.iter().map(|p| (p.name().to_owned(), ControllerConfig::preset(*p))).collect();
+        Preset::PAPER.iter().map(|p| (p.name().to_owned(), ControllerConfig::preset(*p))).collect();
     let mut analytic = ControllerConfig::preset(Preset::RemQp);
     if let Some(icn) = analytic.icn.as_mut() {
         icn.gradient = IcnGradient::Analytic;

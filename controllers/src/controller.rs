@@ -121,9 +121,9 @@ pub enum Preset {
 
 impl Preset {
     /// The paper's four presets, in its order (Tables I and II).
-    pub const ALL: [Preset; 4] = [Preset::Baseline, Preset::ElimSlacks, Preset::BaselineIcn, Preset::RemQp];
-    /// Every named preset: the paper's four and HoMeR's differential IK.
-    pub const NAMED: [Preset; 5] =
+    pub const PAPER: [Preset; 4] = [Preset::Baseline, Preset::ElimSlacks, Preset::BaselineIcn, Preset::RemQp];
+    /// Every preset: the paper's four and HoMeR's differential IK.
+    pub const ALL: [Preset; 5] =
         [Preset::Baseline, Preset::ElimSlacks, Preset::BaselineIcn, Preset::RemQp, Preset::DiffIk];
 
     /// The preset's name as `--controllers` spells it.
@@ -168,9 +168,9 @@ impl Preset {
 
     /// Parses a preset name; the error lists the valid ones.
     pub fn parse(name: &str) -> Result<Self, ControllerError> {
-        Self::NAMED.into_iter().find(|p| p.name() == name).ok_or_else(|| ControllerError::UnknownPreset {
+        Self::ALL.into_iter().find(|p| p.name() == name).ok_or_else(|| ControllerError::UnknownPreset {
             name: name.to_owned(),
-            valid: Self::NAMED.map(|p| p.name()).to_vec(),
+            valid: Self::ALL.map(|p| p.name()).to_vec(),
         })
     }
 }

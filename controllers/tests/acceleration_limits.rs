@@ -12,7 +12,7 @@ const DT: f64 = 0.01;
 #[test]
 fn commands_ramp_within_the_acceleration_limits_for_every_preset() {
     let step = AccelerationLimits::default().step(DT, 1.0);
-    for preset in Preset::ALL {
+    for preset in Preset::PAPER {
         let mut controller = WholeBodyController::from_preset(preset);
         let mut q = ready_configuration();
         let start = controller.kinematics().forward(&q);

@@ -88,5 +88,5 @@ fn bad_posture_settings_are_refused_by_name() {
     let error = WholeBodyController::new(config).unwrap_err().to_string();
     assert!(error.contains("posture"), "{error}");
     assert_eq!(Preset::parse("diff-ik").unwrap(), Preset::DiffIk);
-    assert!(!Preset::ALL.contains(&Preset::DiffIk), "Tables I and II keep the paper's four");
+    assert!(!Preset::PAPER.contains(&Preset::DiffIk), "Tables I and II keep the paper's four");
 }

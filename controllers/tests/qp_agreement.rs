@@ -122,7 +122,7 @@ fn goal_ahead(model: &DarkoKinematics, q: &JointVector, offset: Vector3<f64>) ->
 #[test]
 fn every_command_of_every_preset_satisfies_the_constraints() {
     let mut rng = ChaCha8Rng::seed_from_u64(3);
-    for preset in Preset::ALL {
+    for preset in Preset::PAPER {
         let mut controller = WholeBodyController::from_preset(preset);
         for trial in 0..300 {
             let q = random_q(&mut rng);

@@ -22,7 +22,7 @@ fn scenes() -> Vec<&'static str> {
 /// Names of the whole-body controller presets.
 #[pyfunction]
 fn controller_presets() -> Vec<&'static str> {
-    m4d_controllers::Preset::NAMED.iter().map(|p| p.name()).collect()
+    m4d_controllers::Preset::ALL.iter().map(|p| p.name()).collect()
 }
 
 /// Names of the built-in agents (any other agent name is a trained policy).

@@ -18,7 +18,7 @@ pub fn tasks() -> PossibleValuesParser {
 
 /// The controller presets that execute `ee_goal` actions.
 pub fn controllers() -> PossibleValuesParser {
-    names(&Preset::NAMED, Preset::name)
+    names(&Preset::ALL, Preset::name)
 }
 
 /// The objects.
