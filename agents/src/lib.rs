@@ -4,6 +4,20 @@
 //! and runner, the episode runner with noise injection and DAgger relabelling, and resumable
 //! demonstration collection and
 //! evaluation sweeps.
+//!
+//! The scripted expert on one seeded episode of `reach-easy`, headless:
+//!
+//! ```no_run
+//! use m4d_agents::{no_hook, registry, run_episode, AgentError};
+//! use m4d_env::{ActionMode, Env, EnvConfig, ObjectKind, TaskId};
+//!
+//! let config = EnvConfig { task: Some(TaskId::ReachEasy), action_mode: ActionMode::EeGoal, ..EnvConfig::default() };
+//! let mut env = Env::new(config)?;
+//! let mut expert = registry::make("expert", TaskId::ReachEasy, ObjectKind::Banana)?;
+//! let outcome = run_episode::<AgentError>(&mut env, expert.as_mut(), 7, no_hook)?;
+//! println!("success {} after {} steps", outcome.success, outcome.steps);
+//! # Ok::<(), AgentError>(())
+//! ```
 
 pub mod agent;
 pub mod collection;

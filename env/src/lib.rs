@@ -1,6 +1,19 @@
 //! MuJoCo simulation of the DARKO mobile manipulator (holonomic base, Franka Panda, parallel
 //! gripper, three cameras, two lidars) in the two-table and kitchen scenes, with gym-style
 //! `Env::reset` / `Env::step` and headless multi-camera rendering.
+//!
+//! One episode step of `pick-place-easy`, headless (`MUJOCO_GL=egl` or `osmesa`):
+//!
+//! ```no_run
+//! use m4d_env::{Action, Env, EnvConfig, JointVelocityAction, TaskId};
+//!
+//! let mut env = Env::new(EnvConfig { task: Some(TaskId::PickPlaceEasy), ..EnvConfig::default() })?;
+//! let (observation, info) = env.reset(100_000)?;
+//! println!("{} cameras, phase {:?}", observation.images.len(), info.phase);
+//! let step = env.step(&Action::JointVelocity(JointVelocityAction::default()))?;
+//! assert!(!step.terminated);
+//! # Ok::<(), m4d_env::EnvError>(())
+//! ```
 
 pub mod action;
 pub mod assets;

@@ -3,6 +3,18 @@
 //! This crate knows nothing of MuJoCo: it sees vectors, tensors, episodes and configs. It holds
 //! the pieces that the policies are built from, starting with the min-max normalizer that every
 //! checkpoint carries.
+//!
+//! The normalizer maps each dimension's recorded range onto [-1, 1] and back:
+//!
+//! ```
+//! use m4d_policy::MinMaxNormalizer;
+//!
+//! let rows = [[0.0, 10.0], [2.0, 30.0]];
+//! let normalizer = MinMaxNormalizer::fit(rows.iter().map(|row| row.as_slice()))?;
+//! assert_eq!(normalizer.normalize(&[1.0, 30.0])?, vec![0.0, 1.0]);
+//! assert_eq!(normalizer.denormalize(&[-1.0, 0.0])?, vec![0.0, 20.0]);
+//! # Ok::<(), m4d_policy::PolicyError>(())
+//! ```
 
 pub mod atomic;
 pub mod config;
