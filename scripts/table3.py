@@ -417,8 +417,33 @@ class Row:
             flags.append("--resume")
         run([self.m4d, command, *flags], self.logs / log)
 
+    def scored(self, agent: str) -> dict | None:
+        """The committed row's entry for `agent` when the installed checkpoint is the one it
+        scored and was trained to this recipe (its config and budget): nothing of it needs
+        training or sweeping again, whether or not the cache still holds its run."""
+        path = ROWS / f"{self.task}.json"
+        target = CHECKPOINTS / agent / self.task
+        if not path.is_file() or not target.is_dir():
+            return None
+        entry = read_json(path)["agents"].get(agent)
+        if not entry or entry.get("checkpoint_digest") != file_digest(self.checkpoint_files(agent)):
+            return None
+        _, config = self.agent_config(agent)
+        installed = read_json(target / ("dense" if agent == "homer" else "") / "config.json")
+        wanted = dict(config, train_steps=self.train_steps(config))
+        if any(installed.get(k) != v for k, v in wanted.items()):
+            return None
+        trials = self.recipe["eval"]["trials"]
+        blocks = entry["blocks"]
+        if any(blocks.get(str(seed), {}).get("episodes") != trials for seed in self.recipe["eval"]["seed_blocks"]):
+            return None
+        return entry
+
     def train(self) -> None:
         for agent in self.agents:
+            if self.scored(agent):
+                say(f"{agent}: the installed checkpoint is the one the committed row scored; not trained again")
+                continue
             spec = self.recipe["agents"][agent]
             config_path, config = self.agent_config(agent)
             steps = self.train_steps(config)
@@ -485,6 +510,9 @@ class Row:
 
     def evaluate(self) -> None:
         for agent in self.agents:
+            if self.scored(agent):
+                say(f"{agent}: the committed row holds this checkpoint's sweeps; not swept again")
+                continue
             for seed in self.recipe["eval"]["seed_blocks"]:
                 out = self.sweep_dir(agent, seed)
                 flags = [
@@ -551,36 +579,67 @@ class Row:
         }
 
     def row(self) -> None:
+        """Writes the row file from the cached sweeps. An agent whose sweeps, curve or training
+        log the cache no longer holds keeps what the committed row says of it, as long as its
+        checkpoint is the one that row scored (`checkpoint_digest`): the cache saves work, the
+        committed row is what lasts."""
+        path = ROWS / f"{self.task}.json"
+        committed = read_json(path)["agents"] if path.is_file() else {}
         entries = {}
         for agent in AGENTS:
             if not (CHECKPOINTS / agent / self.task).is_dir():
                 continue
+            checkpoint = file_digest(self.checkpoint_files(agent))
+            previous = committed.get(agent)
+            if previous and previous.get("checkpoint_digest") != checkpoint:
+                previous = None
             try:
-                blocks = {seed: self.records(agent, seed) for seed in self.recipe["eval"]["seed_blocks"]}
+                blocks = {str(seed): rates(self.records(agent, seed)) for seed in self.recipe["eval"]["seed_blocks"]}
             except Failure as e:
-                say(f"{agent}: left out of the row ({e})")
-                continue
+                if not previous:
+                    say(f"{agent}: left out of the row ({e})")
+                    continue
+                say(f"{agent}: the committed row's sweeps of this checkpoint stand ({e})")
+                blocks = previous["blocks"]
             _, config = self.agent_config(agent)
             run_dir = self.run_dir(agent)
-            curve = run_dir / ("dense" if agent == "homer" else "") / "evals.jsonl"
+            training = self.training_time(agent, run_dir)
+            if not training["steps"]:
+                # the cache lost the training logs: the committed row's figures, else the steps
+                # the installed (hence finished) checkpoint was trained for, its time unknown
+                installed = read_json(CHECKPOINTS / agent / self.task / ("dense" if agent == "homer" else "") / "config.json")
+                unknown = {"steps": installed["train_steps"], "training_seconds": None, "samples_per_s": None}
+                training = previous["training"] if previous and previous["training"]["steps"] else unknown
+            curve_file = run_dir / ("dense" if agent == "homer" else "") / "evals.jsonl"
+            if curve_file.is_file():
+                curve = [json.loads(line) for line in curve_file.read_text().splitlines()]
+            else:
+                curve = previous["curve"] if previous else []
             entries[agent] = {
-                "blocks": {str(seed): rates(records) for seed, records in blocks.items()},
+                "blocks": blocks,
                 "budget": {
                     "train_steps": self.train_steps(config),
                     "batch_size": config["batch_size"],
                     "samples": self.train_steps(config) * config["batch_size"],
                 },
-                "training": self.training_time(agent, run_dir),
-                "curve": [json.loads(line) for line in curve.read_text().splitlines()] if curve.is_file() else [],
+                "training": training,
+                "curve": curve,
                 "checkpoint": f"{agent}/{self.task}",
+                "checkpoint_digest": checkpoint,
                 "paper": dict(zip(("success_percent", "collision_percent"), PAPER[self.task][agent], strict=True)),
             }
-        demos = [
-            {**d, "kept": read_json(p / "complete.json")["episodes"]} if (p / "complete.json").is_file() else d
-            for d, p in zip(self.recipe["demonstrations"], self.datasets, strict=True)
-        ]
+        before = {d["name"]: d for d in (read_json(path)["demonstrations"] if path.is_file() else [])}
+        demos = []
+        for d, p in zip(self.recipe["demonstrations"], self.datasets, strict=True):
+            if (p / "complete.json").is_file():
+                kept = read_json(p / "complete.json")["episodes"]
+            else:
+                # the cache lost it: what the committed row counted of the same set
+                old = dict(before.get(d["name"], {}))
+                kept = old.pop("kept", None) if old == dict(d, kept=old.get("kept")) else None
+            demos.append(d if kept is None else {**d, "kept": kept})
         write_json(
-            ROWS / f"{self.task}.json",
+            path,
             {
                 "task": self.task,
                 "recipe": {k: v for k, v in self.recipe.items() if k != "demonstrations"},
@@ -588,7 +647,7 @@ class Row:
                 "agents": entries,
             },
         )
-        say(f"row written to {ROWS / f'{self.task}.json'}")
+        say(f"row written to {path}")
 
     # ---- the plan -------------------------------------------------------------------------
 
@@ -601,6 +660,9 @@ class Row:
         stages = [("data", f"{episodes} episodes on {self.jobs} jobs", episodes * t["collect_s_per_episode"] / self.jobs)]
         sweeps = 0
         for agent in self.agents:
+            if self.scored(agent):
+                stages.append((f"train {agent}", "scored in the committed row", 0.0))
+                continue
             _, config = self.agent_config(agent)
             spec = self.recipe["agents"][agent]
             steps = self.train_steps(config)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -65,14 +66,35 @@ def test_a_row_is_made_then_reused_stage_by_stage(row_env):
     for agent in ("m4diffuser", "dp-single"):
         assert (tmp / "checkpoints" / agent / "reach-easy" / "model.safetensors").is_file()
 
-    # everything is cached: nothing is collected, trained or rolled out again
+    # everything is cached or scored: nothing is collected, trained or rolled out again
     second = run("reach-easy")
     assert second.returncode == 0, second.stdout + second.stderr
     assert second.stdout.count("cached and verified") == 2, second.stdout
-    assert second.stdout.count("finished (2 steps)") == 2, second.stdout
-    assert "the sweep of seeds from 100000 is done" in second.stdout
-    assert "0.00 M samples" in second.stdout and "--episodes 2" not in second.stdout, second.stdout
+    assert second.stdout.count("scored in the committed row") == 2, second.stdout
+    assert second.stdout.count("not trained again") == 2, second.stdout
+    assert second.stdout.count("not swept again") == 2, second.stdout
+    assert "--episodes 2" not in second.stdout, second.stdout
     assert json.loads(row_file.read_text()) == row
+
+    # the runs, sweeps and logs lost from the cache: the committed row still stands for the
+    # checkpoints it scored, with their training times and curve
+    for part in ("runs", "evals", "logs"):
+        shutil.rmtree(tmp / "cache" / part)
+    lost = run("reach-easy", "--stages", "train,eval,row")
+    assert lost.returncode == 0, lost.stdout + lost.stderr
+    assert lost.stdout.count("not trained again") == 2, lost.stdout
+    assert json.loads(row_file.read_text()) == row
+
+    # a checkpoint the row did not score is swept anew; the other agent's entry stands
+    model = tmp / "checkpoints" / "dp-single" / "reach-easy" / "model.safetensors"
+    config_file = model.with_name("config.json")
+    config_file.write_text(config_file.read_text().replace('"seed": 0', '"seed": 1'))
+    swept = run("reach-easy", "--stages", "eval,row")
+    assert swept.returncode == 0, swept.stdout + swept.stderr
+    assert "dp-single" in swept.stdout and swept.stdout.count("not swept again") == 1, swept.stdout
+    changed = json.loads(row_file.read_text())
+    assert changed["agents"]["m4diffuser"] == row["agents"]["m4diffuser"]
+    assert changed["agents"]["dp-single"]["checkpoint_digest"] != row["agents"]["dp-single"]["checkpoint_digest"]
 
     # a dataset that no longer verifies is collected again (resuming what is whole)
     clean = next((tmp / "cache" / "datasets" / "reach-easy").glob("clean-*"))
