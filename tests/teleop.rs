@@ -9,9 +9,10 @@ use std::time::{Duration, Instant};
 
 use m4d_agents::teleop::{TeleopCommand, TeleopSession, TeleopSpec};
 use m4d_agents::{Agent, ScriptedExpert};
+use m4d_controllers::Preset;
 use m4d_controllers::servo::ServoConfig;
 use m4d_env::observation::Observation;
-use m4d_env::{Action, ObjectKind, TaskId};
+use m4d_env::{Action, ObjectKind, Placement, TaskId};
 use m4d_policy::dataset::{self, EpisodeData};
 
 fn m4d(args: &[&str]) -> Output {
@@ -32,10 +33,10 @@ fn teleop_script(script: &Path, seed: u64, record: &Path, extra: &[&str]) -> Out
 
 fn spec(record: &Path, seed: u64) -> TeleopSpec {
     TeleopSpec {
-        task: "reach-easy".into(),
-        controller: "rem-qp".into(),
-        object: "banana".into(),
-        placement: "nominal".into(),
+        task: TaskId::ReachEasy,
+        controller: Preset::RemQp,
+        object: ObjectKind::Banana,
+        placement: Placement::Nominal,
         cameras: vec!["wrist".into()],
         size: 32,
         seed,

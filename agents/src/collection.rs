@@ -2,7 +2,7 @@
 //! one episode at a time, as the dataset's episode data.
 
 use m4d_controllers::{ControllerConfig, Preset};
-use m4d_env::{Action, ActionMode, Env, EnvConfig, EnvError, ObjectKind, Observation, Placement, TaskId};
+use m4d_env::{Action, ActionMode, Env, EnvConfig, ObjectKind, Observation, Placement, TaskId};
 use m4d_policy::dataset::{DatasetSpec, EpisodeData};
 
 use crate::agent::Agent;
@@ -18,15 +18,15 @@ use crate::registry;
 #[serde(deny_unknown_fields)]
 pub struct CollectionSpec {
     /// Task to demonstrate.
-    pub task: String,
+    pub task: TaskId,
     /// The demonstrating (labelling) agent.
     pub agent: String,
     /// Controller preset executing `ee_goal` actions.
-    pub controller: String,
-    /// Object name.
-    pub object: String,
-    /// Placement name.
-    pub placement: String,
+    pub controller: Preset,
+    /// The object.
+    pub object: ObjectKind,
+    /// The goal placement.
+    pub placement: Placement,
     /// Side of the recorded square camera images (px).
     pub size: usize,
     /// Cameras to record.
@@ -65,32 +65,16 @@ pub(crate) fn camera_images<'a>(obs: &'a Observation, cameras: &[String]) -> Res
 /// Records the episodes of one collection, reusing its env across them.
 pub struct Collector {
     spec: CollectionSpec,
-    task: TaskId,
-    object: ObjectKind,
     dataset: DatasetSpec,
     env: Env,
     driver: Option<Box<dyn Agent + Send>>,
 }
 
-/// The parsed names of a [`CollectionSpec`].
-struct Parsed {
-    task: TaskId,
-    preset: Preset,
-    object: ObjectKind,
-    placement: Placement,
-}
-
 impl CollectionSpec {
-    /// Checks the names and ranges (not the driver's action mode, which needs the driver).
-    fn parse(&self) -> Result<Parsed> {
-        let task = TaskId::parse(&self.task)?;
-        let parsed = Parsed {
-            task,
-            preset: Preset::parse(&self.controller).map_err(EnvError::from)?,
-            object: ObjectKind::parse(&self.object)?,
-            placement: Placement::parse(&self.placement)?,
-        };
-        registry::check(&self.agent, &[task])?;
+    /// Checks the agents' names and the ranges (not the driver's action mode, which needs the
+    /// driver).
+    fn check(&self) -> Result<()> {
+        registry::check(&self.agent, &[self.task])?;
         if self.size == 0 {
             return Err(AgentError::InvalidOption {
                 option: "--size",
@@ -108,7 +92,7 @@ impl CollectionSpec {
             });
         }
         if let Some(name) = &self.driver {
-            registry::check(name, &[task])?;
+            registry::check(name, &[self.task])?;
             if self.goal_noise > 0.0 {
                 return Err(AgentError::InvalidOption {
                     option: "--goal-noise",
@@ -117,17 +101,17 @@ impl CollectionSpec {
                 });
             }
         }
-        Ok(parsed)
+        Ok(())
     }
 
     /// The env the episodes are recorded in.
-    fn env_config(&self, parsed: &Parsed) -> EnvConfig {
+    fn env_config(&self) -> EnvConfig {
         EnvConfig {
-            task: Some(parsed.task),
-            object: parsed.object,
-            placement: parsed.placement,
+            task: Some(self.task),
+            object: self.object,
+            placement: self.placement,
             action_mode: ActionMode::EeGoal,
-            controller: ControllerConfig::preset(parsed.preset),
+            controller: ControllerConfig::preset(self.controller),
             cameras: self.cameras.clone(),
             image_width: self.size,
             image_height: self.size,
@@ -139,20 +123,20 @@ impl CollectionSpec {
     /// What every episode of the dataset shares (checked as [`Collector::new`] checks it, but
     /// without building an env: for the writer of a dataset that others record).
     pub fn dataset_spec(&self) -> Result<DatasetSpec> {
-        let parsed = self.parse()?;
-        Ok(self.dataset_spec_of(&parsed))
+        self.check()?;
+        Ok(self.dataset_spec_unchecked())
     }
 
-    fn dataset_spec_of(&self, parsed: &Parsed) -> DatasetSpec {
+    fn dataset_spec_unchecked(&self) -> DatasetSpec {
         DatasetSpec {
-            task: parsed.task.name().into(),
-            object: parsed.object.name().into(),
-            placement: parsed.placement.name().into(),
+            task: self.task.name().into(),
+            object: self.object.name().into(),
+            placement: self.placement.name().into(),
             agent: self.agent.clone(),
-            controller: parsed.preset.name().into(),
+            controller: self.controller.name().into(),
             cameras: self.cameras.clone(),
             image_size: [self.size, self.size],
-            env_dt: self.env_config(parsed).env_dt,
+            env_dt: self.env_config().env_dt,
             goal_noise: self.goal_noise,
             driver: self.driver.clone(),
             cloud_points: self.point_clouds,
@@ -163,11 +147,11 @@ impl CollectionSpec {
 impl Collector {
     /// Checks `spec` (names, ranges, the driver's action mode) and builds the env.
     pub fn new(spec: CollectionSpec) -> Result<Self> {
-        let parsed = spec.parse()?;
+        spec.check()?;
         let driver = match &spec.driver {
             None => None,
             Some(name) => {
-                let driver = registry::make(name, parsed.task, parsed.object)?;
+                let driver = registry::make(name, spec.task, spec.object)?;
                 if driver.action_mode() != ActionMode::EeGoal {
                     return Err(AgentError::InvalidOption {
                         option: "--driver",
@@ -181,9 +165,9 @@ impl Collector {
                 Some(driver)
             }
         };
-        let dataset = spec.dataset_spec_of(&parsed);
-        let env = Env::new(spec.env_config(&parsed))?;
-        Ok(Self { task: parsed.task, object: parsed.object, spec, dataset, env, driver })
+        let dataset = spec.dataset_spec_unchecked();
+        let env = Env::new(spec.env_config())?;
+        Ok(Self { spec, dataset, env, driver })
     }
 
     /// The settings it records with.
@@ -201,8 +185,8 @@ impl Collector {
     /// `point_clouds` the point clouds of the keyframes ([`KeyframeClouds`]).
     pub fn record(&mut self, seed: u64) -> Result<RecordedEpisode> {
         let mut agent = match (&self.driver, self.spec.agent.as_str()) {
-            (Some(_), "expert") => Box::new(ScriptedExpert::labeller(self.task, self.object)),
-            _ => registry::make(&self.spec.agent, self.task, self.object)?,
+            (Some(_), "expert") => Box::new(ScriptedExpert::labeller(self.spec.task, self.spec.object)),
+            _ => registry::make(&self.spec.agent, self.spec.task, self.spec.object)?,
         };
         let mut data = EpisodeData::new(self.dataset.episode_meta(seed));
         let cameras = &self.spec.cameras;

@@ -10,7 +10,7 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use m4d_controllers::{ControllerConfig, Preset};
-use m4d_env::{CameraImage, Env, EnvConfig, EnvError, ObjectKind, Placement, THIRD_PERSON_CAMERA, TaskId};
+use m4d_env::{CameraImage, Env, EnvConfig, ObjectKind, Placement, THIRD_PERSON_CAMERA, TaskId};
 
 use crate::episode::{EpisodeOutcome, run_episode};
 use crate::episode_layout::EpisodeLayout;
@@ -22,11 +22,11 @@ use crate::registry::{self, EnvNeeds};
 #[serde(deny_unknown_fields)]
 pub struct SweepSpec {
     /// Controller preset executing `ee_goal` actions.
-    pub controller: String,
-    /// Object name.
-    pub object: String,
-    /// Placement name.
-    pub placement: String,
+    pub controller: Preset,
+    /// The object.
+    pub object: ObjectKind,
+    /// The goal placement.
+    pub placement: Placement,
     /// First seed; trial k uses seed `seed_base + k`.
     pub seed_base: u64,
     /// Render camera images for the agents (needed by image-based policies and videos).
@@ -38,8 +38,8 @@ pub struct SweepSpec {
 /// One evaluated episode.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EpisodeRecord {
-    /// Task name.
-    pub task: String,
+    /// The task.
+    pub task: TaskId,
     /// Agent name.
     pub agent: String,
     /// Trial index.
@@ -202,15 +202,7 @@ impl Sweep {
         if self.video && !VIDEO_HEIGHTS.contains(&self.video_height) {
             return invalid("--video-size", self.video_height.to_string(), video_heights_expected());
         }
-        self.preset()?;
-        ObjectKind::parse(&self.spec.object)?;
-        Placement::parse(&self.spec.placement)?;
         Ok(())
-    }
-
-    /// The controller preset of the spec.
-    fn preset(&self) -> Result<Preset> {
-        Ok(Preset::parse(&self.spec.controller).map_err(EnvError::from)?)
     }
 
     /// Episodes in the sweep, if the count fits.
@@ -220,8 +212,8 @@ impl Sweep {
 
     /// Whether an episode of `task` by `agent`, trial `trial`, belongs to this sweep (a resumed
     /// folder may hold records of other tasks, agents or more trials).
-    fn includes(&self, task: &str, agent: &str, trial: u64) -> bool {
-        self.tasks.iter().any(|t| t.name() == task) && self.agents.iter().any(|a| a == agent) && trial < self.trials
+    fn includes(&self, task: TaskId, agent: &str, trial: u64) -> bool {
+        self.tasks.contains(&task) && self.agents.iter().any(|a| a == agent) && trial < self.trials
     }
 
     /// The `index`-th episode of the sweep (task-major, then agent, then trial).
@@ -295,12 +287,12 @@ impl Sweep {
 
     /// The episodes of the sweep that `log` does not hold yet, in sweep order.
     pub fn pending(&self, log: &SweepLog) -> Vec<EpisodeJob> {
-        let done: HashSet<(&str, &str, u64)> =
-            log.records.iter().map(|r| (r.task.as_str(), r.agent.as_str(), r.trial)).collect();
+        let done: HashSet<(TaskId, &str, u64)> =
+            log.records.iter().map(|r| (r.task, r.agent.as_str(), r.trial)).collect();
         let total = self.episode_count().expect("validated");
         (0..total)
             .map(|index| self.job(index))
-            .filter(|job| !done.contains(&(job.task.name(), self.agents[job.agent].as_str(), job.trial)))
+            .filter(|job| !done.contains(&(job.task, self.agents[job.agent].as_str(), job.trial)))
             .collect()
     }
 
@@ -311,9 +303,8 @@ impl Sweep {
             .into_iter()
             .filter(|record| !observer.complete(record))
             .filter_map(|record| {
-                let task = *self.tasks.iter().find(|t| t.name() == record.task)?;
                 let agent = self.agents.iter().position(|a| *a == record.agent)?;
-                Some(EpisodeJob { task, agent, trial: record.trial })
+                Some(EpisodeJob { task: record.task, agent, trial: record.trial })
             })
             .collect()
     }
@@ -326,8 +317,8 @@ impl Sweep {
     /// The sweep's records among `records` (a resumed folder may hold others), sorted by task,
     /// agent and trial, one per episode.
     pub fn select(&self, mut records: Vec<EpisodeRecord>) -> Vec<EpisodeRecord> {
-        records.retain(|r| self.includes(&r.task, &r.agent, r.trial));
-        records.sort_by(|a, b| (&a.task, &a.agent, a.trial).cmp(&(&b.task, &b.agent, b.trial)));
+        records.retain(|r| self.includes(r.task, &r.agent, r.trial));
+        records.sort_by(|a, b| (a.task.name(), &a.agent, a.trial).cmp(&(b.task.name(), &b.agent, b.trial)));
         records.dedup_by(|a, b| a.task == b.task && a.agent == b.agent && a.trial == b.trial);
         records
     }
@@ -370,21 +361,21 @@ impl Sweep {
     }
 
     /// The env of `task` for an agent with `needs`.
-    fn env_config(&self, task: TaskId, needs: EnvNeeds) -> Result<EnvConfig> {
+    fn env_config(&self, task: TaskId, needs: EnvNeeds) -> EnvConfig {
         let render = self.spec.render || self.video;
         let size = self.spec.image_size;
         let config = EnvConfig {
             task: Some(task),
-            object: ObjectKind::parse(&self.spec.object)?,
-            placement: Placement::parse(&self.spec.placement)?,
-            controller: ControllerConfig::preset(self.preset()?),
+            object: self.spec.object,
+            placement: self.spec.placement,
+            controller: ControllerConfig::preset(self.spec.controller),
             render,
             observe_images: render,
             image_width: size,
             image_height: size,
             ..EnvConfig::default()
         };
-        Ok(registry::config_for(config, needs))
+        registry::config_for(config, needs)
     }
 }
 
@@ -424,7 +415,7 @@ pub struct EpisodeRunner {
 impl EpisodeRunner {
     /// Runs episode `job` of `sweep`, with its video frames when the sweep records videos.
     pub fn run(&mut self, sweep: &Sweep, job: EpisodeJob) -> Result<(EpisodeRecord, EpisodeVideo)> {
-        let object = ObjectKind::parse(&sweep.spec.object)?;
+        let object = sweep.spec.object;
         let name = sweep.agents.get(job.agent).ok_or_else(|| AgentError::InvalidOption {
             option: "agent",
             value: job.agent.to_string(),
@@ -437,7 +428,7 @@ impl EpisodeRunner {
         let needs = EnvNeeds::of(agent.as_ref());
         let env = match self.envs.entry((job.task, needs)) {
             std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
-            std::collections::hash_map::Entry::Vacant(e) => e.insert(Env::new(sweep.env_config(job.task, needs)?)?),
+            std::collections::hash_map::Entry::Vacant(e) => e.insert(Env::new(sweep.env_config(job.task, needs))?),
         };
         let started = std::time::Instant::now();
         let mut video = EpisodeVideo::default();
@@ -463,7 +454,7 @@ impl EpisodeRunner {
         })
         .map_err(in_episode)?;
         let record = EpisodeRecord {
-            task: job.task.name().into(),
+            task: job.task,
             agent: name.clone(),
             trial: job.trial,
             outcome,

@@ -4,7 +4,8 @@
 
 use m4d_agents::sweep::{Silent, Sweep, SweepSpec};
 use m4d_agents::{Agent, registry};
-use m4d_env::{Action, Env, Observation, TaskId};
+use m4d_controllers::Preset;
+use m4d_env::{Action, Env, ObjectKind, Observation, Placement, TaskId};
 use numpy::PyArray1;
 use pyo3::prelude::*;
 
@@ -92,8 +93,16 @@ pub fn run_sweep(
         .map(|t| TaskId::parse(t))
         .collect::<m4d_env::Result<Vec<_>>>()
         .map_err(|e| errors::to_py(py, e))?;
+    let spec = SweepSpec {
+        controller: Preset::parse(&controller).map_err(|e| errors::to_py(py, e.into()))?,
+        object: ObjectKind::parse(&object).map_err(|e| errors::to_py(py, e))?,
+        placement: Placement::parse(&placement).map_err(|e| errors::to_py(py, e))?,
+        seed_base: seed,
+        render: false,
+        image_size: 96,
+    };
     let sweep = Sweep {
-        spec: SweepSpec { controller, object, placement, seed_base: seed, render: false, image_size: 96 },
+        spec,
         tasks,
         agents,
         trials,

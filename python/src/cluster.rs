@@ -88,7 +88,7 @@ impl PySweepLog {
     fn append(&mut self, py: Python<'_>, record_json: &str) -> PyResult<()> {
         let record = record_from(record_json)?;
         if !self.sweep.pending(&self.log).iter().any(|j| {
-            j.task.name() == record.task && self.sweep.agents[j.agent] == record.agent && j.trial == record.trial
+            j.task == record.task && self.sweep.agents[j.agent] == record.agent && j.trial == record.trial
         }) {
             return Err(ConfigError::new_err(format!(
                 "episode record {} / {} / trial {}: not an episode this sweep still needs",

@@ -17,7 +17,7 @@ pub struct Rates {
 
 /// The rates of `agent` on `task` among `records` (None when it has no episodes there).
 pub fn rates(records: &[EpisodeRecord], task: TaskId, agent: &str) -> Option<Rates> {
-    let of: Vec<&EpisodeRecord> = records.iter().filter(|r| r.task == task.name() && r.agent == agent).collect();
+    let of: Vec<&EpisodeRecord> = records.iter().filter(|r| r.task == task && r.agent == agent).collect();
     if of.is_empty() {
         return None;
     }

@@ -9,6 +9,7 @@ use std::sync::mpsc;
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use m4d_agents::{CollectionSpec, Collector, RecordedEpisode};
+use m4d_env::TaskId;
 use m4d_policy::dataset::DatasetWriter;
 
 /// Arguments of `m4d collect`.
@@ -16,7 +17,7 @@ use m4d_policy::dataset::DatasetWriter;
 pub struct Args {
     /// Task to demonstrate.
     #[arg(long, value_parser = super::choices::tasks())]
-    pub task: String,
+    pub task: TaskId,
     /// Number of episodes (seeds `--seed` .. `--seed + episodes`).
     #[arg(long)]
     pub episodes: u64,
@@ -73,11 +74,11 @@ impl Args {
     /// The collection's settings.
     pub fn spec(&self) -> CollectionSpec {
         CollectionSpec {
-            task: self.task.clone(),
+            task: self.task,
             agent: self.agent.clone(),
-            controller: self.variant.controller.clone(),
-            object: self.variant.object.clone(),
-            placement: self.variant.placement.clone(),
+            controller: self.variant.controller,
+            object: self.variant.object,
+            placement: self.variant.placement,
             size: self.size,
             cameras: self.cameras.clone(),
             goal_noise: self.goal_noise,

@@ -15,7 +15,7 @@ use m4d_agents::sweep::{Sweep, SweepSpec};
 pub struct Args {
     /// Tasks, comma separated (default: the five tasks of Table III).
     #[arg(long, value_delimiter = ',', value_parser = super::choices::tasks())]
-    pub tasks: Vec<String>,
+    pub tasks: Vec<TaskId>,
     /// Agents, comma separated.
     #[arg(long, value_delimiter = ',', default_value = "expert")]
     pub agents: Vec<String>,
@@ -56,18 +56,17 @@ pub fn run(args: Args) -> Result<()> {
     let tasks = if args.tasks.is_empty() {
         TaskId::table_iii().collect()
     } else {
-        args.tasks.iter().map(|t| TaskId::parse(t)).collect::<m4d_env::Result<Vec<_>>>()?
+        args.tasks.clone()
     };
     for agent in &args.agents {
         agents::check(agent, &tasks)?;
     }
     let agent_names: Vec<&str> = args.agents.iter().map(String::as_str).collect();
-    args.variant.parse()?;
     let sweep = Sweep {
         spec: SweepSpec {
-            controller: args.variant.controller.clone(),
-            object: args.variant.object.clone(),
-            placement: args.variant.placement.clone(),
+            controller: args.variant.controller,
+            object: args.variant.object,
+            placement: args.variant.placement,
             seed_base: args.seed,
             render: args.render,
             image_size: args.size,

@@ -44,25 +44,25 @@ use m4d_env::{EnvConfig, ObjectKind, Placement, SceneId, TaskId, VisualProfile};
 pub struct SceneArgs {
     /// Scene.
     #[arg(long, default_value = "two_table", value_parser = choices::scenes())]
-    pub scene: String,
+    pub scene: SceneId,
     /// A task (sets the scene).
     #[arg(long, value_parser = choices::tasks())]
-    pub task: Option<String>,
+    pub task: Option<TaskId>,
     /// Goal placement of the task.
     #[arg(long, default_value = "nominal", value_parser = choices::placements())]
-    pub placement: String,
+    pub placement: Placement,
     /// Load this MJCF file instead of the embedded scene (it must keep the scene's names).
     #[arg(long)]
     pub mjcf: Option<std::path::PathBuf>,
     /// Object in use.
     #[arg(long, default_value = "banana", value_parser = choices::objects())]
-    pub object: String,
+    pub object: ObjectKind,
     /// Image size in pixels (square).
     #[arg(long, default_value_t = 128)]
     pub size: usize,
     /// Visual profile.
     #[arg(long, default_value = "fast", value_parser = choices::profiles())]
-    pub profile: String,
+    pub profile: VisualProfile,
     /// Cameras to render, comma separated.
     #[arg(long, value_delimiter = ',', default_value = "wrist,front,rear")]
     pub cameras: Vec<String>,
@@ -70,19 +70,19 @@ pub struct SceneArgs {
 
 impl SceneArgs {
     /// The env config these options describe.
-    pub fn config(&self) -> anyhow::Result<EnvConfig> {
-        Ok(EnvConfig {
-            scene: SceneId::parse(&self.scene)?,
-            task: self.task.as_deref().map(TaskId::parse).transpose()?,
-            placement: Placement::parse(&self.placement)?,
+    pub fn config(&self) -> EnvConfig {
+        EnvConfig {
+            scene: self.scene,
+            task: self.task,
+            placement: self.placement,
             mjcf: self.mjcf.clone(),
-            object: ObjectKind::parse(&self.object)?,
+            object: self.object,
             cameras: self.cameras.clone(),
             image_width: self.size,
             image_height: self.size,
-            profile: VisualProfile::parse(&self.profile)?,
+            profile: self.profile,
             ..EnvConfig::default()
-        })
+        }
     }
 }
 
@@ -92,18 +92,11 @@ pub struct EpisodeVariant {
     /// Controller preset that executes `ee_goal` (and teleoperation's `ee_twist`) actions
     /// (diff-ik: HoMeR's differential IK).
     #[arg(long, default_value = "rem-qp", value_parser = choices::controllers())]
-    pub controller: String,
+    pub controller: Preset,
     /// Object.
     #[arg(long, default_value = "banana", value_parser = choices::objects())]
-    pub object: String,
+    pub object: ObjectKind,
     /// Goal placement.
     #[arg(long, default_value = "nominal", value_parser = choices::placements())]
-    pub placement: String,
-}
-
-impl EpisodeVariant {
-    /// The parsed names; an unknown one lists the valid ones.
-    pub fn parse(&self) -> anyhow::Result<(Preset, ObjectKind, Placement)> {
-        Ok((Preset::parse(&self.controller)?, ObjectKind::parse(&self.object)?, Placement::parse(&self.placement)?))
-    }
+    pub placement: Placement,
 }

@@ -23,7 +23,7 @@ pub struct Args {
 
 /// Runs `m4d render`.
 pub fn run(args: Args) -> Result<()> {
-    let mut env = Env::new(args.scene.config()?)?;
+    let mut env = Env::new(args.scene.config())?;
     let (obs, _) = env.reset(args.seed)?;
     output::ensure_dir(&args.out)?;
     for image in &obs.images {

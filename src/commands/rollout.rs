@@ -138,7 +138,7 @@ pub fn run(args: Args) -> Result<()> {
     if args.video && !m4d_agents::sweep::VIDEO_HEIGHTS.contains(&args.video_size) {
         bail!("--video-size {}: {}", args.video_size, m4d_agents::sweep::video_heights_expected());
     }
-    let requested = EnvConfig { render: args.render, ..args.scene.config()? };
+    let requested = EnvConfig { render: args.render, ..args.scene.config() };
     let (mut agent, mut config) = agent_and_config(&args.agent, requested)?;
     if let Some(steps) = args.steps.or(config.task.is_none().then_some(BARE_SCENE_STEPS)) {
         config.max_episode_steps = steps;

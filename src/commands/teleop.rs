@@ -7,6 +7,7 @@ use anyhow::{Context, Result, bail};
 use m4d_agents::teleop::gamepad::Gamepad;
 use m4d_agents::teleop::spacemouse::SpaceMouse;
 use m4d_agents::teleop::{ScriptDevice, TeleopScale, TeleopSession, TeleopSpec};
+use m4d_env::TaskId;
 
 use crate::teleop_window::{self, HandDevice};
 
@@ -32,7 +33,7 @@ fn key_help() -> String {
 pub struct Args {
     /// Task to demonstrate.
     #[arg(long, value_parser = super::choices::tasks())]
-    pub task: String,
+    pub task: TaskId,
     /// Input device: keyboard, spacemouse, gamepad (each in a viewer window), or script:FILE
     /// (no window: one line per env step, `vx vy vz wx wy wz gripper cam_pan` in the base
     /// frame, or `save` / `discard`; a recording writes each kept episode's script under
@@ -82,10 +83,10 @@ enum Device {
 impl Args {
     fn spec(&self) -> TeleopSpec {
         TeleopSpec {
-            task: self.task.clone(),
-            controller: self.variant.controller.clone(),
-            object: self.variant.object.clone(),
-            placement: self.variant.placement.clone(),
+            task: self.task,
+            controller: self.variant.controller,
+            object: self.variant.object,
+            placement: self.variant.placement,
             cameras: self.cameras.clone(),
             size: self.size,
             seed: self.seed,
@@ -125,7 +126,7 @@ pub fn run(args: Args) -> Result<()> {
     let mut session = TeleopSession::new(args.spec()).context("starting the teleoperation session")?;
     match device {
         Device::Script(script) => run_script(&mut session, script)?,
-        Device::Window(hand) => teleop_window::run(&mut session, scale, hand, &args.task)?,
+        Device::Window(hand) => teleop_window::run(&mut session, scale, hand, args.task.name())?,
     }
     if let Some(dir) = &args.record {
         println!("kept {} episodes in {}", session.kept(), dir.display());

@@ -95,9 +95,9 @@ fn evaluate(
     let agent = run.display().to_string();
     let sweep = Sweep {
         spec: SweepSpec {
-            controller: spec.controller.clone(),
-            object: spec.object.clone(),
-            placement: spec.placement.clone(),
+            controller: m4d_controllers::Preset::parse(&spec.controller)?,
+            object: m4d_env::ObjectKind::parse(&spec.object)?,
+            placement: m4d_env::Placement::parse(&spec.placement)?,
             seed_base: 100_000,
             render: true,
             image_size: spec.image_size[0],

@@ -25,7 +25,7 @@ pub struct Args {
         default_value = "baseline,elim-slacks,baseline-icn,rem-qp",
         value_parser = super::choices::controllers()
     )]
-    pub controllers: Vec<String>,
+    pub controllers: Vec<Preset>,
     /// Number of seeds (episodes per controller), seeds 0..N.
     #[arg(long, default_value_t = 10)]
     pub seeds: u64,
@@ -39,7 +39,7 @@ pub struct Args {
     pub jobs: Option<usize>,
     /// Object to move.
     #[arg(long, default_value = "banana", value_parser = super::choices::objects())]
-    pub object: String,
+    pub object: ObjectKind,
     /// Render the cameras of each controller's seed-0 episode every this many control ticks
     /// (100 Hz) into frames/ and a contact sheet.
     #[arg(long)]
@@ -343,11 +343,7 @@ fn pareto_plot(presets: &[Preset], summaries: &[Summary]) -> Result<image::RgbIm
 
 /// Runs `m4d wbc-bench`.
 pub fn run(args: Args) -> Result<()> {
-    let presets = args
-        .controllers
-        .iter()
-        .map(|name| Preset::parse(name).map_err(anyhow::Error::from))
-        .collect::<Result<Vec<_>>>()?;
+    let presets = &args.controllers;
     if presets.is_empty() || args.seeds == 0 {
         bail!("--controllers and --seeds must name at least one controller and one seed");
     }
@@ -362,7 +358,7 @@ pub fn run(args: Args) -> Result<()> {
             ks.into_iter().map(move |stiffness| Variant { preset, stiffness })
         })
         .collect();
-    let options = WbcOptions { object: ObjectKind::parse(&args.object)?, ..WbcOptions::default() };
+    let options = WbcOptions { object: args.object, ..WbcOptions::default() };
     let framed = WbcOptions { frame_every: args.frames_every, ..options.clone() };
     let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
     output::ensure_dir(&args.out)?;

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use m4d_controllers::{ControllerConfig, Preset};
 use m4d_env::observation::Observation;
 use m4d_env::physics::Pose;
-use m4d_env::{Action, ActionMode, EeTwistAction, Env, EnvConfig, EnvError, ObjectKind, Placement, TaskId};
+use m4d_env::{Action, ActionMode, EeTwistAction, Env, EnvConfig, ObjectKind, Placement, TaskId};
 use m4d_policy::atomic::write_atomic;
 use m4d_policy::dataset::{DatasetSpec, DatasetWriter, EpisodeData, episode_file_name};
 
@@ -31,13 +31,13 @@ pub const SCRIPT_FOLDER: &str = "teleop";
 #[derive(Debug, Clone, PartialEq)]
 pub struct TeleopSpec {
     /// Task to demonstrate.
-    pub task: String,
+    pub task: TaskId,
     /// Controller preset executing the twists.
-    pub controller: String,
-    /// Object name.
-    pub object: String,
-    /// Placement name.
-    pub placement: String,
+    pub controller: Preset,
+    /// The object.
+    pub object: ObjectKind,
+    /// The goal placement.
+    pub placement: Placement,
     /// Cameras to record.
     pub cameras: Vec<String>,
     /// Side of the recorded square camera images (px).
@@ -134,10 +134,7 @@ impl TeleopSession {
     /// Checks `spec`, builds the env (rendering the cameras only when recording), opens the
     /// dataset and starts the first episode.
     pub fn new(spec: TeleopSpec) -> Result<Self> {
-        let task = TaskId::parse(&spec.task)?;
-        let preset = Preset::parse(&spec.controller).map_err(EnvError::from)?;
-        let object = ObjectKind::parse(&spec.object)?;
-        let placement = Placement::parse(&spec.placement)?;
+        let (task, preset, object, placement) = (spec.task, spec.controller, spec.object, spec.placement);
         if spec.size == 0 {
             return Err(AgentError::InvalidOption {
                 option: "--size",

@@ -2,7 +2,7 @@
 //! its scene, its seeded reset distribution (robot start, object, obstacles, goal placement),
 //! its time limit, its [`Mission`] (what the expert and the planner read), its phases, its
 //! success predicate and its collision rules. The object tasks are one type with data
-//! (`delivery.rs`). Adding a task is its file and one line in the [`register_tasks!`] list at
+//! (`delivery.rs`). Adding a task is its file and one line in the `register_tasks!` list at
 //! the end of this file (`docs/adding-a-task.md`).
 
 mod delivery;
@@ -152,6 +152,13 @@ impl TaskId {
     /// Success and phase in the current state.
     pub fn status(self, physics: &Physics, object: ObjectKind) -> Result<TaskStatus> {
         self.rules().status(physics, object)
+    }
+}
+
+/// The task's name, as the command line spells it.
+impl std::fmt::Display for TaskId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 
