@@ -1,27 +1,22 @@
 //! `DiffusionModel`: the observation encoder and the denoiser of a config, the DDPM training
 //! loss (noise prediction) and DDIM / DDPM sampling of action sequences.
 
+use std::sync::Arc;
+
 use candle_core::{DType, Device, Result, Tensor};
 use candle_nn::VarBuilder;
 
-use crate::config::{DiffusionConfig, Network};
-use crate::nets::transformer::{CrossAttentionDenoiser, ObsEncoder};
-use crate::nets::unet::ConditionalUnet1d;
+use crate::config::DiffusionConfig;
+use crate::nets::denoiser::{Denoiser, networks};
+use crate::nets::obs_encoder::ObsEncoder;
 use crate::scheduler::NoiseSchedule;
-
-/// The denoiser of either network.
-#[derive(Debug, Clone)]
-enum Denoiser {
-    Transformer(Box<CrossAttentionDenoiser>),
-    Unet(Box<ConditionalUnet1d>),
-}
 
 /// A diffusion policy's networks and noise schedule.
 #[derive(Debug, Clone)]
 pub struct DiffusionModel {
     config: DiffusionConfig,
     encoder: ObsEncoder,
-    denoiser: Denoiser,
+    denoiser: Arc<dyn Denoiser>,
     schedule: NoiseSchedule,
 }
 
@@ -39,19 +34,7 @@ impl DiffusionModel {
     /// The networks of a validated `config`, their weights in `vb`.
     pub fn new(config: &DiffusionConfig, vb: VarBuilder) -> crate::error::Result<Self> {
         let schedule = NoiseSchedule::squaredcos_cap_v2(config.diffusion_steps)?;
-        let (encoder, denoiser) = match config.network {
-            Network::Transformer => (
-                ObsEncoder::new(config, true, vb.pp("encoder"))?,
-                Denoiser::Transformer(Box::new(CrossAttentionDenoiser::new(config, vb.pp("denoiser"))?)),
-            ),
-            Network::Unet => {
-                let tokens = config.obs_steps * (config.views.len() + 1);
-                (
-                    ObsEncoder::new(config, false, vb.pp("encoder"))?,
-                    Denoiser::Unet(Box::new(ConditionalUnet1d::new(config, tokens * config.width, vb.pp("denoiser"))?)),
-                )
-            }
-        };
+        let (encoder, denoiser) = networks(config, vb)?;
         Ok(Self { config: config.clone(), encoder, denoiser, schedule })
     }
 
@@ -67,19 +50,12 @@ impl DiffusionModel {
 
     /// The observation condition: tokens for the transformer, flattened features for the U-Net.
     pub fn condition(&self, obs: &ObsBatch) -> Result<Tensor> {
-        let tokens = self.encoder.forward(&obs.images, &obs.proprio)?;
-        match self.denoiser {
-            Denoiser::Transformer(_) => Ok(tokens),
-            Denoiser::Unet(_) => tokens.flatten_from(1),
-        }
+        self.denoiser.condition(self.encoder.forward(&obs.images, &obs.proprio)?)
     }
 
     /// The predicted noise of `(B, H, A)` noisy actions at diffusion steps `(B,)` (f32).
     pub fn predict_noise(&self, noisy: &Tensor, steps: &Tensor, condition: &Tensor) -> Result<Tensor> {
-        match &self.denoiser {
-            Denoiser::Transformer(d) => d.forward(noisy, steps, condition),
-            Denoiser::Unet(d) => d.forward(noisy, steps, condition),
-        }
+        self.denoiser.predict_noise(noisy, steps, condition)
     }
 
     /// The DDPM training loss: mean squared error of the predicted noise for normalised actions

@@ -1,6 +1,7 @@
-//! The networks of the policies, in candle: a per-view conv encoder with GroupNorm, attention
-//! blocks, the diffusion-step embedding, M4Diffuser's transformer (encoder and cross-attention
-//! denoiser) and Diffusion Policy's 1-D conditional U-Net; and the fused ops they train with
+//! The networks of the policies, in candle: the observation encoder (a per-view conv encoder
+//! with GroupNorm, attention blocks), the diffusion-step embedding, and behind the
+//! [`denoiser::Denoiser`] trait M4Diffuser's cross-attention transformer and Diffusion Policy's
+//! 1-D conditional U-Net; and the fused ops they train with
 //! (im2col, activations, attention, row bias, FiLM, layer norm, GroupNorm with SiLU, spatial
 //! softmax), each with its own backward.
 
@@ -8,6 +9,7 @@ pub mod activation;
 pub mod attention;
 pub mod attention_op;
 pub mod conv;
+pub mod denoiser;
 pub mod embedding;
 mod exponential;
 pub mod film;
@@ -16,6 +18,7 @@ pub mod keypose;
 mod lanes;
 pub mod linear;
 pub mod norm;
+pub mod obs_encoder;
 pub mod patches;
 mod phase_planes;
 pub mod row_bias;

@@ -15,6 +15,7 @@ use super::conv::{ConvSeq, conv_seq};
 use super::norm::{GroupNorm, group_norm};
 
 use super::activation::silu;
+use super::denoiser::Denoiser;
 use super::embedding::StepEmbedding;
 use super::film::film;
 use crate::config::DiffusionConfig;
@@ -159,5 +160,16 @@ impl ConditionalUnet1d {
         }
         let x = self.final_conv.forward_channel_major(&self.out.forward(&x)?)?;
         x.permute((1, 2, 0))?.contiguous()
+    }
+}
+
+impl Denoiser for ConditionalUnet1d {
+    fn condition(&self, tokens: Tensor) -> Result<Tensor> {
+        // one global condition vector per sample: the tokens flattened
+        tokens.flatten_from(1)
+    }
+
+    fn predict_noise(&self, noisy: &Tensor, steps: &Tensor, condition: &Tensor) -> Result<Tensor> {
+        self.forward(noisy, steps, condition)
     }
 }
