@@ -19,17 +19,17 @@
 //! # Ok::<(), AgentError>(())
 //! ```
 
-pub mod agent;
-pub mod collection;
-pub mod episode;
-pub mod episode_layout;
-pub mod error;
-pub mod expert;
-pub mod goal_noise;
+pub(crate) mod agent;
+pub(crate) mod collection;
+pub(crate) mod episode;
+pub(crate) mod episode_layout;
+pub(crate) mod error;
+pub(crate) mod expert;
+pub(crate) mod goal_noise;
 pub mod homer;
-pub mod manip;
+pub(crate) mod manip;
 pub mod planner;
-pub mod policy_agent;
+pub(crate) mod policy_agent;
 pub mod registry;
 pub mod sweep;
 pub mod teleop;

@@ -38,6 +38,3 @@ impl ControllerError {
         ControllerError::InvalidConfig { field: field.into(), value: value.to_string(), expected }
     }
 }
-
-/// Shorthand for results of this crate.
-pub type Result<T, E = ControllerError> = std::result::Result<T, E>;

@@ -29,12 +29,12 @@ pub mod benchmark;
 pub mod constraints;
 pub mod controller;
 pub mod darko;
-pub mod error;
+pub(crate) mod error;
 pub mod formulation;
 pub mod kinematics;
 pub mod manipulability;
 pub mod panda;
-pub mod qp;
+pub(crate) mod qp;
 pub mod servo;
 pub mod solvers;
 

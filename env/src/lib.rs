@@ -16,24 +16,24 @@
 //! ```
 
 pub mod action;
-pub mod assets;
-pub mod collision;
+pub(crate) mod assets;
+pub(crate) mod collision;
 pub mod config;
 pub mod env;
-pub mod error;
-pub mod layout;
-pub mod lidar;
-pub mod mujoco_errors;
+pub(crate) mod error;
+pub(crate) mod layout;
+pub(crate) mod lidar;
+pub(crate) mod mujoco_errors;
 pub mod objects;
 pub mod observation;
 pub mod physics;
-pub mod placing;
+pub(crate) mod placing;
 pub mod point_cloud;
-pub mod proximity;
+pub(crate) mod proximity;
 pub mod render;
-pub mod reset;
+pub(crate) mod reset;
 pub mod robot;
-pub mod scene_index;
+pub(crate) mod scene_index;
 pub mod summary;
 pub mod task;
 

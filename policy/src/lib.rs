@@ -17,19 +17,19 @@
 //! ```
 
 pub mod atomic;
-pub mod config;
+pub(crate) mod config;
 pub mod dataset;
 pub mod differences;
-pub mod ema;
-pub mod error;
+pub(crate) mod ema;
+pub(crate) mod error;
 pub mod folder_lock;
-pub mod inference;
+pub(crate) mod inference;
 pub mod init;
 pub mod model;
 pub mod nets;
-pub mod normalizer;
-pub mod rotation;
-pub mod scheduler;
+pub(crate) mod normalizer;
+pub(crate) mod rotation;
+pub(crate) mod scheduler;
 pub mod train;
 
 pub use config::{ActionSpace, DiffusionConfig, Network};

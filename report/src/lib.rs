@@ -14,11 +14,11 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-pub mod bar_plot;
+pub(crate) mod bar_plot;
 pub mod canvas;
-pub mod error;
-pub mod rates;
-pub mod sweep_files;
+pub(crate) mod error;
+pub(crate) mod rates;
+pub(crate) mod sweep_files;
 
 pub use bar_plot::bar_plot;
 pub use error::{ReportError, Result};

@@ -70,7 +70,7 @@ impl ScriptedExpert {
     /// step is going rather than on to a later step's goal from wherever the driver is stuck;
     /// and a base that strays from its path gets a path from where it is (the driver may have
     /// taken another way around the obstacles), so the labels never point across one. A goal
-    /// farther from the TCP than [`LABEL_REACH`] is brought within it, on the way to the goal.
+    /// farther from the TCP than `LABEL_REACH` is brought within it, on the way to the goal.
     pub fn labeller(task: TaskId, object: ObjectKind) -> Self {
         Self { labelling: true, ..Self::new(task, object) }
     }

@@ -110,7 +110,7 @@ impl<'a> CollisionChecker<'a> {
     }
 
     /// Whether the straight joint-space segment from `a` to `b` is free, checked every
-    /// [`EXTEND`] radians.
+    /// `EXTEND` radians.
     pub fn segment_is_free(&self, a: &ArmQ, b: &ArmQ) -> bool {
         let distance = a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
         let n = (distance / EXTEND).ceil().max(1.0) as usize;
@@ -123,7 +123,7 @@ impl<'a> CollisionChecker<'a> {
 }
 
 /// A collision-free joint path from `start` to `goal` (both included), densified to steps of
-/// at most [`EXTEND`]; None if RRT-Connect finds none.
+/// at most `EXTEND`; None if RRT-Connect finds none.
 pub fn plan_arm_path(checker: &CollisionChecker, start: &ArmQ, goal: &ArmQ, rng: &mut ChaCha8Rng) -> Option<Vec<ArmQ>> {
     if !checker.is_free(goal) {
         return None;
