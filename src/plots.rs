@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use image::RgbImage;
-use m4d_agents::EpisodeLayout;
+use m4d_agents::FloorPlan;
 use m4d_agents::wbc::{Phase, TrajectorySample};
 use m4d_report::canvas::{PALETTE, render};
 use plotters::prelude::*;
@@ -114,13 +114,13 @@ impl PathSample {
     }
 }
 
-/// A top-down plot of one episode: its layout (tables, obstacles, the object's start, the
+/// A top-down plot of one episode: its floor plan (tables, obstacles, the object's start, the
 /// goal), the base path in grey with heading ticks and the TCP path coloured by task phase,
 /// framed around them.
-pub fn paths(title: &str, samples: &[PathSample], layout: &EpisodeLayout) -> Result<RgbImage> {
+pub fn paths(title: &str, samples: &[PathSample], floor_plan: &FloorPlan) -> Result<RgbImage> {
     let (width, height) = (640u32, 600u32);
-    let xs = samples.iter().flat_map(|s| [s.base[0], s.tcp[0]]).chain(layout.points().map(|p| p.0));
-    let ys = samples.iter().flat_map(|s| [s.base[1], s.tcp[1]]).chain(layout.points().map(|p| p.1));
+    let xs = samples.iter().flat_map(|s| [s.base[0], s.tcp[0]]).chain(floor_plan.points().map(|p| p.0));
+    let ys = samples.iter().flat_map(|s| [s.base[1], s.tcp[1]]).chain(floor_plan.points().map(|p| p.1));
     let bounds = |values: &mut dyn Iterator<Item = f64>| {
         let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
         if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) }
@@ -144,7 +144,7 @@ pub fn paths(title: &str, samples: &[PathSample], layout: &EpisodeLayout) -> Res
             .build_cartesian_2d(cx - half..cx + half, cy - half..cy + half)?;
         chart.configure_mesh().x_desc("x (m)").y_desc("y (m)").light_line_style(WHITE.mix(0.0)).draw()?;
         let wood = RGBColor(140, 100, 60);
-        for ([x0, y0, x1, y1], label) in &layout.furniture {
+        for ([x0, y0, x1, y1], label) in &floor_plan.furniture {
             chart.draw_series(std::iter::once(Rectangle::new([(*x0, *y0), (*x1, *y1)], wood.stroke_width(2))))?;
             chart.draw_series(std::iter::once(Text::new(
                 label.clone(),
@@ -153,10 +153,10 @@ pub fn paths(title: &str, samples: &[PathSample], layout: &EpisodeLayout) -> Res
             )))?;
         }
         let red = RGBColor(200, 60, 50);
-        if !layout.obstacles.is_empty() {
+        if !floor_plan.obstacles.is_empty() {
             chart
                 .draw_series(
-                    layout
+                    floor_plan
                         .obstacles
                         .iter()
                         .map(|r| Rectangle::new([(r[0], r[1]), (r[2], r[3])], red.mix(0.5).filled())),
@@ -165,14 +165,14 @@ pub fn paths(title: &str, samples: &[PathSample], layout: &EpisodeLayout) -> Res
                 .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], red.mix(0.5).filled()));
         }
         let green = RGBColor(30, 150, 70);
-        if let Some(r) = layout.goal {
+        if let Some(r) = floor_plan.goal {
             chart
                 .draw_series(std::iter::once(Rectangle::new([(r[0], r[1]), (r[2], r[3])], green.stroke_width(3))))?
                 .label("goal")
                 .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], green.stroke_width(2)));
         }
         let gold = RGBColor(220, 170, 20);
-        if let Some([x, y]) = layout.object {
+        if let Some([x, y]) = floor_plan.object {
             chart
                 .draw_series(std::iter::once(TriangleMarker::new((x, y), 8, gold.filled())))?
                 .label("object (start)")

@@ -86,7 +86,7 @@ fn write_episode_plot(path: &Path, record: &EpisodeRecord, video: &EpisodeVideo)
         .map(|(base, tcp, phase)| crate::plots::PathSample { base: *base, tcp: *tcp, phase: phase.clone() })
         .collect();
     let title = format!("{} in {}, seed {}", record.agent, record.task, record.outcome.seed);
-    output::write_png(path, &crate::plots::paths(&title, &samples, &video.layout)?)
+    output::write_png(path, &crate::plots::paths(&title, &samples, &video.floor_plan)?)
 }
 
 /// The MP4 of a sweep's episode at [`VIDEO_STRIDE`] steps a frame, played in real time.

@@ -13,8 +13,8 @@ use m4d_controllers::{ControllerConfig, Preset};
 use m4d_env::{CameraImage, Env, EnvConfig, ObjectKind, Placement, THIRD_PERSON_CAMERA, TaskId};
 
 use crate::episode::{EpisodeOutcome, run_episode};
-use crate::episode_layout::EpisodeLayout;
 use crate::error::{AgentError, Result};
+use crate::floor_plan::FloorPlan;
 use crate::registry::{self, EnvNeeds};
 
 /// The settings a sweep's episodes share: a resumed sweep must keep them.
@@ -87,7 +87,7 @@ pub struct EpisodeVideo {
     /// Every [`VIDEO_STRIDE`]-th step's frame, and the last.
     pub frames: Vec<VideoFrame>,
     /// The tables, obstacles, object start and goal of the episode.
-    pub layout: EpisodeLayout,
+    pub floor_plan: FloorPlan,
     /// (base x, y, yaw; TCP position; phase) after every step.
     pub path: Vec<([f64; 3], [f64; 3], Option<String>)>,
 }
@@ -440,7 +440,7 @@ impl EpisodeRunner {
             let (step, obs) = (t.step.info.step, &t.step.obs);
             if step == 1 {
                 let goal = job.task.goal_site();
-                video.layout = EpisodeLayout::of(t.env.physics(), t.env.config().object, goal);
+                video.floor_plan = FloorPlan::of(t.env.physics(), t.env.config().object, goal);
             }
             video.path.push((obs.base_pose, obs.ee_pose.pos, t.step.info.phase.clone()));
             if step % VIDEO_STRIDE == 1 || t.step.terminated || t.step.truncated {

@@ -9,13 +9,12 @@ use crate::action::{Action, JointVelocityAction};
 use crate::collision::CollisionRules;
 use crate::config::EnvConfig;
 use crate::error::{EnvError, Result};
-use crate::layout::SceneLayout;
 use crate::lidar;
 use crate::observation::{ControllerInfo, Info, Observation, Step};
 use crate::physics::Physics;
 use crate::proximity::ProximityWatch;
 use crate::render::{CameraImage, GlBackend, Renderer};
-use crate::reset;
+use crate::scene_start::{self, SceneStart};
 use crate::task;
 
 /// Progress of the current episode.
@@ -30,7 +29,7 @@ struct Episode {
 pub struct Env {
     config: EnvConfig,
     physics: Physics,
-    layout: SceneLayout,
+    start: SceneStart,
     collision_rules: CollisionRules,
     physics_steps_per_tick: usize,
     ticks_per_step: usize,
@@ -99,7 +98,7 @@ impl Env {
         Ok(Self {
             controller,
             proximity,
-            layout: SceneLayout::of(config.effective_scene()),
+            start: SceneStart::of(config.effective_scene()),
             collision_rules,
             config,
             physics,
@@ -149,7 +148,7 @@ impl Env {
                 self.config.placement,
                 &mut rng,
             )?,
-            None => reset::randomize(&mut self.physics, &self.config, &self.layout, &mut rng)?,
+            None => scene_start::randomize(&mut self.physics, &self.config, &self.start, &mut rng)?,
         }
         self.episode = Some(Episode::default());
         // the robot starts at rest: the controller's first command ramps up from zero

@@ -21,7 +21,6 @@ pub(crate) mod collision;
 pub mod config;
 pub mod env;
 pub(crate) mod error;
-pub(crate) mod layout;
 pub(crate) mod lidar;
 pub(crate) mod mujoco_errors;
 pub mod objects;
@@ -31,9 +30,9 @@ pub(crate) mod placing;
 pub mod point_cloud;
 pub(crate) mod proximity;
 pub mod render;
-pub(crate) mod reset;
 pub mod robot;
 pub(crate) mod scene_index;
+pub(crate) mod scene_start;
 pub mod summary;
 pub mod task;
 

@@ -168,7 +168,7 @@ fn each_mission_agrees_with_the_reset_and_the_scene() {
     for &task in TaskId::ALL {
         let env = task_env(task);
         let scene = env.physics().scene();
-        let layout = task.rules().layout();
+        let layout = task.rules().start();
         match task.mission() {
             Mission::Deliver(delivery) => {
                 assert_eq!(layout.object, delivery.pickup.map(|pickup| pickup.object), "{}", task.name());

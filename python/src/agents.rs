@@ -101,15 +101,7 @@ pub fn run_sweep(
         render: false,
         image_size: 96,
     };
-    let sweep = Sweep {
-        spec,
-        tasks,
-        agents,
-        trials,
-        jobs,
-        video: false,
-        video_height: 0,
-    };
+    let sweep = Sweep { spec, tasks, agents, trials, jobs, video: false, video_height: 0 };
     let records = py
         .detach(|| -> m4d_agents::Result<_> {
             sweep.validate()?;

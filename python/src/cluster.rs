@@ -87,9 +87,12 @@ impl PySweepLog {
     /// Appends a worker's record (JSON, as `SweepWorker.run` returns it) to the log, flushed.
     fn append(&mut self, py: Python<'_>, record_json: &str) -> PyResult<()> {
         let record = record_from(record_json)?;
-        if !self.sweep.pending(&self.log).iter().any(|j| {
-            j.task == record.task && self.sweep.agents[j.agent] == record.agent && j.trial == record.trial
-        }) {
+        if !self
+            .sweep
+            .pending(&self.log)
+            .iter()
+            .any(|j| j.task == record.task && self.sweep.agents[j.agent] == record.agent && j.trial == record.trial)
+        {
             return Err(ConfigError::new_err(format!(
                 "episode record {} / {} / trial {}: not an episode this sweep still needs",
                 record.task, record.agent, record.trial

@@ -53,11 +53,7 @@ pub struct Args {
 
 /// Runs `m4d eval`.
 pub fn run(args: Args) -> Result<()> {
-    let tasks = if args.tasks.is_empty() {
-        TaskId::table_iii().collect()
-    } else {
-        args.tasks.clone()
-    };
+    let tasks = if args.tasks.is_empty() { TaskId::table_iii().collect() } else { args.tasks.clone() };
     for agent in &args.agents {
         agents::check(agent, &tasks)?;
     }

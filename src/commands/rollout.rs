@@ -181,14 +181,14 @@ pub fn run(args: Args) -> Result<()> {
         };
         writer.push(&frame)
     };
-    let mut layout = None;
+    let mut floor_plan = None;
     let mut initial = None;
     let mut steps = Vec::with_capacity(config.episode_steps().min(10_000));
     let mut trajectory = Vec::new();
     let outcome = run_episode(&mut env, agent.as_mut(), args.seed, |t| -> Result<()> {
         if initial.is_none() {
             let goal = t.env.config().task.and_then(|task| task.goal_site());
-            layout = Some(m4d_agents::EpisodeLayout::of(t.env.physics(), t.env.config().object, goal));
+            floor_plan = Some(m4d_agents::FloorPlan::of(t.env.physics(), t.env.config().object, goal));
             initial = Some(StateRecord::of(t.obs));
             trajectory.push(plots::PathSample::of(t.obs, None));
             if args.render {
@@ -224,8 +224,8 @@ pub fn run(args: Args) -> Result<()> {
         writer.finish()?;
         println!("{}", video_path.display());
     }
-    let layout = layout.unwrap_or_default();
-    let plot = plots::paths(&format!("{} in {place}, seed {}", args.agent, args.seed), &trajectory, &layout)?;
+    let floor_plan = floor_plan.unwrap_or_default();
+    let plot = plots::paths(&format!("{} in {place}, seed {}", args.agent, args.seed), &trajectory, &floor_plan)?;
     output::write_png(&args.out.join("trajectory.png"), &plot)?;
 
     let record = EpisodeRecord {

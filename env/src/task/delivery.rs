@@ -9,7 +9,7 @@ use crate::physics::Physics;
 
 use super::mission::{Delivery, Mission};
 use super::object_task::ObjectState;
-use super::{Phase, ResetLayout, Task, TaskStatus};
+use super::{Phase, Task, TaskStart, TaskStatus};
 
 /// How an object task names its phase from the object's state.
 pub(super) type PhaseRule = fn(&ObjectState, &Physics, &Delivery) -> Result<Phase>;
@@ -71,9 +71,9 @@ impl Task for DeliveryTask {
         self.time_limit
     }
 
-    fn layout(&self) -> ResetLayout {
+    fn start(&self) -> TaskStart {
         let goal = &self.delivery.goal;
-        ResetLayout {
+        TaskStart {
             robot: self.robot,
             object: self.delivery.pickup.map(|pickup| pickup.object),
             goal: Some((goal.body, goal.stand, goal.shift)),

@@ -17,7 +17,7 @@ pub use mission::{Approach, Delivery, DeliveryGoal, DoorOpening, GoalShape, Miss
 pub use phase::Phase;
 pub use predicates::{door_angle, object_held, object_in_region, object_position, object_released, object_speed};
 use reset::on;
-pub use reset::{ResetLayout, reset};
+pub use reset::{TaskStart, reset};
 
 use crate::assets::SceneId;
 use crate::error::{Result, parse_named};
@@ -44,7 +44,7 @@ pub trait Task: Sync {
     /// Time limit in seconds of simulated time.
     fn time_limit(&self) -> f64;
     /// The nominal placements its reset distribution jitters.
-    fn layout(&self) -> ResetLayout;
+    fn start(&self) -> TaskStart;
     /// Whether the robot starts with the object in its hand.
     fn starts_holding(&self) -> bool {
         false

@@ -9,7 +9,7 @@ use crate::physics::Physics;
 
 use super::predicates::{distance, door_angle};
 use super::mission::{DoorOpening, Mission};
-use super::{DOOR_OPEN_ANGLE, Phase, ResetLayout, Task, TaskStatus};
+use super::{DOOR_OPEN_ANGLE, Phase, TaskStart, Task, TaskStatus};
 
 /// Distance of the TCP from the handle within which the task is grasping (m).
 const NEAR_HANDLE: f64 = 0.25;
@@ -44,8 +44,8 @@ impl Task for OpenDoorKitchen {
         60.0
     }
 
-    fn layout(&self) -> ResetLayout {
-        ResetLayout {
+    fn start(&self) -> TaskStart {
+        TaskStart {
             robot: [1.5, 0.9, FRAC_PI_2],
             object: None,
             goal: None,

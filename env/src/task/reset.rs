@@ -22,7 +22,7 @@ pub(super) const fn on(support: &'static str, xy: [f64; 2]) -> OnSupport {
 
 /// Nominal placements of one task, which its reset jitters.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ResetLayout {
+pub struct TaskStart {
     /// Robot start (x, y, yaw).
     pub robot: [f64; 3],
     /// The object on its support; None when it starts in the hand.
@@ -45,7 +45,7 @@ pub fn reset(
     placement: Placement,
     rng: &mut ChaCha8Rng,
 ) -> Result<()> {
-    let layout = task.rules().layout();
+    let layout = task.rules().start();
     place_robot(physics, layout.robot, noise, rng);
     if let Some((body, stand, shift)) = layout.goal {
         let nominal = stand.position(physics)?;

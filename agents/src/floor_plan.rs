@@ -5,7 +5,7 @@ use m4d_env::{ObjectKind, Physics};
 
 /// What a top-down plot of an episode draws of its scene, in the plane (x0, y0, x1, y1).
 #[derive(Debug, Clone, Default)]
-pub struct EpisodeLayout {
+pub struct FloorPlan {
     /// Table tops and counters, with their names.
     pub furniture: Vec<([f64; 4], String)>,
     /// The obstacles placed in the episode.
@@ -19,8 +19,8 @@ pub struct EpisodeLayout {
 /// Parked bodies wait this far from the stage (m).
 const OFF_STAGE: f64 = 15.0;
 
-impl EpisodeLayout {
-    /// The layout of the episode `physics` holds (tables from the scene index, the obstacles
+impl FloorPlan {
+    /// The floor plan of the episode `physics` holds (tables from the scene index, the obstacles
     /// placed on stage with the extent of their geoms, the object's position and the task's
     /// goal site).
     pub fn of(physics: &Physics, object: ObjectKind, goal_site: Option<&str>) -> Self {
