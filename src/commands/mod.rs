@@ -100,3 +100,26 @@ pub struct EpisodeVariant {
     #[arg(long, default_value = "nominal", value_parser = choices::placements())]
     pub placement: Placement,
 }
+
+/// The run-folder options of the training commands (`train`, `train-keypose`).
+#[derive(clap::Args, Debug, Clone)]
+pub struct RunFolder {
+    /// Run folder: checkpoints go here.
+    #[arg(long)]
+    pub out: std::path::PathBuf,
+    /// Carry on the run in --out from its last checkpoint (an empty or missing --out starts
+    /// one).
+    #[arg(long)]
+    pub resume: bool,
+    /// Replace what --out holds (a checkpoint or another run) with a new run.
+    #[arg(long, conflicts_with = "resume")]
+    pub overwrite: bool,
+    /// Train for this many steps instead of the config's `train_steps` (the same recipe run
+    /// longer; the learning-rate schedule stretches with it and the run's config.json records
+    /// the count).
+    #[arg(long)]
+    pub train_steps: Option<usize>,
+    /// Write a checkpoint every this many steps (and at the end); at least 1.
+    #[arg(long, default_value_t = 250, value_parser = clap::value_parser!(u64).range(1..))]
+    pub save_every: u64,
+}

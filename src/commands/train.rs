@@ -24,35 +24,19 @@ pub struct Args {
     /// (the shipped agents learn every task they are scored on).
     #[arg(long, value_delimiter = ',', required = true)]
     pub data: Vec<PathBuf>,
-    /// Run folder: checkpoints go here.
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Carry on the run in --out from its last checkpoint (an empty or missing --out starts
-    /// one).
-    #[arg(long)]
-    pub resume: bool,
-    /// Replace what --out holds (a checkpoint or another run) with a new run.
-    #[arg(long, conflicts_with = "resume")]
-    pub overwrite: bool,
+    #[command(flatten)]
+    pub run: super::RunFolder,
     /// Start from the weights and normalisers of this checkpoint (fine-tuning, on new data say)
     /// rather than from the seed's: a new schedule from step 0. Its config must match --config
     /// in everything but the training schedule (learning rate, weight decay, warm-up, steps,
     /// batch size, EMA, seed).
     #[arg(long)]
     pub init: Option<PathBuf>,
-    /// Train for this many steps instead of the config's `train_steps` (the same recipe run
-    /// longer; the learning-rate schedule stretches with it and the run's config.json records
-    /// the count).
-    #[arg(long)]
-    pub train_steps: Option<usize>,
     /// End this invocation once the run reaches this step (checkpoint written, replay error and
     /// evaluations reported as at the end); `--resume` carries the run on along the same
     /// schedule. Trains a checkpoint part-way through a longer schedule, or in sessions.
     #[arg(long)]
     pub stop_at: Option<u64>,
-    /// Write a checkpoint every this many steps (and at the end); at least 1.
-    #[arg(long, default_value_t = 250, value_parser = clap::value_parser!(u64).range(1..))]
-    pub save_every: u64,
     /// Every this many steps (and at the end), roll the checkpoint out in the task of every
     /// dataset (0: never). Results go to `<out>/evals/step-<N>-<task>/` and one line per
     /// evaluation to `<out>/evals.jsonl`.
@@ -232,7 +216,7 @@ pub(crate) fn clear_run_files(out: &Path, names: &[&str]) -> Result<()> {
 /// Runs `m4d train`.
 pub fn run(args: Args) -> Result<()> {
     let mut config = DiffusionConfig::load(&args.config)?;
-    if let Some(steps) = args.train_steps {
+    if let Some(steps) = args.run.train_steps {
         config.train_steps = steps;
         config.validate().with_context(|| format!("--train-steps {steps} does not fit {}", args.config.display()))?;
     }
@@ -244,7 +228,7 @@ pub fn run(args: Args) -> Result<()> {
         Some(stop) => stop,
         None => total,
     };
-    let folder = check_out_folder(&args.out, args.resume, args.overwrite)?;
+    let folder = check_out_folder(&args.run.out, args.run.resume, args.run.overwrite)?;
     super::refuse_repeats("--data", &args.data, |d| super::same_folder_key(d), |d| d.display().to_string())?;
     let datasets = args
         .data
@@ -258,11 +242,11 @@ pub fn run(args: Args) -> Result<()> {
     // initial checkpoint's when fine-tuned, else fitted on the data
     let start = match (&args.init, resuming) {
         (_, true) => {
-            let (saved, normalizers) = checkpoint::load_meta(&args.out)?;
+            let (saved, normalizers) = checkpoint::load_meta(&args.run.out)?;
             if saved != config {
                 bail!(
                     "{} was trained with another config than {} ({}); --train-steps sets the schedule's length too",
-                    args.out.display(),
+                    args.run.out.display(),
                     args.config.display(),
                     m4d_policy::differences::describe_differences(&saved, &config)
                 );
@@ -278,7 +262,7 @@ pub fn run(args: Args) -> Result<()> {
     let episodes: usize = datasets.iter().map(|(_, e)| e.len()).sum();
     let normalizers = Normalizers { proprio: data.proprio_normalizer.clone(), action: data.action_normalizer.clone() };
     let mut trainer = match (&args.init, resuming) {
-        (_, true) => Trainer::resume(&config, &args.out, &device)?,
+        (_, true) => Trainer::resume(&config, &args.run.out, &device)?,
         (Some(init), false) => {
             Trainer::from_checkpoint(&config, init, &device).with_context(|| format!("--init {}", init.display()))?
         }
@@ -287,7 +271,7 @@ pub fn run(args: Args) -> Result<()> {
     if trainer.step() > end {
         bail!(
             "--stop-at {end}: {} is already at step {} (of train_steps {total}); expected a step after it",
-            args.out.display(),
+            args.run.out.display(),
             trainer.step()
         );
     }
@@ -295,14 +279,14 @@ pub fn run(args: Args) -> Result<()> {
         // a finished run resumed: nothing to train, and nothing is rewritten
         println!(
             "{}: already at step {end} of {total}; nothing to train, the checkpoint is unchanged",
-            args.out.display()
+            args.run.out.display()
         );
         return Ok(());
     }
     // taken once every check has passed, so that a refused run leaves no folder behind
-    let _lock = m4d_policy::folder_lock::FolderLock::acquire(&args.out)?;
+    let _lock = m4d_policy::folder_lock::FolderLock::acquire(&args.run.out)?;
     if folder == OutFolder::Overwrite {
-        clear_run_files(&args.out, &RUN_FILES)?;
+        clear_run_files(&args.run.out, &RUN_FILES)?;
     }
     println!(
         "training {:?} ({:?} actions, views {}) on {} windows of {} episodes",
@@ -327,8 +311,8 @@ pub fn run(args: Args) -> Result<()> {
         bar.inc(1);
         let step = trainer.step();
         let eval_now = args.eval_every > 0 && step % args.eval_every == 0 && step < end;
-        if step % args.save_every == 0 || eval_now {
-            trainer.save(&args.out, &normalizers, loss)?;
+        if step % args.run.save_every == 0 || eval_now {
+            trainer.save(&args.run.out, &normalizers, loss)?;
             if bar.is_hidden() {
                 // no terminal (a log file): a line per checkpoint instead of the bar
                 println!(
@@ -342,7 +326,7 @@ pub fn run(args: Args) -> Result<()> {
             bar.suspend(|| report_evals(&args, &specs, &data, step))?;
         }
     }
-    trainer.save(&args.out, &normalizers, loss)?;
+    trainer.save(&args.run.out, &normalizers, loss)?;
     bar.finish();
     let steps = trainer.step() - first;
     let seconds = training.as_secs_f64();
@@ -350,9 +334,9 @@ pub fn run(args: Args) -> Result<()> {
         "{steps} steps in {seconds:.1} s of training ({:.1} samples/s at batch {}); final loss {loss:.4}; checkpoint in {}",
         steps as f64 * config.batch_size as f64 / seconds.max(1e-9),
         config.batch_size,
-        args.out.display()
+        args.run.out.display()
     );
-    super::dataset::print_replay(&Checkpoint::load(&args.out, &device)?, &data, REPLAY_WINDOWS)?;
+    super::dataset::print_replay(&Checkpoint::load(&args.run.out, &device)?, &data, REPLAY_WINDOWS)?;
     if args.eval_every > 0 {
         report_evals(&args, &specs, &data, trainer.step())?;
     }
@@ -389,10 +373,10 @@ fn initial_normalizers(dir: &Path, config: &DiffusionConfig, config_file: &Path)
 /// checkpoint is kept under `snapshots/step-<N>/`.
 fn report_evals(args: &Args, specs: &[&DatasetSpec], data: &TrainingData, step: u64) -> Result<()> {
     use std::io::Write;
-    let checkpoint = Checkpoint::load(&args.out, &Device::Cpu)?;
+    let checkpoint = Checkpoint::load(&args.run.out, &Device::Cpu)?;
     let errors = m4d_policy::train::replay_errors(&checkpoint.model, data, REPLAY_WINDOWS, checkpoint.config.seed)?;
     let replay_error = errors.iter().sum::<f64>() / errors.len().max(1) as f64;
-    keep_snapshot(&args.out, step)?;
+    keep_snapshot(&args.run.out, step)?;
     let mut evaluated: Vec<(&str, &str, &str, &str)> = Vec::new();
     for spec in specs {
         let variant = (spec.task.as_str(), spec.controller.as_str(), spec.object.as_str(), spec.placement.as_str());
@@ -400,12 +384,12 @@ fn report_evals(args: &Args, specs: &[&DatasetSpec], data: &TrainingData, step: 
             continue;
         }
         evaluated.push(variant);
-        let line = evaluate(&args.out, spec, step, args.eval_trials, args.eval_jobs as usize, replay_error)?;
+        let line = evaluate(&args.run.out, spec, step, args.eval_trials, args.eval_jobs as usize, replay_error)?;
         println!(
             "step {step}: {} success {:.0} %, collisions {:.0} % over {} episodes; replay error {replay_error:.4}",
             line.task, line.success_percent, line.collision_percent, line.trials
         );
-        let mut file = std::fs::OpenOptions::new().create(true).append(true).open(args.out.join("evals.jsonl"))?;
+        let mut file = std::fs::OpenOptions::new().create(true).append(true).open(args.run.out.join("evals.jsonl"))?;
         writeln!(file, "{}", serde_json::to_string(&line)?)?;
     }
     Ok(())

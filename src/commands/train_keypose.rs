@@ -24,21 +24,8 @@ pub struct Args {
     /// Dataset folders recorded with --point-clouds, comma separated.
     #[arg(long, value_delimiter = ',', required = true)]
     pub data: Vec<PathBuf>,
-    /// Run folder: the checkpoint goes here.
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Carry on the run in --out from its last checkpoint.
-    #[arg(long)]
-    pub resume: bool,
-    /// Replace what --out holds with a new run.
-    #[arg(long, conflicts_with = "resume")]
-    pub overwrite: bool,
-    /// Train for this many steps instead of the config's `train_steps`.
-    #[arg(long)]
-    pub train_steps: Option<usize>,
-    /// Write a checkpoint every this many steps (and at the end); at least 1.
-    #[arg(long, default_value_t = 250, value_parser = clap::value_parser!(u64).range(1..))]
-    pub save_every: u64,
+    #[command(flatten)]
+    pub run: super::RunFolder,
 }
 
 /// The files a keypose run writes into its folder.
@@ -49,13 +36,13 @@ const SCORED_SAMPLES: usize = 512;
 
 /// Runs `m4d train-keypose`.
 pub fn run(args: Args) -> Result<()> {
-    let folder = check_out_folder(&args.out, args.resume, args.overwrite)?;
+    let folder = check_out_folder(&args.run.out, args.run.resume, args.run.overwrite)?;
     super::refuse_repeats("--data", &args.data, |d| super::same_folder_key(d), |d| d.display().to_string())?;
     let mut config = match &args.config {
         Some(path) => KeyposeTrainConfig::load(path)?,
         None => KeyposeTrainConfig::default(),
     };
-    if let Some(steps) = args.train_steps {
+    if let Some(steps) = args.run.train_steps {
         config.train_steps = steps;
     }
     config.validate().context("the keypose config")?;
@@ -70,12 +57,12 @@ pub fn run(args: Args) -> Result<()> {
     println!("{} keypose samples from {} episodes ({})", data.len(), episodes.len(), modes.join(", "));
     let device = Device::Cpu;
     let mut trainer = match folder {
-        OutFolder::Resume => KeyposeTrainer::resume(&config, &args.out, &device)?,
+        OutFolder::Resume => KeyposeTrainer::resume(&config, &args.run.out, &device)?,
         OutFolder::Fresh | OutFolder::Overwrite => KeyposeTrainer::new(&config, &device)?,
     };
-    let _lock = m4d_policy::folder_lock::FolderLock::acquire(&args.out)?;
+    let _lock = m4d_policy::folder_lock::FolderLock::acquire(&args.run.out)?;
     if folder == OutFolder::Overwrite {
-        clear_run_files(&args.out, &RUN_FILES)?;
+        clear_run_files(&args.run.out, &RUN_FILES)?;
     }
     let total = config.train_steps as u64;
     let bar = ProgressBar::new(total).with_position(trainer.step().min(total));
@@ -85,16 +72,16 @@ pub fn run(args: Args) -> Result<()> {
         loss = trainer.train_step(&data)?;
         bar.set_position(trainer.step());
         bar.set_message(format!("loss {loss:.4}"));
-        if trainer.step().is_multiple_of(args.save_every) || trainer.step() == total {
-            trainer.save(&args.out, loss)?;
+        if trainer.step().is_multiple_of(args.run.save_every) || trainer.step() == total {
+            trainer.save(&args.run.out, loss)?;
         }
     }
     bar.finish();
     if loss.is_finite() {
-        println!("{}: keypose policy trained for {total} steps, last loss {loss:.4}", args.out.display());
+        println!("{}: keypose policy trained for {total} steps, last loss {loss:.4}", args.run.out.display());
     } else {
         // resumed at the end already: nothing trained now
-        println!("{}: already trained for {total} steps", args.out.display());
+        println!("{}: already trained for {total} steps", args.run.out.display());
     }
     let scores = trainer.score(&data, SCORED_SAMPLES)?;
     println!(
