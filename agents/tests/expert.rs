@@ -130,3 +130,27 @@ fn the_labeller_plans_anew_for_a_base_that_strayed_and_waits_out_a_stalled_step(
     let reach = (0..3).map(|i| (label.pos[i] - tcp[i]).powi(2)).sum::<f64>().sqrt();
     assert!(reach <= 0.85 + 1e-9, "the label is {reach} m from the TCP");
 }
+
+#[test]
+fn the_labeller_follows_the_driver_into_a_later_phase() {
+    let task = TaskId::PickPlaceEasy;
+    let mut env = expert_env(task);
+    let (obs, _) = env.reset(3).unwrap();
+    let mut labeller = ScriptedExpert::labeller(task, ObjectKind::Banana);
+    labeller.act(&obs, env.physics()).unwrap();
+    assert_eq!(labeller.stage(), "navigate");
+
+    // the driver has brought the banana to the container by a way of its own: the task is in
+    // its place phase, and the labels are those of placing, not of driving to Table A
+    let physics = env.physics_mut();
+    let site = physics.scene().site(task.goal_site().unwrap()).unwrap();
+    let [x, y, z] = physics.data().site_xpos()[site];
+    let joint = physics.scene().object(ObjectKind::Banana).joint;
+    physics.set_free_body_pose(joint, m4d_env::Pose { pos: [x, y, z + 0.05], quat: [1.0, 0.0, 0.0, 0.0] });
+    physics.forward();
+    assert_eq!(task.status(env.physics(), ObjectKind::Banana).unwrap().phase, m4d_env::task::Phase::Place);
+    let label = labeller.act(&obs, env.physics()).unwrap();
+    assert_eq!(labeller.stage(), "pre_place");
+    let m4d_env::Action::EeGoal(goal) = label else { panic!("the labeller sent {label:?}") };
+    assert_eq!(goal.gripper, 0.0, "placing holds the gripper closed until the object is down");
+}

@@ -9,7 +9,7 @@ use m4d_env::action::{Action, ActionMode, EeGoalAction};
 use m4d_env::objects::ObjectKind;
 use m4d_env::observation::Observation;
 use m4d_env::physics::{Physics, Pose};
-use m4d_env::task::{TaskId, door_angle};
+use m4d_env::task::{Phase, TaskId, door_angle};
 
 use super::map::ClearanceMap;
 use super::navigation::{BaseFootprint, plan_path, point_at, progress_of};
@@ -33,6 +33,10 @@ const REPLAN_DISTANCE: f64 = 0.3;
 /// from where the plan wants it is labelled with the way there, at the pace of the
 /// demonstrations, rather than with a distant goal.
 const LABEL_REACH: f64 = 0.85;
+/// The rotation within which a labeller counts a reach as done (rad): a driver holds the object
+/// at its own wrist angle, often 0.2 to 0.3 rad from the plan's, and the labels must not stay on
+/// a step for want of a turn the driver never makes (its position tolerance stays the plan's).
+const LABEL_ROTATION_TOLERANCE: f64 = 0.35;
 
 /// The privileged scripted expert of a task.
 #[derive(Debug, Clone)]
@@ -69,8 +73,10 @@ impl ScriptedExpert {
     /// once it is done, however long the driver takes, so the labels keep pointing where the
     /// step is going rather than on to a later step's goal from wherever the driver is stuck;
     /// and a base that strays from its path gets a path from where it is (the driver may have
-    /// taken another way around the obstacles), so the labels never point across one. A goal
-    /// farther from the TCP than `LABEL_REACH` is brought within it, on the way to the goal.
+    /// taken another way around the obstacles), so the labels never point across one. When the
+    /// driver brings the task into a later phase by another way (it grasps without passing the
+    /// pre-grasp pose), the plan moves on to that phase's first step. A goal farther from the
+    /// TCP than `LABEL_REACH` is brought within it, on the way to the goal.
     pub fn labeller(task: TaskId, object: ObjectKind) -> Self {
         Self { labelling: true, ..Self::new(task, object) }
     }
@@ -89,8 +95,25 @@ impl ScriptedExpert {
         self.failure.as_ref()
     }
 
+    /// Moves the plan on to the first step of the task's phase `observed` when that phase comes
+    /// later in the plan than the current step's: a labeller follows the driver into a phase it
+    /// reached by another way (grasping without passing the pre-grasp pose, say), so that its
+    /// labels stop pointing back at the step the driver skipped. Phases the plan does not name,
+    /// and a phase that went back, leave the plan where it is.
+    fn catch_up(&mut self, steps: &[PlanStep], observed: Phase, physics: &Physics) {
+        let first_of = |phase: Phase| steps.iter().position(|s| s.phase == phase);
+        let Some(step) = steps.get(self.current) else { return };
+        if let (Some(target), Some(current)) = (first_of(observed), first_of(step.phase)) {
+            if target > current {
+                self.current = target;
+                self.step_started = physics.time();
+                self.step_start_pose = physics.ee_pose().to_isometry();
+            }
+        }
+    }
+
     /// Whether the current step is finished in this state.
-    fn finished(step: &PlanStep, physics: &Physics, elapsed: f64) -> Result<bool> {
+    fn finished(&self, step: &PlanStep, physics: &Physics, elapsed: f64) -> Result<bool> {
         let ee = physics.ee_pose().to_isometry();
         Ok(match &step.kind {
             StepKind::Navigate { path, .. } => {
@@ -101,8 +124,10 @@ impl ScriptedExpert {
                     || (ee.translation.x - target[0]).hypot(ee.translation.y - target[1]) < ARRIVAL
             }
             StepKind::Reach { goal, tolerance, .. } => {
+                let rotation_tolerance =
+                    if self.labelling { tolerance.1.max(LABEL_ROTATION_TOLERANCE) } else { tolerance.1 };
                 (goal.translation.vector - ee.translation.vector).norm() < tolerance.0
-                    && goal.rotation.angle_to(&ee.rotation) < tolerance.1
+                    && goal.rotation.angle_to(&ee.rotation) < rotation_tolerance
             }
             StepKind::Hold { seconds, .. } => elapsed >= *seconds,
             StepKind::PullDoor { .. } => door_angle(physics)? >= door_target(),
@@ -201,13 +226,17 @@ impl Agent for ScriptedExpert {
         // advance past every finished (or timed out) step
         while let Some(step) = steps.get(self.current) {
             let elapsed = time - self.step_started;
-            if Self::finished(step, physics, elapsed)? || (!self.labelling && elapsed > step.timeout) {
+            if self.finished(step, physics, elapsed)? || (!self.labelling && elapsed > step.timeout) {
                 self.current += 1;
                 self.step_started = time;
                 self.step_start_pose = physics.ee_pose().to_isometry();
             } else {
                 break;
             }
+        }
+        if self.labelling {
+            let observed = self.task.status(physics, self.object)?.phase;
+            self.catch_up(&steps, observed, physics);
         }
         if let Some(step) = steps.get_mut(self.current).filter(|_| self.labelling) {
             replan_if_strayed(step, physics);

@@ -6,7 +6,7 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use crate::error::Result;
 use m4d_env::objects::ObjectKind;
 use m4d_env::physics::Physics;
-use m4d_env::task::{Delivery, GoalShape, Mission, TaskId};
+use m4d_env::task::{Delivery, GoalShape, Mission, Phase, TaskId};
 
 use crate::manip::{
     APPROACH_HEIGHT, CARRY_HEIGHT, DOOR_TARGET, FINGERTIP_CLEARANCE, GOAL_FLOOR, HANDLE_DEPTH, RELEASE_CLEARANCE,
@@ -85,6 +85,8 @@ pub struct PlanStep {
     pub kind: StepKind,
     /// The step's name (recorded as the expert's stage).
     pub name: &'static str,
+    /// The task phase the step works in (as the task's rules name the state it leads through).
+    pub phase: Phase,
     /// The most simulated time the step may take before the plan moves on (s).
     pub timeout: f64,
 }
@@ -117,6 +119,8 @@ struct PlanBuilder<'a> {
     /// The base's heading then (rad).
     heading: f64,
     steps: Vec<PlanStep>,
+    /// The phase of the steps pushed next.
+    phase: Phase,
     /// Why the plan cannot be carried out, if it cannot.
     failure: Option<NoBasePath>,
 }
@@ -131,12 +135,13 @@ impl<'a> PlanBuilder<'a> {
             base: [x, y],
             heading: yaw,
             steps: Vec::new(),
+            phase: Phase::Navigate,
             failure: None,
         }
     }
 
     fn push(&mut self, name: &'static str, timeout: f64, kind: StepKind) {
-        self.steps.push(PlanStep { kind, name, timeout });
+        self.steps.push(PlanStep { kind, name, timeout, phase: self.phase });
     }
 
     /// `orientation`, held relative to the base, once the base has turned from its heading at
@@ -204,11 +209,14 @@ impl<'a> PlanBuilder<'a> {
         let point = pose * Point3::from(Vector3::from(object.grasp_point()));
         let orientation = top_down_across(pose.rotation * Vector3::x(), &self.physics.ee_pose().to_isometry().rotation);
         let grasp_z = point.z - object.rest_height() + FINGERTIP_CLEARANCE;
+        self.phase = Phase::Navigate;
         self.navigate(Approach { target: [point.x, point.y], facing }, carry_height, orientation, 1.0)?;
+        self.phase = Phase::Grasp;
         self.reach("pre_grasp", at(point.x, point.y, grasp_z + APPROACH_HEIGHT, orientation), 1.0);
         let grasp = at(point.x, point.y, grasp_z, orientation);
         self.close_in("descend", grasp, 1.0);
         self.hold("close", grasp, 0.0, 1.0);
+        self.phase = Phase::Carry;
         self.reach("lift", at(point.x, point.y, carry_height, orientation), 0.0);
         Ok(orientation)
     }
@@ -219,6 +227,7 @@ impl<'a> PlanBuilder<'a> {
         // the TCP sits at the grasp height above the object's lowest point, released just above
         // the support
         let release = spot[2] + object.rest_height() + RELEASE_CLEARANCE;
+        self.phase = Phase::Place;
         self.reach("pre_place", at(spot[0], spot[1], carry_height, orientation), 0.0);
         let goal = at(spot[0], spot[1], release, orientation);
         self.close_in("lower", goal, 0.0);
@@ -244,6 +253,8 @@ impl<'a> PlanBuilder<'a> {
         if let Some(approach) = &delivery.approach {
             orientation = self.turned(orientation, approach.facing);
             let target = Approach { target: [goal[0], goal[1]], facing: approach.facing };
+            // held from the start, the object is on its way in the task's navigation phase
+            self.phase = if delivery.pickup.is_some() { Phase::Carry } else { Phase::Navigate };
             self.navigate(target, carry, orientation, 0.0)?;
         }
         let spot = match delivery.goal.shape {
@@ -276,12 +287,15 @@ impl<'a> PlanBuilder<'a> {
         let facing = [facing[0] / norm, facing[1] / norm];
         let target = world_grasp.translation.vector;
         let height = target.z;
+        self.phase = Phase::Navigate;
         self.navigate(Approach { target: [target.x, target.y], facing }, height, world_grasp.rotation, 1.0)?;
+        self.phase = Phase::Grasp;
         let pre =
             Isometry3::from_parts(Translation3::from(target - approach_dir * HANDLE_APPROACH), world_grasp.rotation);
         self.reach("pre_handle", pre, 1.0);
         self.close_in("grasp_handle", world_grasp, 1.0);
         self.hold("close", world_grasp, 0.0, 1.0);
+        self.phase = Phase::Open;
         self.push("pull_door", 30.0, StepKind::PullDoor { door, grasp });
         Ok(())
     }
