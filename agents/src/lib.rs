@@ -34,6 +34,7 @@ pub mod registry;
 pub mod sweep;
 pub mod teleop;
 pub mod wbc;
+pub mod workers;
 
 pub use agent::{Agent, RandomAgent, ZeroAgent};
 pub use collection::{CollectionSpec, Collector, RecordedEpisode};

@@ -7,7 +7,6 @@ use std::collections::{HashMap, HashSet};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use m4d_controllers::{ControllerConfig, Preset};
 use m4d_env::{CameraImage, Env, EnvConfig, ObjectKind, Placement, THIRD_PERSON_CAMERA, TaskId};
@@ -333,30 +332,18 @@ impl Sweep {
         let total = self.total();
         observer.started(total - pending.len() as u64, total);
         // episodes are handed out in order to whichever worker is free
-        let next = AtomicUsize::new(0);
-        let take = || pending.get(next.fetch_add(1, Ordering::Relaxed)).copied();
         let log = Mutex::new(log);
-        let workers = self.jobs.min(pending.len()).max(1);
-        std::thread::scope(|scope| -> Result<()> {
-            let workers: Vec<_> = (0..workers)
-                .map(|k| {
-                    std::thread::Builder::new().name(format!("sweep-{k}")).spawn_scoped(scope, || -> Result<()> {
-                        let mut runner = EpisodeRunner::default();
-                        while let Some(job) = take() {
-                            let (record, video) = runner.run(self, job)?;
-                            log.lock().expect("log lock").append(record.clone())?;
-                            observer.finished(&record, &video)?;
-                        }
-                        Ok(())
-                    })
-                })
-                .collect::<std::io::Result<_>>()
-                .map_err(|e| AgentError::Worker(format!("cannot start the worker threads: {e}")))?;
-            for worker in workers {
-                worker.join().map_err(|_| AgentError::Worker("a worker panicked".into()))??;
-            }
-            Ok(())
-        })?;
+        crate::workers::run_jobs(
+            pending.len(),
+            self.jobs,
+            "sweep",
+            || Ok(EpisodeRunner::default()),
+            |runner, index| {
+                let (record, video) = runner.run(self, pending[index])?;
+                log.lock().expect("log lock").append(record.clone())?;
+                observer.finished(&record, &video)
+            },
+        )?;
         Ok(self.select(log.into_inner().expect("log lock").records))
     }
 

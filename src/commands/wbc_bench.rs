@@ -3,7 +3,6 @@
 
 use std::path::PathBuf;
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -297,25 +296,25 @@ fn run_all(
     progress: &ProgressBar,
 ) -> Result<Vec<(Variant, WbcEpisode)>> {
     let work: Vec<(Variant, u64)> = variants.iter().flat_map(|v| (0..seeds).map(move |s| (*v, s))).collect();
-    let next = AtomicUsize::new(0);
     let results = Mutex::new((0..work.len()).map(|_| None).collect::<Vec<Option<Result<WbcEpisode>>>>());
-    std::thread::scope(|scope| {
-        for _ in 0..jobs.max(1).min(work.len().max(1)) {
-            scope.spawn(|| {
-                loop {
-                    let index = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(&(variant, seed)) = work.get(index) else { break };
-                    let chosen = if seed == 0 { framed } else { options };
-                    let Variant { preset, stiffness } = variant;
-                    let config = ControllerConfig::preset_with_stiffness(preset, stiffness);
-                    let outcome = run_with_controller(preset, config, seed, chosen)
-                        .with_context(|| format!("{} k={stiffness} seed {seed}", preset.name()));
-                    results.lock().expect("no worker panics while holding the lock")[index] = Some(outcome);
-                    progress.inc(1);
-                }
-            });
-        }
-    });
+    m4d_agents::workers::run_jobs(
+        work.len(),
+        jobs,
+        "wbc-bench",
+        || Ok(()),
+        |(), index| {
+            let (variant, seed) = work[index];
+            let chosen = if seed == 0 { framed } else { options };
+            let Variant { preset, stiffness } = variant;
+            let config = ControllerConfig::preset_with_stiffness(preset, stiffness);
+            let outcome = run_with_controller(preset, config, seed, chosen)
+                .with_context(|| format!("{} k={stiffness} seed {seed}", preset.name()));
+            // a failed episode is kept as its outcome, for the caller to report
+            results.lock().expect("no worker panics while holding the lock")[index] = Some(outcome);
+            progress.inc(1);
+            Ok(())
+        },
+    )?;
     let episodes = results.into_inner().expect("workers finished");
     work.iter().zip(episodes).map(|(&(variant, _), r)| r.expect("every item ran").map(|e| (variant, e))).collect()
 }
