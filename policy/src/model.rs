@@ -6,9 +6,11 @@ use std::sync::Arc;
 use candle_core::{DType, Device, Result, Tensor};
 use candle_nn::VarBuilder;
 
-use crate::config::DiffusionConfig;
-use crate::nets::denoiser::{Denoiser, networks};
+use crate::config::{DiffusionConfig, Network};
+use crate::nets::denoiser::Denoiser;
 use crate::nets::obs_encoder::ObsEncoder;
+use crate::nets::transformer::CrossAttentionDenoiser;
+use crate::nets::unet::ConditionalUnet1d;
 use crate::scheduler::NoiseSchedule;
 
 /// A diffusion policy's networks and noise schedule.
@@ -103,5 +105,21 @@ pub fn blank_obs(config: &DiffusionConfig, batch: usize, device: &Device) -> Res
     Ok(ObsBatch {
         images: Tensor::zeros((batch, config.obs_steps, config.views.len(), 3, s, s), DType::F32, device)?,
         proprio: Tensor::zeros((batch, config.obs_steps, config.proprio_dim), DType::F32, device)?,
+    })
+}
+
+/// The observation encoder and the denoiser of `config.network`, their weights under
+/// `encoder` and `denoiser` in `vb`.
+fn networks(config: &DiffusionConfig, vb: VarBuilder) -> Result<(ObsEncoder, Arc<dyn Denoiser>)> {
+    let tokens = config.obs_steps * (config.views.len() + 1);
+    Ok(match config.network {
+        Network::Transformer => (
+            ObsEncoder::new(config, true, vb.pp("encoder"))?,
+            Arc::new(CrossAttentionDenoiser::new(config, vb.pp("denoiser"))?),
+        ),
+        Network::Unet => (
+            ObsEncoder::new(config, false, vb.pp("encoder"))?,
+            Arc::new(ConditionalUnet1d::new(config, tokens * config.width, vb.pp("denoiser"))?),
+        ),
     })
 }
