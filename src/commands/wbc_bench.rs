@@ -410,7 +410,7 @@ pub fn run(args: Args) -> Result<()> {
     output::write_png(&args.out.join("trajectories.png"), &plots::trajectories(&panels, &two_table_furniture()?)?)?;
     let mut written = "results.json, table1.md, table2.md, trajectories.png".to_owned();
     if sweep {
-        output::write_png(&args.out.join("pareto.png"), &pareto_plot(&presets, &summaries)?)?;
+        output::write_png(&args.out.join("pareto.png"), &pareto_plot(presets, &summaries)?)?;
         written += ", pareto.png";
     }
     for (v, e) in episodes.iter().filter(|(_, e)| !e.metrics.success) {

@@ -103,12 +103,12 @@ impl ScriptedExpert {
     fn catch_up(&mut self, steps: &[PlanStep], observed: Phase, physics: &Physics) {
         let first_of = |phase: Phase| steps.iter().position(|s| s.phase == phase);
         let Some(step) = steps.get(self.current) else { return };
-        if let (Some(target), Some(current)) = (first_of(observed), first_of(step.phase)) {
-            if target > current {
-                self.current = target;
-                self.step_started = physics.time();
-                self.step_start_pose = physics.ee_pose().to_isometry();
-            }
+        if let (Some(target), Some(current)) = (first_of(observed), first_of(step.phase))
+            && target > current
+        {
+            self.current = target;
+            self.step_started = physics.time();
+            self.step_start_pose = physics.ee_pose().to_isometry();
         }
     }
 
