@@ -116,6 +116,18 @@ def binary() -> Path:
     return path
 
 
+def table_iii_tasks(m4d: Path) -> list[str]:
+    """The tasks the task registry puts in Table III (`m4d info --json`), each of which must
+    have the paper's numbers in `PAPER`."""
+    command = [str(m4d), "info", "--json"]
+    info = json.loads(subprocess.run(command, check=True, capture_output=True, text=True).stdout)
+    tasks = [t["name"] for t in info["tasks"] if t["table_iii"]]
+    missing = [t for t in tasks if t not in PAPER]
+    if missing:
+        raise Failure(f"the registry puts {', '.join(missing)} in Table III, but {__file__} has no paper numbers for it")
+    return tasks
+
+
 def digest(value: object, length: int = 12) -> str:
     text = json.dumps(value, sort_keys=True) if not isinstance(value, bytes) else None
     data = value if isinstance(value, bytes) else text.encode()
@@ -794,10 +806,11 @@ def main() -> int:
                 raise Failure(f"--curve {args.curve}: expected one of {', '.join(AGENTS)}")
             print(curve_svg(args.task, args.curve), end="")
             return 0
+        tasks = table_iii_tasks(binary())
         if args.task is None:
-            raise Failure(f"name the task: one of {', '.join(PAPER)}")
-        if args.task not in PAPER:
-            raise Failure(f"task {args.task!r}: expected one of {', '.join(PAPER)}")
+            raise Failure(f"name the task: one of {', '.join(tasks)}")
+        if args.task not in tasks:
+            raise Failure(f"task {args.task!r}: expected one of {', '.join(tasks)}")
         stages = [s for s in args.stages.split(",") if s]
         agents = [a for a in args.agents.split(",") if a]
         for name, given, known in (("--stages", stages, STAGES), ("--agents", agents, AGENTS)):
