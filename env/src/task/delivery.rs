@@ -7,9 +7,24 @@ use crate::error::Result;
 use crate::objects::ObjectKind;
 use crate::physics::Physics;
 
-use super::mission::{Delivery, Mission};
+use super::mission::{Approach, Delivery, DeliveryGoal, GoalShape, Mission, PLUS_Y};
 use super::object_task::ObjectState;
-use super::{Phase, Task, TaskStart, TaskStatus};
+use super::{Phase, Task, TaskStart, TaskStatus, on};
+
+/// The container on Table B of the two-table scene, the goal of `reach-easy` and of the
+/// controller benchmark.
+pub(super) const TABLE_B_CONTAINER: DeliveryGoal = DeliveryGoal {
+    body: "container",
+    stand: on("table_b_surface", [0.5, 2.85]),
+    shift: [0.3, 0.0],
+    site: "container_inside",
+    shape: GoalShape::Vessel,
+    survey: "table_b_surface",
+};
+
+/// How the base drives up to Table B: facing +y, the table 0.4 m deep in front of its centre.
+pub(super) const TABLE_B_APPROACH: Approach =
+    Approach { landmark: "table_b", facing: PLUS_Y, depth: 0.4, aim_at_goal: false };
 
 /// How an object task names its phase from the object's state.
 pub(super) type PhaseRule = fn(&ObjectState, &Physics, &Delivery) -> Result<Phase>;

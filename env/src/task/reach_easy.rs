@@ -5,9 +5,8 @@ use std::f64::consts::FRAC_PI_2;
 
 use crate::assets::SceneId;
 
-use super::delivery::{DeliveryTask, delivery_phases};
-use super::mission::{Approach, Delivery, DeliveryGoal, GoalShape, PLUS_Y};
-use super::on;
+use super::delivery::{DeliveryTask, TABLE_B_APPROACH, TABLE_B_CONTAINER, delivery_phases};
+use super::mission::Delivery;
 
 /// The rules of `reach-easy`.
 pub(super) const REACH_EASY: DeliveryTask = DeliveryTask {
@@ -21,15 +20,8 @@ pub(super) const REACH_EASY: DeliveryTask = DeliveryTask {
     obstacle_jitter: 0.15,
     delivery: Delivery {
         pickup: None,
-        goal: DeliveryGoal {
-            body: "container",
-            stand: on("table_b_surface", [0.5, 2.85]),
-            shift: [0.3, 0.0],
-            site: "container_inside",
-            shape: GoalShape::Vessel,
-            survey: "table_b_surface",
-        },
-        approach: Some(Approach { landmark: "table_b", facing: PLUS_Y, depth: 0.4, aim_at_goal: false }),
+        goal: TABLE_B_CONTAINER,
+        approach: Some(TABLE_B_APPROACH),
     },
     phases: delivery_phases,
 };

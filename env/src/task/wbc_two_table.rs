@@ -7,11 +7,11 @@ use crate::assets::SceneId;
 use crate::error::Result;
 use crate::physics::Physics;
 
-use super::delivery::DeliveryTask;
-use super::mission::{Approach, Delivery, DeliveryGoal, GoalShape, PLUS_X, PLUS_Y, Pickup};
+use super::delivery::{DeliveryTask, TABLE_B_APPROACH, TABLE_B_CONTAINER};
+use super::mission::{Delivery, PLUS_X, Pickup};
 use super::object_task::ObjectState;
 use super::predicates::horizontal_distance;
-use super::{OnSupport, Phase, on};
+use super::{OnSupport, Phase};
 
 /// Horizontal distance of the held object from Table A's centre within which the benchmark is
 /// still at the desk (m).
@@ -34,15 +34,8 @@ pub(super) const WBC_TWO_TABLE: DeliveryTask = DeliveryTask {
             facing: PLUS_X,
             depth: 0.4,
         }),
-        goal: DeliveryGoal {
-            body: "container",
-            stand: on("table_b_surface", [0.5, 2.85]),
-            shift: [0.3, 0.0],
-            site: "container_inside",
-            shape: GoalShape::Vessel,
-            survey: "table_b_surface",
-        },
-        approach: Some(Approach { landmark: "table_b", facing: PLUS_Y, depth: 0.4, aim_at_goal: false }),
+        goal: TABLE_B_CONTAINER,
+        approach: Some(TABLE_B_APPROACH),
     },
     phases: benchmark_phases,
 };
