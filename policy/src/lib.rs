@@ -33,6 +33,13 @@ pub(crate) mod scheduler;
 pub mod train;
 
 pub use config::{ActionSpace, DiffusionConfig, Network};
+
+/// The version of the policies' inference arithmetic. Within a version, a checkpoint acts the
+/// same, bit for bit, on the same machine; it goes up whenever a change to the networks' ops
+/// changes the bits of their outputs (2: matrix products computed alike whatever the batch),
+/// so that sweeps made under another version are known to be stale (`m4d info --json`
+/// reports it).
+pub const INFERENCE_VERSION: u32 = 2;
 pub use ema::EmaSchedule;
 pub use error::{PolicyError, Result};
 pub use inference::{DiffusionPolicy, PolicyInput};

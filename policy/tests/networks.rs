@@ -186,3 +186,33 @@ fn micro_batched_gradients_equal_the_whole_batch_and_do_not_depend_on_the_thread
         }
     }
 }
+
+/// Samples of a batch are the samples of its members one at a time, bit for bit (sweeps that
+/// step envs in lockstep rest on it), at the shapes of the shipped configs: the transformer and
+/// the U-Net, one and two observation steps, HoMeR's mode scalar.
+#[test]
+fn a_batch_samples_each_member_as_alone_bit_for_bit() {
+    let device = Device::Cpu;
+    let bits = |t: &Tensor| -> Vec<u32> {
+        t.flatten_all().unwrap().to_vec1::<f32>().unwrap().iter().map(|v| v.to_bits()).collect()
+    };
+    for file in ["m4diffuser-pick-place.json", "dp-multi-remqp.json", "dp-single.json", "homer-dense.json"] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs").join(file);
+        let mut config: DiffusionConfig = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        config.inference_steps = 3;
+        let (_, model) = model(&config);
+        let batch = 5;
+        let s = config.crop_size;
+        let images = Tensor::rand(0f32, 1.0, (batch, config.obs_steps, config.views.len(), 3, s, s), &device).unwrap();
+        let proprio = Tensor::randn(0f32, 1.0, (batch, config.obs_steps, config.proprio_dim), &device).unwrap();
+        let noise = Tensor::randn(0f32, 1.0, (batch, config.horizon, config.action_dim()), &device).unwrap();
+        let together =
+            model.sample_ddim(&ObsBatch { images: images.clone(), proprio: proprio.clone() }, &noise).unwrap();
+        let member = |t: &Tensor, k: usize| t.narrow(0, k, 1).unwrap().contiguous().unwrap();
+        for k in 0..batch {
+            let obs = ObsBatch { images: member(&images, k), proprio: member(&proprio, k) };
+            let alone = model.sample_ddim(&obs, &member(&noise, k)).unwrap();
+            assert_eq!(bits(&alone), bits(&member(&together, k)), "{file}, member {k}");
+        }
+    }
+}

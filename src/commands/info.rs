@@ -34,6 +34,8 @@ struct TaskEntry {
 #[derive(Serialize)]
 struct Report {
     version: &'static str,
+    /// [`m4d_policy::INFERENCE_VERSION`]: sweeps of a checkpoint agree within it.
+    policy_inference: u32,
     scenes: Vec<SceneSummary>,
     tasks: Vec<TaskEntry>,
     action_modes: Vec<Mode>,
@@ -64,6 +66,7 @@ pub fn run(args: Args) -> Result<()> {
         .collect();
     let report = Report {
         version: env!("CARGO_PKG_VERSION"),
+        policy_inference: m4d_policy::INFERENCE_VERSION,
         scenes,
         tasks,
         action_modes,
@@ -75,7 +78,7 @@ pub fn run(args: Args) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());
     }
-    println!("m4diffuser {}", report.version);
+    println!("m4diffuser {} (policy inference version {})", report.version, report.policy_inference);
     for scene in &report.scenes {
         println!(
             "\nscene {} ({}): {} bodies, {} geoms, offscreen buffer {}x{}",

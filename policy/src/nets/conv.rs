@@ -15,11 +15,12 @@ use candle_core::{Module, Result, Tensor};
 use candle_nn::{Init, VarBuilder};
 
 use super::patches::{PatchGeometry, patches};
+use super::product::product;
 
 /// `(O, K) x (K, N) + bias` for channel-major `columns`: `(O, N)`.
 fn project(weight: &Tensor, bias: &Tensor, columns: &Tensor) -> Result<Tensor> {
     let o = bias.dim(0)?;
-    weight.reshape((o, ()))?.matmul(columns)?.broadcast_add(&bias.reshape((o, 1))?)
+    product(&weight.reshape((o, ()))?, columns)?.broadcast_add(&bias.reshape((o, 1))?)
 }
 
 /// Kaiming-normal weights of `shape` and a uniform bias of `fan_in`, as candle-nn's

@@ -4,6 +4,7 @@
 use candle_core::{Module, Result, Tensor};
 use candle_nn::{Init, VarBuilder};
 
+use super::product::product;
 use super::row_bias::add_to_rows;
 
 /// `y = x W^T + b` over the last axis of `x`; weights named and initialised as candle-nn's
@@ -32,7 +33,7 @@ impl Module for Linear {
         if last != input {
             candle_core::bail!("linear layer of {input} inputs got shape {dims:?}");
         }
-        let product = x.reshape(((), input))?.matmul(&self.weight.t()?)?;
+        let product = product(&x.reshape(((), input))?, &self.weight.t()?)?;
         let mut shape = leading.to_vec();
         shape.push(output);
         add_to_rows(&product, &self.bias)?.reshape(shape)

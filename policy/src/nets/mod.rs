@@ -21,6 +21,7 @@ pub mod norm;
 pub mod obs_encoder;
 pub mod patches;
 mod phase_planes;
+pub mod product;
 pub mod row_bias;
 pub mod spatial_softmax;
 pub mod standardise;
