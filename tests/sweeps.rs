@@ -228,3 +228,28 @@ fn a_sweep_refuses_a_per_task_policy_without_a_checkpoint_for_one_of_its_tasks()
     assert!(text(&output).contains("no checkpoint for the task 'open-door-kitchen'"), "{}", text(&output));
     assert!(!out.exists(), "nothing runs before the agents are checked");
 }
+
+#[test]
+fn envs_in_lockstep_give_the_episodes_of_one_env_at_a_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = |envs: &str| {
+        let out = dir.path().join(format!("envs-{envs}"));
+        let args = ["eval", "--agents", "m4diffuser,dp-single,expert", "--tasks", "reach-easy", "--trials", "3"];
+        let output =
+            m4d(&[&args[..], &["--jobs", "1", "--envs-per-job", envs, "--out", out.to_str().unwrap()]].concat());
+        assert!(output.status.success(), "{}", text(&output));
+        let mut records: Vec<serde_json::Value> =
+            serde_json::from_slice(&std::fs::read(out.join("results.json")).unwrap()).unwrap();
+        for r in &mut records {
+            r.as_object_mut().unwrap().remove("wall_s");
+        }
+        records
+    };
+    // two envs for three trials of each agent: finished episodes are refilled, the two policies'
+    // episodes are batched beside the expert's
+    let (alone, lockstep) = (sweep("1"), sweep("2"));
+    assert_eq!(alone.len(), 9);
+    assert_eq!(alone, lockstep);
+    let refused = m4d(&["eval", "--envs-per-job", "0", "--out", dir.path().join("x").to_str().unwrap()]);
+    assert!(!refused.status.success() && text(&refused).contains("--envs-per-job"), "{}", text(&refused));
+}

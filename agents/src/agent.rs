@@ -34,6 +34,12 @@ pub trait Agent {
     fn reset(&mut self, _seed: u64) {}
     /// The action for the current observation.
     fn act(&mut self, obs: &Observation, physics: &Physics) -> Result<Action>;
+    /// The trained diffusion policy this agent is, if it is one: sweeps that step several envs
+    /// in lockstep sample such agents' chunks in one batch
+    /// ([`PolicyAgent::act_together`](crate::policy_agent::PolicyAgent::act_together)).
+    fn as_policy(&mut self) -> Option<&mut crate::policy_agent::PolicyAgent> {
+        None
+    }
 }
 
 /// Sends the zero action: the base stands, the arm holds (in `ee_goal` mode: the goal is the

@@ -77,38 +77,76 @@ pub fn run_relabelled_episode<E: From<AgentError>>(
     mut execute: impl FnMut(&Action, &Observation, &Physics) -> Result<Action, E>,
     mut hook: impl FnMut(&mut Transition) -> Result<(), E>,
 ) -> Result<EpisodeOutcome, E> {
-    if agent.action_mode() != env.config().action_mode {
-        return Err(AgentError::ActionModeMismatch {
-            agent: agent.name().to_owned(),
-            sends: agent.action_mode().name(),
-            expects: env.config().action_mode.name(),
-        }
-        .into());
-    }
-    agent.reset(seed);
-    let (mut obs, info) = env.reset(seed).map_err(AgentError::from)?;
-    let mut phase = info.phase.unwrap_or_default();
-    let mut outcome = EpisodeOutcome {
-        seed,
-        success: false,
-        collided: false,
-        collision_pairs: Vec::new(),
-        steps: 0,
-        sim_time: 0.0,
-        truncation: None,
-        final_phase: Some(phase.clone()),
-        base_path: 0.0,
-        qp_failures: 0,
-    };
-    let mut base = env.physics().base_pose();
+    let mut episode = EpisodeInProgress::start(env, agent, seed)?;
     loop {
-        let action = agent.act(&obs, env.physics())?;
-        let executed = execute(&action, &obs, env.physics())?;
+        let action = agent.act(episode.observation(), env.physics())?;
+        let executed = execute(&action, episode.observation(), env.physics())?;
         let step = env.step(&executed).map_err(AgentError::from)?;
-        hook(&mut Transition { env: &mut *env, obs: &obs, phase: &phase, action: &action, step: &step })?;
+        let (obs, phase) = (episode.observation(), episode.phase());
+        hook(&mut Transition { env: &mut *env, obs, phase, action: &action, step: &step })?;
+        if let Some(outcome) = episode.record(env, step) {
+            return Ok(outcome);
+        }
+    }
+}
+
+/// An episode under way, stepped by its caller: [`run_relabelled_episode`] runs one to its
+/// end, a sweep steps several side by side. Each step: the agent acts on
+/// [`EpisodeInProgress::observation`], the env steps, and [`EpisodeInProgress::record`] sums
+/// the step up.
+#[derive(Debug)]
+pub struct EpisodeInProgress {
+    outcome: EpisodeOutcome,
+    phase: String,
+    base: [f64; 3],
+    obs: Observation,
+}
+
+impl EpisodeInProgress {
+    /// Starts episode `seed` of `agent` in `env` (configured for the agent's action mode):
+    /// resets both.
+    pub fn start(env: &mut Env, agent: &mut dyn Agent, seed: u64) -> Result<Self> {
+        if agent.action_mode() != env.config().action_mode {
+            return Err(AgentError::ActionModeMismatch {
+                agent: agent.name().to_owned(),
+                sends: agent.action_mode().name(),
+                expects: env.config().action_mode.name(),
+            });
+        }
+        agent.reset(seed);
+        let (obs, info) = env.reset(seed)?;
+        let phase = info.phase.unwrap_or_default();
+        let outcome = EpisodeOutcome {
+            seed,
+            success: false,
+            collided: false,
+            collision_pairs: Vec::new(),
+            steps: 0,
+            sim_time: 0.0,
+            truncation: None,
+            final_phase: Some(phase.clone()),
+            base_path: 0.0,
+            qp_failures: 0,
+        };
+        Ok(Self { outcome, phase, base: env.physics().base_pose(), obs })
+    }
+
+    /// The observation the agent acts on next.
+    pub fn observation(&self) -> &Observation {
+        &self.obs
+    }
+
+    /// The task phase when that observation was made.
+    pub fn phase(&self) -> &str {
+        &self.phase
+    }
+
+    /// Sums up `step`, the one `env` just took: the outcome when the episode ended with it.
+    pub fn record(&mut self, env: &Env, step: Step) -> Option<EpisodeOutcome> {
+        let outcome = &mut self.outcome;
         let now = env.physics().base_pose();
-        outcome.base_path += (now[0] - base[0]).hypot(now[1] - base[1]);
-        base = now;
+        outcome.base_path += (now[0] - self.base[0]).hypot(now[1] - self.base[1]);
+        self.base = now;
         outcome.steps = step.info.step;
         outcome.sim_time = step.info.time;
         outcome.collided |= step.info.collision;
@@ -119,14 +157,15 @@ pub fn run_relabelled_episode<E: From<AgentError>>(
         }
         outcome.qp_failures += step.info.controller.as_ref().map_or(0, |c| c.solves.failures);
         if let Some(p) = &step.info.phase {
-            phase.clone_from(p);
+            self.phase.clone_from(p);
         }
         outcome.final_phase = step.info.phase.clone();
         if step.terminated || step.truncated {
             outcome.success = step.info.success;
             outcome.truncation = step.info.truncation.clone();
-            return Ok(outcome);
+            return Some(outcome.clone());
         }
-        obs = step.obs;
+        self.obs = step.obs;
+        None
     }
 }

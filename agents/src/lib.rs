@@ -27,6 +27,7 @@ pub(crate) mod expert;
 pub(crate) mod floor_plan;
 pub(crate) mod goal_noise;
 pub mod homer;
+pub(crate) mod lockstep;
 pub(crate) mod manip;
 pub mod planner;
 pub(crate) mod policy_agent;

@@ -42,6 +42,48 @@ fn action_mode_of(space: ActionSpace) -> ActionMode {
     }
 }
 
+impl PolicyAgent {
+    /// An agent over the same weights, with an episode of its own (as loaded afresh).
+    pub fn share(&self) -> Self {
+        Self { name: self.name.clone(), policy: self.policy.share() }
+    }
+
+    /// The next action of each of `agents` (made by [`PolicyAgent::share`] from one agent) for
+    /// its own observation, each exactly what its [`Agent::act`] would return alone, their
+    /// chunks sampled in one batch.
+    pub fn act_together(agents: &mut [&mut PolicyAgent], observations: &[&Observation]) -> Result<Vec<Action>> {
+        let inputs = agents.iter().zip(observations).map(|(a, obs)| a.input(obs)).collect::<Result<Vec<_>>>()?;
+        let policy_inputs: Vec<PolicyInput> =
+            inputs.iter().map(|(images, proprio)| PolicyInput { images, proprio }).collect();
+        let name = agents.first().map(|a| a.name.clone()).unwrap_or_default();
+        let mode = agents.first().map(|a| a.action_mode());
+        let mut policies: Vec<&mut DiffusionPolicy> = agents.iter_mut().map(|a| &mut a.policy).collect();
+        let values = DiffusionPolicy::act_together(&mut policies, &policy_inputs)
+            .map_err(|source| AgentError::Policy { name, source })?;
+        values.iter().map(|v| Ok(Action::from_flat(mode.expect("values come from agents"), v)?)).collect()
+    }
+
+    /// The policy's input in `obs`: its views' images (checked against its image size) and the
+    /// proprioception.
+    fn input<'o>(&self, obs: &'o Observation) -> Result<(Vec<&'o [u8]>, Vec<f64>)> {
+        let size = self.policy.config().image_size;
+        let mismatch =
+            |needs: String, got: String| AgentError::ObservationMismatch { policy: self.name.clone(), needs, got };
+        let mut images = Vec::with_capacity(self.policy.config().views.len());
+        for view in &self.policy.config().views {
+            let image = obs.image(view).ok_or_else(|| {
+                let cameras: Vec<&str> = obs.images.iter().map(|i| i.camera.as_str()).collect();
+                mismatch(format!("the '{view}' camera image"), format!("[{}]", cameras.join(", ")))
+            })?;
+            if image.width != size || image.height != size {
+                return Err(mismatch(format!("{size}x{size} images"), format!("{}x{}", image.width, image.height)));
+            }
+            images.push(image.rgb.as_slice());
+        }
+        Ok((images, obs.proprio()))
+    }
+}
+
 impl Agent for PolicyAgent {
     fn name(&self) -> &str {
         &self.name
@@ -60,25 +102,11 @@ impl Agent for PolicyAgent {
     }
 
     fn act(&mut self, obs: &Observation, _physics: &Physics) -> Result<Action> {
-        let size = self.policy.config().image_size;
-        let mismatch =
-            |needs: String, got: String| AgentError::ObservationMismatch { policy: self.name.clone(), needs, got };
-        let mut images = Vec::with_capacity(self.policy.config().views.len());
-        for view in &self.policy.config().views {
-            let image = obs.image(view).ok_or_else(|| {
-                let cameras: Vec<&str> = obs.images.iter().map(|i| i.camera.as_str()).collect();
-                mismatch(format!("the '{view}' camera image"), format!("[{}]", cameras.join(", ")))
-            })?;
-            if image.width != size || image.height != size {
-                return Err(mismatch(format!("{size}x{size} images"), format!("{}x{}", image.width, image.height)));
-            }
-            images.push(image.rgb.as_slice());
-        }
-        let proprio = obs.proprio();
-        let values = self
-            .policy
-            .act(PolicyInput { images: &images, proprio: &proprio })
-            .map_err(|source| AgentError::Policy { name: self.name.clone(), source })?;
-        Ok(Action::from_flat(self.action_mode(), &values)?)
+        let mut actions = Self::act_together(&mut [self], &[obs])?;
+        Ok(actions.pop().expect("one action for one agent"))
+    }
+
+    fn as_policy(&mut self) -> Option<&mut PolicyAgent> {
+        Some(self)
     }
 }

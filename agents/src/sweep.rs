@@ -1,19 +1,21 @@
 //! Evaluation sweeps: tasks x agents x seeds on worker threads, each worker with its own envs
-//! (and GL contexts), results appended per episode so that an interrupted sweep resumes
+//! (and GL contexts), several of them stepped in lockstep (`lockstep`), results appended per
+//! episode so that an interrupted sweep resumes
 //! without redoing finished episodes. A [`SweepObserver`] sees the progress and each
 //! episode's video frames (the command line shows a progress bar and writes GIFs).
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashSet;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 use m4d_controllers::{ControllerConfig, Preset};
-use m4d_env::{CameraImage, Env, EnvConfig, ObjectKind, Placement, THIRD_PERSON_CAMERA, TaskId};
+use m4d_env::{CameraImage, EnvConfig, ObjectKind, Placement, TaskId};
 
-use crate::episode::{EpisodeOutcome, run_episode};
+use crate::episode::EpisodeOutcome;
 use crate::error::{AgentError, Result};
 use crate::floor_plan::FloorPlan;
+pub use crate::lockstep::EpisodeRunner;
 use crate::registry::{self, EnvNeeds};
 
 /// The settings a sweep's episodes share: a resumed sweep must keep them.
@@ -46,7 +48,8 @@ pub struct EpisodeRecord {
     /// What happened.
     #[serde(flatten)]
     pub outcome: EpisodeOutcome,
-    /// Wall-clock seconds the episode took (not deterministic).
+    /// Wall-clock seconds of its worker's time the episode took (with envs in lockstep, its share
+    /// of each round; not deterministic).
     pub wall_s: f64,
 }
 
@@ -73,6 +76,9 @@ pub struct Sweep {
     pub trials: u64,
     /// Worker threads.
     pub jobs: usize,
+    /// Envs each worker steps in lockstep, their policies' chunks sampled as one batch
+    /// ([`DEFAULT_ENVS_PER_JOB`] unless told otherwise).
+    pub envs_per_job: usize,
     /// Render every episode and hand its video frames to the observer.
     pub video: bool,
     /// Height of the third-person view in video frames (px; 4:3), 0 for none.
@@ -135,6 +141,14 @@ pub const LOG_FILE: &str = "results.jsonl";
 /// The most worker threads a sweep runs.
 pub const MAX_JOBS: usize = 256;
 
+/// The most envs a sweep's worker steps in lockstep.
+pub const MAX_ENVS_PER_JOB: usize = 64;
+
+/// The envs a sweep's worker steps in lockstep by default. On the reference machine (one worker
+/// on one core, `pick-place-easy`, 32 px) 8 envs ran 1.18x the episodes per minute of one env
+/// for `m4diffuser` and 1.19x for `dp-multi-remqp`; 4 and 16 did no better than 8.
+pub const DEFAULT_ENVS_PER_JOB: usize = 8;
+
 /// Cuts a last line that a kill left without its newline off the log, so that the next record
 /// appended starts on a line of its own (and is not lost with the torn one).
 fn repair_log_tail(path: &Path) -> Result<()> {
@@ -169,6 +183,10 @@ impl Sweep {
             |option, value: String, expected: String| Err(AgentError::InvalidOption { option, value, expected });
         if self.jobs == 0 || self.jobs > MAX_JOBS {
             return invalid("--jobs", self.jobs.to_string(), format!("expected 1 to {MAX_JOBS} worker threads"));
+        }
+        if self.envs_per_job == 0 || self.envs_per_job > MAX_ENVS_PER_JOB {
+            let expected = format!("expected 1 to {MAX_ENVS_PER_JOB} envs a worker");
+            return invalid("--envs-per-job", self.envs_per_job.to_string(), expected);
         }
         if self.trials == 0 {
             return invalid("--trials", "0".into(), "expected at least one trial".into());
@@ -333,22 +351,24 @@ impl Sweep {
         observer.started(total - pending.len() as u64, total);
         // episodes are handed out in order to whichever worker is free
         let log = Mutex::new(log);
-        crate::workers::run_jobs(
+        crate::workers::run_pool(
             pending.len(),
             self.jobs,
             "sweep",
             || Ok(EpisodeRunner::default()),
-            |runner, index| {
-                let (record, video) = runner.run(self, pending[index])?;
-                log.lock().expect("log lock").append(record.clone())?;
-                observer.finished(&record, &video)
+            |runner, queue| {
+                let next = || queue.take().map(|index| pending[index]);
+                runner.run_lockstep(self, self.envs_per_job, next, |record, video| {
+                    log.lock().expect("log lock").append(record.clone())?;
+                    observer.finished(&record, &video)
+                })
             },
         )?;
         Ok(self.select(log.into_inner().expect("log lock").records))
     }
 
     /// The env of `task` for an agent with `needs`.
-    fn env_config(&self, task: TaskId, needs: EnvNeeds) -> EnvConfig {
+    pub(crate) fn env_config(&self, task: TaskId, needs: EnvNeeds) -> EnvConfig {
         let render = self.spec.render || self.video;
         let size = self.spec.image_size;
         let config = EnvConfig {
@@ -389,65 +409,6 @@ impl SweepLog {
         self.file.write_all(line.as_bytes()).map_err(AgentError::io(&self.path))?;
         self.records.push(record);
         Ok(())
-    }
-}
-
-/// Runs a sweep's episodes one after another, keeping an env (and its GL context) per task,
-/// action mode and image size for the episodes after the first.
-#[derive(Default)]
-pub struct EpisodeRunner {
-    envs: HashMap<(TaskId, EnvNeeds), Env>,
-}
-
-impl EpisodeRunner {
-    /// Runs episode `job` of `sweep`, with its video frames when the sweep records videos.
-    pub fn run(&mut self, sweep: &Sweep, job: EpisodeJob) -> Result<(EpisodeRecord, EpisodeVideo)> {
-        let object = sweep.spec.object;
-        let name = sweep.agents.get(job.agent).ok_or_else(|| AgentError::InvalidOption {
-            option: "agent",
-            value: job.agent.to_string(),
-            expected: format!("an index below the sweep's {} agents", sweep.agents.len()),
-        })?;
-        let seed = sweep.spec.seed_base + job.trial;
-        let in_episode =
-            |source| AgentError::Episode { task: job.task.name(), agent: name.clone(), seed, source: Box::new(source) };
-        let mut agent = registry::make(name, job.task, object).map_err(in_episode)?;
-        let needs = EnvNeeds::of(agent.as_ref());
-        let env = match self.envs.entry((job.task, needs)) {
-            std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
-            std::collections::hash_map::Entry::Vacant(e) => e.insert(Env::new(sweep.env_config(job.task, needs))?),
-        };
-        let started = std::time::Instant::now();
-        let mut video = EpisodeVideo::default();
-        let height = sweep.video_height;
-        let outcome = run_episode(env, agent.as_mut(), seed, |t| -> Result<()> {
-            if !sweep.video {
-                return Ok(());
-            }
-            let (step, obs) = (t.step.info.step, &t.step.obs);
-            if step == 1 {
-                let goal = job.task.goal_site();
-                video.floor_plan = FloorPlan::of(t.env.physics(), t.env.config().object, goal);
-            }
-            video.path.push((obs.base_pose, obs.ee_pose.pos, t.step.info.phase.clone()));
-            if step % VIDEO_STRIDE == 1 || t.step.terminated || t.step.truncated {
-                let view = (height > 0)
-                    .then(|| t.env.render_view(THIRD_PERSON_CAMERA, view_width(height), height))
-                    .transpose()?;
-                let (phase, cameras) = (t.step.info.phase.clone(), obs.images.clone());
-                video.frames.push(VideoFrame { step, phase, view, cameras });
-            }
-            Ok(())
-        })
-        .map_err(in_episode)?;
-        let record = EpisodeRecord {
-            task: job.task,
-            agent: name.clone(),
-            trial: job.trial,
-            outcome,
-            wall_s: started.elapsed().as_secs_f64(),
-        };
-        Ok((record, video))
     }
 }
 

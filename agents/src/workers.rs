@@ -6,6 +6,21 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use crate::error::{AgentError, Result};
 
+/// The numbered jobs of a pool, handed out in order to whichever worker asks first.
+#[derive(Debug)]
+pub struct JobQueue {
+    next: AtomicUsize,
+    count: usize,
+}
+
+impl JobQueue {
+    /// The next job nobody has taken, if any is left.
+    pub fn take(&self) -> Option<usize> {
+        let index = self.next.fetch_add(1, Ordering::Relaxed);
+        (index < self.count).then_some(index)
+    }
+}
+
 /// Runs `work(state, index)` for every index below `count` on up to `jobs` threads named
 /// `name-k`, each of which makes its `state` with `init` first. A worker whose `init` or `work`
 /// fails stops; the others carry on with the jobs left, and the first error is returned once
@@ -17,16 +32,28 @@ pub fn run_jobs<S>(
     init: impl Fn() -> Result<S> + Sync,
     work: impl Fn(&mut S, usize) -> Result<()> + Sync,
 ) -> Result<()> {
-    let next = AtomicUsize::new(0);
+    run_pool(count, jobs, name, init, |state, queue| {
+        while let Some(index) = queue.take() {
+            work(state, index)?;
+        }
+        Ok(())
+    })
+}
+
+/// [`run_jobs`] for workers that take their jobs themselves from the [`JobQueue`] (several at
+/// a time, say): `work(state, queue)` runs once per worker and returns when it has finished
+/// the jobs it took and the queue has none left.
+pub fn run_pool<S>(
+    count: usize,
+    jobs: usize,
+    name: &str,
+    init: impl Fn() -> Result<S> + Sync,
+    work: impl Fn(&mut S, &JobQueue) -> Result<()> + Sync,
+) -> Result<()> {
+    let queue = JobQueue { next: AtomicUsize::new(0), count };
     let worker = || -> Result<()> {
         let mut state = init()?;
-        loop {
-            let index = next.fetch_add(1, Ordering::Relaxed);
-            if index >= count {
-                return Ok(());
-            }
-            work(&mut state, index)?;
-        }
+        work(&mut state, &queue)
     };
     std::thread::scope(|scope| -> Result<()> {
         let workers: Vec<_> = (0..jobs.min(count).max(1))

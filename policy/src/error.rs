@@ -47,6 +47,9 @@ pub enum PolicyError {
     /// A tensor operation failed.
     #[error("tensor: {0}")]
     Tensor(#[from] candle_core::Error),
+    /// Policies asked to act together that cannot (they hold different weights).
+    #[error("policies cannot act together: {0}")]
+    Batch(String),
     /// Sampling produced an empty action chunk (a config with a zero-length horizon).
     #[error("the policy produced no actions")]
     NoActions,

@@ -101,7 +101,8 @@ pub fn run_sweep(
         render: false,
         image_size: 96,
     };
-    let sweep = Sweep { spec, tasks, agents, trials, jobs, video: false, video_height: 0 };
+    let envs_per_job = m4d_agents::sweep::DEFAULT_ENVS_PER_JOB;
+    let sweep = Sweep { spec, tasks, agents, trials, jobs, envs_per_job, video: false, video_height: 0 };
     let records = py
         .detach(|| -> m4d_agents::Result<_> {
             sweep.validate()?;

@@ -40,7 +40,9 @@ fn sweep_from(py: Python<'_>, settings_json: &str) -> PyResult<Sweep> {
         tasks,
         agents: settings.agents,
         trials: settings.trials,
+        // a Ray worker runs one episode a call
         jobs: 1,
+        envs_per_job: 1,
         video: false,
         video_height: 0,
     };

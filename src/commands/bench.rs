@@ -1,6 +1,7 @@
 //! `m4d bench`: stepping overhead against bare `mj_step`, rendering throughput, controller
-//! timings against the ReM-QP solve, and policy chunk latency and training throughput (see
-//! `bench_policy`), written as a JSON report.
+//! timings against the ReM-QP solve, policy chunk latency and training throughput (see
+//! `bench_policy`) and policy sweeps in lockstep against one env at a time (`bench_sweep`),
+//! written as a JSON report.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -70,6 +71,7 @@ struct Report {
     render: Vec<RenderReport>,
     controller: Vec<TimingReport>,
     policy: Vec<super::bench_policy::PolicyReport>,
+    sweeps: Vec<super::bench_sweep::SweepReport>,
 }
 
 /// Median time of `f` in microseconds over `n` calls (after a warm-up).
@@ -280,6 +282,17 @@ pub fn run(args: Args) -> Result<()> {
         );
         policy.push(row);
     }
+    let sweeps = super::bench_sweep::bench_sweeps(args.quick)?;
+    for row in &sweeps {
+        println!(
+            "sweep {:<15} pick-place-easy, {:>2} envs in lockstep: {:>5.1} episodes/min on one thread ({:.2}x one env at a time{})",
+            row.agent,
+            row.envs_per_job,
+            row.episodes_per_minute,
+            row.ratio_to_one_env,
+            if row.same_records { ", the same records" } else { ", RECORDS DIFFER" }
+        );
+    }
     let report = Report {
         cpus: std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
         gl_backend,
@@ -287,6 +300,7 @@ pub fn run(args: Args) -> Result<()> {
         render,
         controller,
         policy,
+        sweeps,
     };
     output::write_json(&args.out, &report)?;
     println!("{}", args.out.display());

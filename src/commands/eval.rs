@@ -25,6 +25,10 @@ pub struct Args {
     /// Worker threads.
     #[arg(long, default_value_t = 2)]
     pub jobs: usize,
+    /// Envs each worker steps in lockstep, the trained policies' action chunks sampled in one
+    /// batch (the records are those of one env at a time, bit for bit).
+    #[arg(long, default_value_t = m4d_agents::sweep::DEFAULT_ENVS_PER_JOB)]
+    pub envs_per_job: usize,
     #[command(flatten)]
     pub variant: super::EpisodeVariant,
     /// Seed of trial 0 (trial k uses seed + k); away from the collection seeds by default.
@@ -71,6 +75,7 @@ pub fn run(args: Args) -> Result<()> {
         agents: args.agents.clone(),
         trials: args.trials,
         jobs: args.jobs,
+        envs_per_job: args.envs_per_job,
         video: args.video,
         video_height: args.video_size,
     };

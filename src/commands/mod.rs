@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod bench_policy;
+pub mod bench_sweep;
 pub mod choices;
 pub mod collect;
 pub mod dataset;

@@ -90,6 +90,7 @@ fn evaluate(
         agents: vec![agent.clone()],
         trials,
         jobs,
+        envs_per_job: m4d_agents::sweep::DEFAULT_ENVS_PER_JOB,
         video: false,
         video_height: 0,
     };
