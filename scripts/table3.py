@@ -9,7 +9,9 @@ budget of training samples). Datasets, runs and sweeps live in a cache outside t
 `M4D_CACHE` (default `~/.cache/m4diffuser`), under keys made of everything that determines them,
 so that nothing stale is reused; whatever is missing is rebuilt, deterministically. A dataset's
 key includes the digest of its first episode as the simulator and expert record it now, so a
-change to the dynamics, the expert or the rendering collects anew. Each stage resumes where an
+change to the dynamics, the expert or the rendering collects anew; a sweep's key includes the
+binary's policy inference version (`m4d info --json`), so a change to the networks' arithmetic
+sweeps the installed checkpoints again without training them again. Each stage resumes where an
 interrupted one stopped. Finished checkpoints are installed under `checkpoints/<agent>/<task>/`
 and the row is written to `checkpoints/table3/<task>.json`, from which `--table` prints the
 README's table. Before it starts, the command prints what each stage will cost on this machine,
@@ -116,11 +118,15 @@ def binary() -> Path:
     return path
 
 
-def table_iii_tasks(m4d: Path) -> list[str]:
-    """The tasks the task registry puts in Table III (`m4d info --json`), each of which must
-    have the paper's numbers in `PAPER`."""
+def m4d_info(m4d: Path) -> dict:
+    """What `m4d info --json` reports: the task registry, the policy inference version."""
     command = [str(m4d), "info", "--json"]
-    info = json.loads(subprocess.run(command, check=True, capture_output=True, text=True).stdout)
+    return json.loads(subprocess.run(command, check=True, capture_output=True, text=True).stdout)
+
+
+def table_iii_tasks(info: dict) -> list[str]:
+    """The tasks the task registry puts in Table III, each of which must have the paper's
+    numbers in `PAPER`."""
     tasks = [t["name"] for t in info["tasks"] if t["table_iii"]]
     missing = [t for t in tasks if t not in PAPER]
     if missing:
@@ -264,8 +270,10 @@ class Throughput:
 class Row:
     """The row of one task: where its data, runs and sweeps go, and what each stage does."""
 
-    def __init__(self, task: str, recipe: dict, jobs: int, agents: list[str]):
+    def __init__(self, task: str, recipe: dict, jobs: int, agents: list[str], inference: int):
         self.task, self.recipe, self.jobs, self.agents = task, recipe, jobs, agents
+        # the binary's policy inference version: sweeps made under another are stale
+        self.inference = inference
         self.cache = cache_root()
         self.m4d = binary()
         self.throughput = Throughput(self.cache)
@@ -429,10 +437,10 @@ class Row:
             flags.append("--resume")
         run([self.m4d, command, *flags], self.logs / log)
 
-    def scored(self, agent: str) -> dict | None:
+    def trained(self, agent: str) -> dict | None:
         """The committed row's entry for `agent` when the installed checkpoint is the one it
-        scored and was trained to this recipe (its config and budget): nothing of it needs
-        training or sweeping again, whether or not the cache still holds its run."""
+        scored and was trained to this recipe (its config and budget): it needs no training
+        again, whether or not the cache still holds its run."""
         path = ROWS / f"{self.task}.json"
         target = CHECKPOINTS / agent / self.task
         if not path.is_file() or not target.is_dir():
@@ -445,6 +453,14 @@ class Row:
         wanted = dict(config, train_steps=self.train_steps(config))
         if any(installed.get(k) != v for k, v in wanted.items()):
             return None
+        return entry
+
+    def scored(self, agent: str) -> dict | None:
+        """`trained`'s entry when its sweeps are whole and were made under this binary's policy
+        inference version: the checkpoint needs no sweeping again either."""
+        entry = self.trained(agent)
+        if not entry or entry.get("inference", 1) != self.inference:
+            return None
         trials = self.recipe["eval"]["trials"]
         blocks = entry["blocks"]
         if any(blocks.get(str(seed), {}).get("episodes") != trials for seed in self.recipe["eval"]["seed_blocks"]):
@@ -453,7 +469,7 @@ class Row:
 
     def train(self) -> None:
         for agent in self.agents:
-            if self.scored(agent):
+            if self.trained(agent):
                 say(f"{agent}: the installed checkpoint is the one the committed row scored; not trained again")
                 continue
             spec = self.recipe["agents"][agent]
@@ -518,7 +534,7 @@ class Row:
     def sweep_dir(self, agent: str, seed: int) -> Path:
         key = file_digest(self.checkpoint_files(agent))
         trials = self.recipe["eval"]["trials"]
-        return self.cache / "evals" / self.task / f"{agent}-{key}-{seed}x{trials}"
+        return self.cache / "evals" / self.task / f"{agent}-{key}-i{self.inference}-{seed}x{trials}"
 
     def evaluate(self) -> None:
         for agent in self.agents:
@@ -608,8 +624,9 @@ class Row:
             try:
                 blocks = {str(seed): rates(self.records(agent, seed)) for seed in self.recipe["eval"]["seed_blocks"]}
             except Failure as e:
-                if not previous:
-                    say(f"{agent}: left out of the row ({e})")
+                if not previous or previous.get("inference", 1) != self.inference:
+                    stale = " (the committed sweeps predate this policy inference version)" if previous else ""
+                    say(f"{agent}: left out of the row ({e}){stale}")
                     continue
                 say(f"{agent}: the committed row's sweeps of this checkpoint stand ({e})")
                 blocks = previous["blocks"]
@@ -638,6 +655,7 @@ class Row:
                 "curve": curve,
                 "checkpoint": f"{agent}/{self.task}",
                 "checkpoint_digest": checkpoint,
+                "inference": self.inference,
                 "paper": dict(zip(("success_percent", "collision_percent"), PAPER[self.task][agent], strict=True)),
             }
         before = {d["name"]: d for d in (read_json(path)["demonstrations"] if path.is_file() else [])}
@@ -674,6 +692,11 @@ class Row:
         for agent in self.agents:
             if self.scored(agent):
                 stages.append((f"train {agent}", "scored in the committed row", 0.0))
+                continue
+            if self.trained(agent):
+                # swept under another policy inference version: the sweeps again, not the training
+                stages.append((f"train {agent}", "trained; to sweep again", 0.0))
+                sweeps += self.recipe["eval"]["trials"] * len(self.recipe["eval"]["seed_blocks"])
                 continue
             _, config = self.agent_config(agent)
             spec = self.recipe["agents"][agent]
@@ -806,7 +829,8 @@ def main() -> int:
                 raise Failure(f"--curve {args.curve}: expected one of {', '.join(AGENTS)}")
             print(curve_svg(args.task, args.curve), end="")
             return 0
-        tasks = table_iii_tasks(binary())
+        info = m4d_info(binary())
+        tasks = table_iii_tasks(info)
         if args.task is None:
             raise Failure(f"name the task: one of {', '.join(tasks)}")
         if args.task not in tasks:
@@ -826,7 +850,7 @@ def main() -> int:
         missing = [a for a in agents if a not in recipe.get("agents", {})]
         if missing:
             raise Failure(f"{args.recipe}: no recipe for the agents {', '.join(missing)}")
-        row = Row(args.task, recipe, args.jobs, agents)
+        row = Row(args.task, recipe, args.jobs, agents, info.get("policy_inference", 1))
         row.locate()
         row.plan()
         if args.plan:

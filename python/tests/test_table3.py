@@ -47,6 +47,16 @@ def row_env(tmp_path):
     return run, tmp_path
 
 
+def without_wall_times(row: dict) -> dict:
+    """The row with its sweeps' wall times left out: the same seeds give the same episodes,
+    not the same seconds."""
+    row = json.loads(json.dumps(row))
+    for entry in row["agents"].values():
+        for block in entry["blocks"].values():
+            block.pop("episode_seconds")
+    return row
+
+
 def test_a_row_is_made_then_reused_stage_by_stage(row_env):
     run, tmp = row_env
     first = run("reach-easy")
@@ -84,6 +94,20 @@ def test_a_row_is_made_then_reused_stage_by_stage(row_env):
     assert lost.returncode == 0, lost.stdout + lost.stderr
     assert lost.stdout.count("not trained again") == 2, lost.stdout
     assert json.loads(row_file.read_text()) == row
+
+    # sweeps made under another policy inference version are made again, the training is not
+    assert all(entry["inference"] >= 1 for entry in row["agents"].values())
+    stale = json.loads(row_file.read_text())
+    for entry in stale["agents"].values():
+        entry["inference"] -= 1
+    row_file.write_text(json.dumps(stale))
+    again = run("reach-easy", "--stages", "train,eval,row")
+    assert again.returncode == 0, again.stdout + again.stderr
+    assert "trained; to sweep again" in again.stdout, again.stdout
+    assert again.stdout.count("not trained again") == 2 and "not swept again" not in again.stdout, again.stdout
+    assert again.stdout.count("m4d eval ") == 2, again.stdout
+    assert without_wall_times(json.loads(row_file.read_text())) == without_wall_times(row)
+    row = json.loads(row_file.read_text())
 
     # a checkpoint the row did not score is swept anew; the other agent's entry stands
     model = tmp / "checkpoints" / "dp-single" / "reach-easy" / "model.safetensors"
