@@ -141,8 +141,7 @@ impl EpisodeRunner {
             expected: format!("an index below the sweep's {} agents", sweep.agents.len()),
         })?;
         let seed = sweep.spec.seed_base + job.trial;
-        let in_episode =
-            |source| AgentError::Episode { task: job.task.name(), agent: name.clone(), seed, source: Box::new(source) };
+        let in_episode = |source| episode_error(sweep, job, seed, source);
         let mut agent: Box<dyn Agent + Send> = match self.policies.get(&(job.agent, job.task)) {
             Some(policy) => Box::new(policy.share()),
             None => registry::make(name, job.task, sweep.spec.object).map_err(in_episode)?,
@@ -162,9 +161,10 @@ impl EpisodeRunner {
 }
 
 /// The running episodes of one agent and task whose trained policy acts for them together:
-/// their indices among the running, their agents and observations.
-#[derive(Default)]
+/// the first one's job and seed (it stands for the batch in errors), their indices among the
+/// running, their agents and observations.
 struct PolicyGroup<'a> {
+    first: (EpisodeJob, u64),
     members: Vec<usize>,
     agents: Vec<&'a mut PolicyAgent>,
     observations: Vec<&'a Observation>,
@@ -185,7 +185,12 @@ fn act_all(sweep: &Sweep, running: &mut [Running]) -> Result<Vec<Action>> {
         let Running { job, seed, agent, env, episode, .. } = r;
         let obs = episode.observation();
         if agent.as_policy().is_some() {
-            let group = groups.entry((job.agent, job.task)).or_default();
+            let group = groups.entry((job.agent, job.task)).or_insert_with(|| PolicyGroup {
+                first: (*job, *seed),
+                members: Vec::new(),
+                agents: Vec::new(),
+                observations: Vec::new(),
+            });
             group.members.push(k);
             group.agents.push(agent.as_policy().expect("checked just before"));
             group.observations.push(obs);
@@ -194,20 +199,13 @@ fn act_all(sweep: &Sweep, running: &mut [Running]) -> Result<Vec<Action>> {
             actions[k] = Some(action);
         }
     }
-    let mut failed = None;
     for mut group in groups.into_values() {
-        match PolicyAgent::act_together(&mut group.agents, &group.observations) {
-            Ok(together) => {
-                for (k, action) in group.members.into_iter().zip(together) {
-                    actions[k] = Some(action);
-                }
-            }
-            // the group's first episode stands for the batch
-            Err(error) => failed = failed.or(Some((group.members[0], error))),
+        let (job, seed) = group.first;
+        let together = PolicyAgent::act_together(&mut group.agents, &group.observations)
+            .map_err(|e| episode_error(sweep, job, seed, e))?;
+        for (k, action) in group.members.into_iter().zip(together) {
+            actions[k] = Some(action);
         }
-    }
-    if let Some((k, error)) = failed {
-        return Err(running[k].in_episode(sweep, error));
     }
     Ok(actions.into_iter().map(|a| a.expect("every running episode's agent acted")).collect())
 }

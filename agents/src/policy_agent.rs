@@ -52,15 +52,15 @@ impl PolicyAgent {
     /// its own observation, each exactly what its [`Agent::act`] would return alone, their
     /// chunks sampled in one batch.
     pub fn act_together(agents: &mut [&mut PolicyAgent], observations: &[&Observation]) -> Result<Vec<Action>> {
+        let Some(first) = agents.first() else { return Ok(Vec::new()) };
+        let (name, mode) = (first.name.clone(), first.action_mode());
         let inputs = agents.iter().zip(observations).map(|(a, obs)| a.input(obs)).collect::<Result<Vec<_>>>()?;
         let policy_inputs: Vec<PolicyInput> =
             inputs.iter().map(|(images, proprio)| PolicyInput { images, proprio }).collect();
-        let name = agents.first().map(|a| a.name.clone()).unwrap_or_default();
-        let mode = agents.first().map(|a| a.action_mode());
         let mut policies: Vec<&mut DiffusionPolicy> = agents.iter_mut().map(|a| &mut a.policy).collect();
         let values = DiffusionPolicy::act_together(&mut policies, &policy_inputs)
             .map_err(|source| AgentError::Policy { name, source })?;
-        values.iter().map(|v| Ok(Action::from_flat(mode.expect("values come from agents"), v)?)).collect()
+        values.iter().map(|v| Ok(Action::from_flat(mode, v)?)).collect()
     }
 
     /// The policy's input in `obs`: its views' images (checked against its image size) and the
