@@ -681,6 +681,27 @@ class Row:
 
     # ---- the plan -------------------------------------------------------------------------
 
+    def plan_training(self, agent: str, stages: list) -> bool:
+        """Adds what training `agent` will cost to `stages`; whether its run is finished."""
+        t = self.throughput.values
+        _, config = self.agent_config(agent)
+        spec = self.recipe["agents"][agent]
+        steps = self.train_steps(config)
+        run_dir = self.run_dir(agent)
+        state = (run_dir / "dense" if agent == "homer" else run_dir) / "train_state.json"
+        step = read_json(state).get("step", 0) if state.is_file() else 0
+        done = step >= steps
+        samples = max(steps - step, 0) * config["batch_size"]
+        seconds = samples / t["train_samples_per_s"][config["network"]]
+        if spec.get("eval_points") and not done:
+            seconds += spec["eval_points"] * self.recipe["eval"]["curve_trials"] * t["eval_s_per_episode"] / self.jobs
+        if "keypose_config" in spec and not self.finished(
+            run_dir / "keypose", read_json(ROOT / spec["keypose_config"])["train_steps"]
+        ):
+            seconds += read_json(ROOT / spec["keypose_config"])["train_steps"] / t["keypose_steps_per_s"]
+        stages.append((f"train {agent}", f"{samples / 1e6:.2f} M samples", seconds))
+        return done
+
     def plan(self) -> float:
         """Prints what each stage will cost on this machine; work already done costs nothing."""
         t = self.throughput.values
@@ -696,24 +717,9 @@ class Row:
             if self.trained(agent):
                 # swept under another policy inference version: the sweeps again, not the training
                 stages.append((f"train {agent}", "trained; to sweep again", 0.0))
-                sweeps += self.recipe["eval"]["trials"] * len(self.recipe["eval"]["seed_blocks"])
-                continue
-            _, config = self.agent_config(agent)
-            spec = self.recipe["agents"][agent]
-            steps = self.train_steps(config)
-            run_dir = self.run_dir(agent)
-            state = (run_dir / "dense" if agent == "homer" else run_dir) / "train_state.json"
-            step = read_json(state).get("step", 0) if state.is_file() else 0
-            done = step >= steps
-            samples = max(steps - step, 0) * config["batch_size"]
-            seconds = samples / t["train_samples_per_s"][config["network"]]
-            if spec.get("eval_points") and not done:
-                seconds += spec["eval_points"] * self.recipe["eval"]["curve_trials"] * t["eval_s_per_episode"] / self.jobs
-            if "keypose_config" in spec and not self.finished(
-                run_dir / "keypose", read_json(ROOT / spec["keypose_config"])["train_steps"]
-            ):
-                seconds += read_json(ROOT / spec["keypose_config"])["train_steps"] / t["keypose_steps_per_s"]
-            stages.append((f"train {agent}", f"{samples / 1e6:.2f} M samples", seconds))
+                done = True
+            else:
+                done = self.plan_training(agent, stages)
             for seed in self.recipe["eval"]["seed_blocks"]:
                 try:
                     finished = done and bool(self.records(agent, seed))
