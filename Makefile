@@ -34,6 +34,7 @@ lint: setup
 bench: setup
 	$(M4D) bench --out out/bench.json
 	.venv/bin/python python/bench/step_overhead.py --out out/python_bench.json
+	.venv/bin/python python/bench/render_vs_mujoco.py --out out/render_bench.json
 	cargo bench -p m4d-env -p m4d-controllers
 
 # candle's training throughput against a PyTorch reference of the same networks (installs torch

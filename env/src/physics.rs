@@ -54,6 +54,14 @@ pub struct PhysicsState {
     values: Box<[f64]>,
 }
 
+impl PhysicsState {
+    /// The values in MuJoCo's order for `mjSTATE_INTEGRATION` (`mj_getState`), which
+    /// `mj_setState` with the same flag restores.
+    pub fn values(&self) -> &[f64] {
+        &self.values
+    }
+}
+
 /// MuJoCo warnings that mean the simulation has diverged.
 const DIVERGENCE_WARNINGS: [(MjtWarning, &str); 3] = [
     (MjtWarning::mjWARN_BADQACC, "bad acceleration (qacc not finite or too large)"),
@@ -414,6 +422,18 @@ impl Physics {
             return Some(format!("physics diverged: the base is at ({x:.1}, {y:.1}) m at t = {:.3} s", self.time()));
         }
         None
+    }
+
+    /// The model in MuJoCo's binary format (MJB, `mj_saveModel`), with the visual profile and
+    /// the geom visibility the env has applied: the scene as the env draws it, for MuJoCo's
+    /// own tools.
+    pub fn model_mjb(&self) -> Result<Vec<u8>> {
+        let model = self.model();
+        let mut bytes = vec![0; model.size()];
+        model
+            .save_to_buffer(&mut bytes)
+            .map_err(|e| EnvError::Mujoco { what: "saving the model", message: e.to_string() })?;
+        Ok(bytes)
     }
 
     /// Copies the full state (time, positions, velocities, activations, controls, mocap).

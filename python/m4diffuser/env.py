@@ -150,5 +150,17 @@ class M4DEnv(gymnasium.Env):
             views.append(image[rows][:, cols])
         return np.concatenate(views, axis=1)
 
+    def mujoco_model(self) -> bytes:
+        """The compiled model in MuJoCo's binary format (MJB), with the visual profile and
+        hidden geoms as this env draws them:
+        ``mujoco.MjModel.from_binary_path("env.mjb", {"env.mjb": env.mujoco_model()})``."""
+        return self._env.mujoco_model()
+
+    def mujoco_state(self) -> np.ndarray:
+        """The full physics state (``mjSTATE_INTEGRATION``), for ``mujoco.mj_setState`` on a
+        copy of :meth:`mujoco_model`: MuJoCo's own tools (``mujoco.Renderer``, the viewer) then
+        show this env's scene as it is."""
+        return self._env.mujoco_state()
+
     def close(self):
         self._env.close()

@@ -4,7 +4,7 @@ use m4d_controllers::{ControllerConfig, Preset};
 use m4d_env::{Action, Env, EnvConfig};
 use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyTuple};
+use pyo3::types::{PyBytes, PyDict, PyList, PyTuple};
 
 use crate::convert;
 use crate::errors::{self, ConfigError, EpisodeError};
@@ -140,6 +140,19 @@ impl PyEnv {
     #[getter]
     fn env_dt(&self) -> f64 {
         self.config.env_dt
+    }
+
+    /// The env's compiled model in MuJoCo's binary format (MJB), with its visual profile and
+    /// hidden geoms applied: `mujoco.MjModel.from_binary_path("env.mjb", {"env.mjb": bytes})`.
+    fn mujoco_model<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
+        let bytes = self.env()?.physics().model_mjb().map_err(|e| errors::to_py(py, e))?;
+        Ok(PyBytes::new(py, &bytes))
+    }
+
+    /// The full physics state (`mjSTATE_INTEGRATION`: time, positions, velocities, actuation,
+    /// mocap poses), for `mujoco.mj_setState` on the model of [`mujoco_model`].
+    fn mujoco_state<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(PyArray1::from_slice(py, self.env()?.physics().snapshot().values()))
     }
 
     /// Simulation state for tests and tools: base pose, EE pose, arm joints, time.

@@ -2,6 +2,7 @@
 //! OSMesa as the software fallback, selected by `MUJOCO_GL` like MuJoCo's Python bindings.
 
 mod backend;
+mod culling;
 mod egl;
 mod osmesa;
 mod profile;

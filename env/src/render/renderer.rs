@@ -7,6 +7,7 @@ use mujoco_rs::wrappers::mj_model::traits::ModelType;
 
 use crate::error::{EnvError, Result};
 
+use super::culling::cull_and_order;
 use super::{GlBackend, GlContext};
 
 /// One camera's picture: `height` rows of `width` RGB pixels, top row first.
@@ -42,6 +43,11 @@ pub struct Renderer {
     zfar: f32,
     rgb_scratch: Vec<u8>,
     depth_scratch: Vec<f32>,
+    /// Whether geoms out of a camera's view are left out of its draw and the rest drawn nearest
+    /// first ([`super::culling`]).
+    culling: bool,
+    /// The geoms each camera drew in the last render.
+    drawn_geoms: Vec<usize>,
     gl: GlContext,
     /// The process's OpenGL lock ([`gl_lock`]), held from the start of `Drop` until every field
     /// above has dropped (fields drop in order).
@@ -122,6 +128,8 @@ impl Renderer {
             zfar: map.zfar * extent,
             rgb_scratch: vec![0; width * height * 3],
             depth_scratch: if depth { vec![0.0; width * height] } else { Vec::new() },
+            culling: true,
+            drawn_geoms: vec![0; cameras.len()],
             gl,
             teardown: None,
         })
@@ -137,6 +145,19 @@ impl Renderer {
         (self.width, self.height)
     }
 
+    /// Leaves the geoms out of each camera's view out of its draw and draws the rest nearest
+    /// first (`true`, the default), or draws every geom of the scene in the scene's order
+    /// (`false`): the images are the same bit for bit either way, the first is faster. Scenes
+    /// with shadows or reflections are always drawn whole, in order.
+    pub fn set_culling(&mut self, culling: bool) {
+        self.culling = culling;
+    }
+
+    /// How many geoms each camera drew in the last render, in camera order.
+    pub fn drawn_geoms(&self) -> &[usize] {
+        &self.drawn_geoms
+    }
+
     /// Renders every camera from the current state of `data` (no physics happens in between).
     /// The context is current only while it renders (see [`GlContext::release`]).
     pub fn render<M: ModelType>(&mut self, data: &mut MjData<M>) -> Result<Vec<CameraImage>> {
@@ -150,8 +171,12 @@ impl Renderer {
     fn render_cameras<M: ModelType>(&mut self, data: &mut MjData<M>) -> Result<Vec<CameraImage>> {
         let viewport = MjrRectangle::new(0, 0, self.width as i32, self.height as i32);
         let mut images = Vec::with_capacity(self.cameras.len());
-        for (name, camera) in &mut self.cameras {
+        for ((name, camera), drawn) in self.cameras.iter_mut().zip(&mut self.drawn_geoms) {
             self.scene.update(data, &self.option, &MjvPerturb::default(), camera);
+            if self.culling {
+                cull_and_order(&mut self.scene, self.width as f32 / self.height as f32);
+            }
+            *drawn = self.scene.ngeom() as usize;
             self.scene.render(&viewport, &self.context);
             let depth = if self.depth { Some(self.depth_scratch.as_mut_slice()) } else { None };
             self.context
@@ -181,5 +206,9 @@ impl Drop for Renderer {
 
 /// OpenGL reads bottom row first; images are stored top row first.
 fn flip_rows<T: Copy>(pixels: &[T], row_len: usize) -> Vec<T> {
-    pixels.chunks_exact(row_len).rev().flatten().copied().collect()
+    let mut flipped = Vec::with_capacity(pixels.len());
+    for row in pixels.chunks_exact(row_len).rev() {
+        flipped.extend_from_slice(row);
+    }
+    flipped
 }
