@@ -161,6 +161,47 @@ def run(args: list[str], log: Path | None = None) -> None:
         raise Failure(f"`{shown}` exited with {code}" + (f"; see {log}" if log else ""))
 
 
+TRAINING_START = re.compile(r"^training ")
+TRAINING_PROGRESS = re.compile(r"^step (\d+)/\d+: loss .*, ([\d.]+) s of training$")
+TRAINING_END = re.compile(r"(\d+) steps in ([\d.]+) s of training \(([\d.]+) samples/s at batch (\d+)\).*checkpoint in (.+)$")
+
+
+def training_time(log: str, target: str) -> dict:
+    """Steps, seconds of training and samples/s of the run in folder `target`, summed over the
+    invocations of `m4d train` in the text of an (appended) training log. An invocation cut off
+    before its closing line (a run killed part way, then resumed) counts the steps and seconds of
+    its last progress line, from the step where the one before it stopped, when the run it was
+    part of closes later in the log (an invocation that starts from scratch drops what was cut
+    off before it)."""
+    steps = seconds = samples = 0.0
+    cut: list[tuple[int, float]] = []  # invocations cut off since the last closing line
+    start, progress = 0, None  # where the current invocation began; its last (step, seconds)
+    for line in log.splitlines():
+        if TRAINING_START.match(line):
+            if progress:
+                cut.append((progress[0] - start, progress[1]))
+                start = progress[0]
+            progress = None
+        elif match := TRAINING_PROGRESS.match(line):
+            step = int(match.group(1))
+            if progress is None and step <= start:
+                cut, start = [], 0  # an invocation from scratch: what was cut off was another run
+            progress = (step, float(match.group(2)))
+        elif match := TRAINING_END.search(line):
+            if match.group(5).strip() == target:
+                batch = int(match.group(4))
+                for part_steps, part_seconds in [*cut, (int(match.group(1)), float(match.group(2)))]:
+                    steps += part_steps
+                    seconds += part_seconds
+                    samples += part_steps * batch
+            cut, start, progress = [], 0, None
+    return {
+        "steps": int(steps),
+        "training_seconds": round(seconds, 1),
+        "samples_per_s": round(samples / seconds, 1) if seconds else None,
+    }
+
+
 def read_json(path: Path) -> object:
     try:
         return json.loads(path.read_text())
@@ -589,22 +630,10 @@ class Row:
 
     def training_time(self, agent: str, run_dir: Path) -> dict:
         """Steps, seconds of training and samples/s of the run, summed over its invocations, from
-        the closing lines `m4d train` wrote to the agent's log (the curve's rollouts excluded)."""
+        what `m4d train` wrote to the agent's log (the curve's rollouts excluded)."""
         log = self.logs / (f"train-{agent}-dense.log" if agent == "homer" else f"train-{agent}.log")
-        pattern = re.compile(r"(\d+) steps in ([\d.]+) s of training \(([\d.]+) samples/s at batch (\d+)\).*checkpoint in (.+)$")
-        steps = seconds = samples = 0.0
         target = str(run_dir / "dense" if agent == "homer" else run_dir)
-        for line in log.read_text().splitlines() if log.is_file() else []:
-            match = pattern.search(line)
-            if match and match.group(5).strip() == target:
-                steps += int(match.group(1))
-                seconds += float(match.group(2))
-                samples += int(match.group(1)) * int(match.group(4))
-        return {
-            "steps": int(steps),
-            "training_seconds": round(seconds, 1),
-            "samples_per_s": round(samples / seconds, 1) if seconds else None,
-        }
+        return training_time(log.read_text() if log.is_file() else "", target)
 
     def row(self) -> None:
         """Writes the row file from the cached sweeps. An agent whose sweeps, curve or training

@@ -4,6 +4,7 @@ a dataset whose verification fails is collected again; bad input names what is w
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import shutil
@@ -178,3 +179,35 @@ def test_a_cache_that_cannot_be_written_is_named(tmp_path):
     env = dict(os.environ, M4D_CACHE=str(blocker / "cache"))
     done = subprocess.run([sys.executable, str(SCRIPT), "reach-easy", "--plan"], env=env, capture_output=True, text=True)
     assert done.returncode == 1 and "Traceback" not in done.stderr and "M4D_CACHE" in done.stderr, done.stderr
+
+
+def load_script():
+    spec = importlib.util.spec_from_file_location("table3", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def training_log(*invocations: tuple[int, int, float, str | None]) -> str:
+    """A training log of invocations (first step, last step, seconds, the run folder of the
+    closing line or None where the invocation was cut off), progress every 250 steps."""
+    lines = []
+    for first, last, seconds, run in invocations:
+        lines.append("training Unet (JointVelocity actions, views wrist) on 100 windows of 2 episodes")
+        for step in range(first + 250, last + 1, 250):
+            lines.append(f"step {step}/1000: loss 0.1 (smoothed), {seconds * (step - first) / (last - first):.1f} s of training")
+        if run:
+            closing = f"{last - first} steps in {seconds} s of training (1.0 samples/s at batch 32)"
+            lines.append(f"{closing}; final loss 0.1; checkpoint in {run}")
+    return "\n".join(lines)
+
+
+def test_training_time_counts_the_invocations_that_were_cut_off_and_resumed():
+    table3 = load_script()
+    resumed = training_log((0, 500, 10.0, None), (500, 1000, 30.0, "/runs/a"))
+    assert table3.training_time(resumed, "/runs/a") == {"steps": 1000, "training_seconds": 40.0, "samples_per_s": 800.0}
+    # a run that was cut off and never finished is not counted in the next run, which starts anew
+    other = training_log((0, 750, 15.0, None), (0, 1000, 20.0, "/runs/b"))
+    assert table3.training_time(other, "/runs/b")["steps"] == 1000
+    assert table3.training_time(other, "/runs/a")["steps"] == 0
+    assert table3.training_time("", "/runs/a") == {"steps": 0, "training_seconds": 0.0, "samples_per_s": None}
