@@ -20,7 +20,7 @@ use mujoco_rs::prelude::*;
 /// orders the opaque rest nearest first. Leaves the scene as it was where either could change a
 /// pixel: shadows, reflections, stereo, a model transform or an orthographic camera.
 pub(super) fn cull_and_order(scene: &mut MjvScene, aspect: f32) {
-    let Some(volume) = ViewVolume::of(scene.ffi(), aspect) else {
+    let Some(volume) = ViewVolume::of(scene.ffi(), scene.geoms(), aspect) else {
         return;
     };
     // SAFETY: swapping whole geoms within the scene's first `ngeom` entries and lowering
@@ -55,17 +55,12 @@ struct ViewVolume {
 }
 
 impl ViewVolume {
-    /// The view volume of the scene's camera, or `None` where culling is not exact.
-    fn of(scene: &mjvScene, aspect: f32) -> Option<Self> {
+    /// The view volume of the scene's camera, or `None` where culling is not exact (`geoms`:
+    /// the scene's geoms).
+    fn of(scene: &mjvScene, geoms: &[MjvGeom], aspect: f32) -> Option<Self> {
         let flag = |f: mjtRndFlag| scene.flags[f as usize] != 0;
         let lights = &scene.lights[..scene.nlight as usize];
         let shadows = flag(mjtRndFlag::mjRND_SHADOW) && lights.iter().any(|l| l.castshadow != 0);
-        let geoms = if scene.geoms.is_null() {
-            &[][..]
-        } else {
-            // SAFETY: a scene's geom buffer holds `ngeom` initialised geoms.
-            unsafe { std::slice::from_raw_parts(scene.geoms, scene.ngeom as usize) }
-        };
         let reflections = flag(mjtRndFlag::mjRND_REFLECTION) && geoms.iter().any(|g| g.reflectance > 0.0);
         if shadows
             || reflections
@@ -166,7 +161,7 @@ mod tests {
         // SAFETY: mjvScene is plain data; all zero is an empty scene (no geoms, no lights).
         let mut scene: mjvScene = unsafe { std::mem::zeroed() };
         scene.camera = [camera.clone(), camera];
-        ViewVolume::of(&scene, 1.0).expect("a plain perspective camera")
+        ViewVolume::of(&scene, &[], 1.0).expect("a plain perspective camera")
     }
 
     fn geom(pos: [f32; 3], radius: f32) -> MjvGeom {
