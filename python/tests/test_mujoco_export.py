@@ -76,8 +76,9 @@ def test_the_gymnasium_env_exports_its_scene_too():
     env = gym.make("m4diffuser/PickPlaceEasy-v0", image_size=32).unwrapped
     env.reset(seed=2)
     try:
-        model, data = mujoco_copy(env)
-        assert model.ngeom == mujoco.MjModel.from_binary_path("m.mjb", {"m.mjb": env.mujoco_model()}).ngeom
-        assert data.time == pytest.approx(env.mujoco_state()[0])
+        _, data = mujoco_copy(env)
+        base = [data.joint(name).qpos[0] for name in ("base_x", "base_y", "base_yaw")]
+        np.testing.assert_allclose(base, env._env.state()["base_pose"])
+        assert data.time == pytest.approx(env.mujoco_state()[0]) and data.time > 0
     finally:
         env.close()
