@@ -9,9 +9,11 @@ budget of training samples). Datasets, runs and sweeps live in a cache outside t
 `M4D_CACHE` (default `~/.cache/m4diffuser`), under keys made of everything that determines them,
 so that nothing stale is reused; whatever is missing is rebuilt, deterministically. A dataset's
 key includes the digest of its first episode as the simulator and expert record it now, so a
-change to the dynamics, the expert or the rendering collects anew; a sweep's key includes the
-binary's policy inference version (`m4d info --json`), so a change to the networks' arithmetic
-sweeps the installed checkpoints again without training them again. Each stage resumes where an
+change to the dynamics, the expert or the rendering collects anew; a sweep's key includes that
+digest and the binary's policy inference version (`m4d info --json`), so a change to the
+simulator or to the networks' arithmetic sweeps the installed checkpoints again. The row names
+the demonstration sets each checkpoint was trained on: one trained on another simulator's is
+trained again. Each stage resumes where an
 interrupted one stopped. Finished checkpoints are installed under `checkpoints/<agent>/<task>/`
 and the row is written to `checkpoints/table3/<task>.json`, from which `--table` prints the
 README's table. Before it starts, the command prints what each stage will cost on this machine,
@@ -97,6 +99,12 @@ REFERENCE_THROUGHPUT = {
     "keypose_steps_per_s": 20.0,
     "eval_s_per_episode": 6.0,
 }
+
+
+def network_part(agent: str) -> str:
+    """The subfolder of an agent's run and checkpoint that holds its diffusion network (HoMeR
+    keeps its dense policy and its keypose model side by side)."""
+    return "dense" if agent == "homer" else ""
 
 
 def say(message: str) -> None:
@@ -321,6 +329,8 @@ class Row:
         self.logs = self.cache / "logs" / task
         self.datasets: list[Path] = []
         self.verified: dict[Path, bool] = {}
+        # the probe episode's digest: what the simulator, controller and expert do now
+        self.simulator = ""
 
     # ---- demonstrations -------------------------------------------------------------------
 
@@ -396,9 +406,9 @@ class Row:
 
     def locate(self) -> None:
         """Finds the datasets' folders in the cache (a probe episode gives their key)."""
-        simulator = self.probe()
-        say(f"simulator and expert digest {simulator}")
-        self.datasets = [self.dataset_dir(demo, simulator) for demo in self.recipe["demonstrations"]]
+        self.simulator = self.probe()
+        say(f"simulator and expert digest {self.simulator}")
+        self.datasets = [self.dataset_dir(demo, self.simulator) for demo in self.recipe["demonstrations"]]
 
     def data(self) -> None:
         for demo, out in zip(self.recipe["demonstrations"], self.datasets, strict=True):
@@ -437,8 +447,12 @@ class Row:
             raise Failure(f"recipe: agent {agent}'s data {names} names none of the demonstration sets")
         return chosen
 
+    def dataset_names(self, agent: str) -> list[str]:
+        """The folders of `agent`'s demonstration sets, whose names carry the simulator's digest."""
+        return [d.name for d in self.agent_datasets(agent)]
+
     def dataset_key(self, agent: str) -> str:
-        return digest([d.name for d in self.agent_datasets(agent)], 8)
+        return digest(self.dataset_names(agent), 8)
 
     # ---- training -------------------------------------------------------------------------
 
@@ -480,8 +494,9 @@ class Row:
 
     def trained(self, agent: str) -> dict | None:
         """The committed row's entry for `agent` when the installed checkpoint is the one it
-        scored and was trained to this recipe (its config and budget): it needs no training
-        again, whether or not the cache still holds its run."""
+        scored and was trained to this recipe (its config and budget) on the demonstrations this
+        simulator records: it needs no training again, whether or not the cache still holds its
+        run."""
         path = ROWS / f"{self.task}.json"
         target = CHECKPOINTS / agent / self.task
         if not path.is_file() or not target.is_dir():
@@ -489,24 +504,30 @@ class Row:
         entry = read_json(path)["agents"].get(agent)
         if not entry or entry.get("checkpoint_digest") != file_digest(self.checkpoint_files(agent)):
             return None
+        if entry.get("data") != self.dataset_names(agent):
+            return None
         _, config = self.agent_config(agent)
-        installed = read_json(target / ("dense" if agent == "homer" else "") / "config.json")
+        installed = read_json(target / network_part(agent) / "config.json")
         wanted = dict(config, train_steps=self.train_steps(config))
         if any(installed.get(k) != v for k, v in wanted.items()):
             return None
         return entry
 
     def scored(self, agent: str) -> dict | None:
-        """`trained`'s entry when its sweeps are whole and were made under this binary's policy
-        inference version: the checkpoint needs no sweeping again either."""
+        """`trained`'s entry when its sweeps are whole and were made by this simulator under this
+        binary's policy inference version: the checkpoint needs no sweeping again either."""
         entry = self.trained(agent)
-        if not entry or entry.get("inference", 1) != self.inference:
+        if not entry or not self.swept_here(entry):
             return None
         trials = self.recipe["eval"]["trials"]
         blocks = entry["blocks"]
         if any(blocks.get(str(seed), {}).get("episodes") != trials for seed in self.recipe["eval"]["seed_blocks"]):
             return None
         return entry
+
+    def swept_here(self, entry: dict) -> bool:
+        """Whether a row entry's sweeps were made by this simulator and policy inference version."""
+        return entry.get("inference", 1) == self.inference and entry.get("simulator") == self.simulator
 
     def train(self) -> None:
         for agent in self.agents:
@@ -575,7 +596,8 @@ class Row:
     def sweep_dir(self, agent: str, seed: int) -> Path:
         key = file_digest(self.checkpoint_files(agent))
         trials = self.recipe["eval"]["trials"]
-        return self.cache / "evals" / self.task / f"{agent}-{key}-i{self.inference}-{seed}x{trials}"
+        where = f"i{self.inference}-s{self.simulator[:8]}"
+        return self.cache / "evals" / self.task / f"{agent}-{key}-{where}-{seed}x{trials}"
 
     def evaluate(self) -> None:
         for agent in self.agents:
@@ -632,7 +654,7 @@ class Row:
         """Steps, seconds of training and samples/s of the run, summed over its invocations, from
         what `m4d train` wrote to the agent's log (the curve's rollouts excluded)."""
         log = self.logs / (f"train-{agent}-dense.log" if agent == "homer" else f"train-{agent}.log")
-        target = str(run_dir / "dense" if agent == "homer" else run_dir)
+        target = str(run_dir / network_part(agent))
         return training_time(log.read_text() if log.is_file() else "", target)
 
     def row(self) -> None:
@@ -653,22 +675,29 @@ class Row:
             try:
                 blocks = {str(seed): rates(self.records(agent, seed)) for seed in self.recipe["eval"]["seed_blocks"]}
             except Failure as e:
-                if not previous or previous.get("inference", 1) != self.inference:
-                    stale = " (the committed sweeps predate this policy inference version)" if previous else ""
+                if not previous or not self.swept_here(previous):
+                    stale = " (the committed sweeps predate this simulator or policy inference version)" if previous else ""
                     say(f"{agent}: left out of the row ({e}){stale}")
                     continue
                 say(f"{agent}: the committed row's sweeps of this checkpoint stand ({e})")
                 blocks = previous["blocks"]
             _, config = self.agent_config(agent)
             run_dir = self.run_dir(agent)
+            model = Path(network_part(agent), "model.safetensors")
+            if (run_dir / model).is_file() and file_digest([run_dir / model]) == file_digest(
+                [CHECKPOINTS / agent / self.task / model]
+            ):
+                data = self.dataset_names(agent)  # installed from the run trained on this recipe's data
+            else:
+                data = previous.get("data") if previous else None
             training = self.training_time(agent, run_dir)
             if not training["steps"]:
                 # the cache lost the training logs: the committed row's figures, else the steps
                 # the installed (hence finished) checkpoint was trained for, its time unknown
-                installed = read_json(CHECKPOINTS / agent / self.task / ("dense" if agent == "homer" else "") / "config.json")
+                installed = read_json(CHECKPOINTS / agent / self.task / network_part(agent) / "config.json")
                 unknown = {"steps": installed["train_steps"], "training_seconds": None, "samples_per_s": None}
                 training = previous["training"] if previous and previous["training"]["steps"] else unknown
-            curve_file = run_dir / ("dense" if agent == "homer" else "") / "evals.jsonl"
+            curve_file = run_dir / network_part(agent) / "evals.jsonl"
             if curve_file.is_file():
                 curve = [json.loads(line) for line in curve_file.read_text().splitlines()]
             else:
@@ -684,12 +713,15 @@ class Row:
                 "curve": curve,
                 "checkpoint": f"{agent}/{self.task}",
                 "checkpoint_digest": checkpoint,
+                "data": data,
+                "simulator": self.simulator,
                 "inference": self.inference,
                 "paper": dict(zip(("success_percent", "collision_percent"), PAPER[self.task][agent], strict=True)),
             }
         before = {d["name"]: d for d in (read_json(path)["demonstrations"] if path.is_file() else [])}
         demos = []
         for d, p in zip(self.recipe["demonstrations"], self.datasets, strict=True):
+            d = dict(d, dataset=p.name)
             if (p / "complete.json").is_file():
                 kept = read_json(p / "complete.json")["episodes"]
             else:
@@ -717,7 +749,7 @@ class Row:
         spec = self.recipe["agents"][agent]
         steps = self.train_steps(config)
         run_dir = self.run_dir(agent)
-        state = (run_dir / "dense" if agent == "homer" else run_dir) / "train_state.json"
+        state = run_dir / network_part(agent) / "train_state.json"
         step = read_json(state).get("step", 0) if state.is_file() else 0
         done = step >= steps
         samples = max(steps - step, 0) * config["batch_size"]
@@ -744,7 +776,7 @@ class Row:
                 stages.append((f"train {agent}", "scored in the committed row", 0.0))
                 continue
             if self.trained(agent):
-                # swept under another policy inference version: the sweeps again, not the training
+                # swept by another simulator or policy inference version: the sweeps again only
                 stages.append((f"train {agent}", "trained; to sweep again", 0.0))
                 done = True
             else:
@@ -776,25 +808,32 @@ def rates(records: list[dict]) -> dict:
 
 
 def table() -> str:
-    """Table III as it stands: each committed row beside the paper's."""
+    """Table III as it stands: each committed row beside the paper's. An agent trained on other
+    demonstrations than the row's (recorded by an earlier simulator) is marked."""
     lines = [
         "| task | agent | success % (100000 / 200000) | collisions % | paper | budget (samples) |",
         "|---|---|---:|---:|---:|---:|",
     ]
+    marked = False
     for path in sorted(ROWS.glob("*.json")):
         row = read_json(path)
+        datasets = {d.get("dataset") for d in row["demonstrations"]}
         for agent in AGENTS:
             entry = row["agents"].get(agent)
             if not entry:
                 continue
+            earlier = not entry.get("data") or not set(entry["data"]) <= datasets
+            marked |= earlier
             blocks = list(entry["blocks"].values())
             success = " / ".join(f"{b['success_percent']:.0f} ± {b['success_stderr']:.0f}" for b in blocks)
             collision = " / ".join(f"{b['collision_percent']:.0f} ± {b['collision_stderr']:.0f}" for b in blocks)
             paper = entry["paper"]
             lines.append(
-                f"| {row['task']} | {LABELS[agent]} | {success} | {collision} | "
+                f"| {row['task']} | {LABELS[agent]}{' †' if earlier else ''} | {success} | {collision} | "
                 f"{paper['success_percent']} / {paper['collision_percent']} | {entry['budget']['samples'] / 1e6:.1f} M |"
             )
+    if marked:
+        lines += ["", "† trained on demonstrations that an earlier simulator recorded; swept on this one."]
     return "\n".join(lines)
 
 

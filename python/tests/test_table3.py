@@ -110,6 +110,34 @@ def test_a_row_is_made_then_reused_stage_by_stage(row_env):
     assert without_wall_times(json.loads(row_file.read_text())) == without_wall_times(row)
     row = json.loads(row_file.read_text())
 
+    # sweeps made by another simulator (its probe digest) count as stale: swept again, not trained
+    assert all(len(entry["simulator"]) == 16 for entry in row["agents"].values())
+    moved = json.loads(row_file.read_text())
+    for entry in moved["agents"].values():
+        entry["simulator"] = "0" * 16
+    row_file.write_text(json.dumps(moved))
+    resweep = run("reach-easy", "--stages", "train,eval,row")
+    assert resweep.returncode == 0, resweep.stdout + resweep.stderr
+    assert resweep.stdout.count("trained; to sweep again") == 2, resweep.stdout
+    assert "not swept again" not in resweep.stdout, resweep.stdout
+    assert without_wall_times(json.loads(row_file.read_text())) == without_wall_times(row)
+
+    # a checkpoint trained on demonstrations of another simulator is trained again on the
+    # recipe's (to the same weights: training is deterministic), and the table marks such an entry
+    assert row["agents"]["dp-single"]["data"] == [next(d for d in row["demonstrations"] if d["name"] == "clean")["dataset"]]
+    earlier = json.loads(row_file.read_text())
+    earlier["agents"]["dp-single"]["data"] = ["clean-0123456789ab"]
+    row_file.write_text(json.dumps(earlier))
+    marked = run("--table")
+    assert marked.returncode == 0 and "DP single-view †" in marked.stdout and "M4Diffuser (ours) |" in marked.stdout
+    retrained = run("reach-easy", "--stages", "train,eval,row")
+    assert retrained.returncode == 0, retrained.stdout + retrained.stderr
+    assert retrained.stdout.count("not trained again") == 1 and retrained.stdout.count("m4d train ") == 1, retrained.stdout
+    after, expected = without_wall_times(json.loads(row_file.read_text())), without_wall_times(row)
+    for r in (after, expected):
+        r["agents"]["dp-single"].pop("training")  # the new run's seconds, not the first one's
+    assert after == expected
+
     # a checkpoint the row did not score is swept anew; the other agent's entry stands
     model = tmp / "checkpoints" / "dp-single" / "reach-easy" / "model.safetensors"
     config_file = model.with_name("config.json")
