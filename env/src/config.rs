@@ -35,7 +35,7 @@ pub struct EnvConfig {
     /// `rem-qp` preset.
     pub controller: ControllerConfig,
     /// Give the controller collision dampers between the furniture and obstacles and the robot's
-    /// base chassis and shoulder. Default true.
+    /// base chassis, its sensor mounts, the shoulder and the elbow. Default true.
     pub collision_dampers: bool,
     /// Physics time step (s). Default 0.002.
     pub physics_dt: f64,

@@ -1,5 +1,5 @@
-//! Distances from the robot's base and shoulder to the scene's furniture and obstacles, turned
-//! into the collision dampers of the whole-body controller.
+//! Distances from the robot's base, its sensor mounts, the shoulder and the elbow to the scene's
+//! furniture and obstacles, turned into the collision dampers of the whole-body controller.
 
 use m4d_controllers::constraints::CollisionPoint;
 use m4d_controllers::kinematics::DOF;
@@ -8,10 +8,22 @@ use nalgebra::{SMatrix, Vector3};
 
 use crate::physics::Physics;
 
-/// Robot geoms whose distance to obstacles is constrained: the base chassis and the arm's
-/// shoulder, which sits at table height and would otherwise hit a table's edge when the base
-/// closes in on it.
-const ROBOT_GEOMS: [&str; 2] = ["chassis", "link1_c"];
+/// Robot geoms whose distance to obstacles is constrained, each with the allowance (m) by which
+/// it may come closer than the dampers' stop distance: the base chassis; the front camera's
+/// mount and the two lidars, which stand 3 cm proud of the chassis and would otherwise touch an
+/// obstacle that the chassis' damper holds just clear of it (the lidars, on the chassis' corners,
+/// are allowed their 3 cm: held to the chassis' stop distance they widen the room the base needs
+/// in a gap, and the expert stalls in 5 of 50 `reach-easy` layouts); the arm's shoulder, which
+/// sits at table height and would otherwise hit a table's edge when the base closes in on it;
+/// and the elbow, which swings out over the base's side when the arm reaches across it.
+const ROBOT_GEOMS: [(&str, f64); 6] = [
+    ("chassis", 0.0),
+    ("front_cam_body", 0.0),
+    ("lidar_front_body", 0.03),
+    ("lidar_rear_body", 0.03),
+    ("link1_c", 0.0),
+    ("link4_hub", 0.0),
+];
 /// Scene geoms that count as obstacles for the base, by name prefix.
 const OBSTACLE_PREFIXES: [&str; 8] =
     ["table", "obstacle_", "counter", "microwave_", "stove", "back_wall", "container_", "pot_"];
@@ -19,7 +31,8 @@ const OBSTACLE_PREFIXES: [&str; 8] =
 /// The geom pairs to watch.
 #[derive(Debug, Clone, Default)]
 pub struct ProximityWatch {
-    robot: Vec<usize>,
+    /// The watched robot geoms and their allowances.
+    robot: Vec<(usize, f64)>,
     obstacles: Vec<usize>,
 }
 
@@ -27,7 +40,10 @@ impl ProximityWatch {
     /// Finds the watched robot geoms and every obstacle geom of the scene.
     pub fn new(physics: &Physics) -> Self {
         let model = physics.model();
-        let robot = ROBOT_GEOMS.iter().filter_map(|n| model.name_to_id(MjtObjBase::mjOBJ_GEOM, n)).collect();
+        let robot = ROBOT_GEOMS
+            .iter()
+            .filter_map(|&(name, allowance)| Some((model.name_to_id(MjtObjBase::mjOBJ_GEOM, name)?, allowance)))
+            .collect();
         let obstacles = (0..model.ffi().ngeom as usize)
             .filter(|&g| !physics.is_robot_geom(g))
             .filter(|&g| {
@@ -42,18 +58,18 @@ impl ProximityWatch {
     }
 
     /// The robot-obstacle pairs closer than `influence`, with the robot point's Jacobian over
-    /// the whole-body coordinates.
+    /// the whole-body coordinates; a geom's distance is reported with its allowance added.
     pub fn points(&self, physics: &mut Physics, influence: f64) -> Vec<CollisionPoint> {
         let base_body = physics.robot().base_body;
         let dofs = physics.robot().whole_body_dofs();
         let nv = physics.model().ffi().nv as usize;
         let mut points = Vec::new();
-        for &robot_geom in &self.robot {
+        for &(robot_geom, allowance) in &self.robot {
             let body = physics.model().geom_bodyid()[robot_geom] as usize;
             for &obstacle in &self.obstacles {
                 let mut fromto = [0.0; 6];
                 let distance = physics.data_mut().geom_distance(robot_geom, obstacle, influence, Some(&mut fromto));
-                if distance >= influence {
+                if distance + allowance >= influence {
                     continue;
                 }
                 let on_robot = Vector3::new(fromto[0], fromto[1], fromto[2]);
@@ -64,7 +80,7 @@ impl ProximityWatch {
                 let (jacp, _) =
                     physics.data().jac(true, false, &[on_robot.x, on_robot.y, on_robot.z], body.max(base_body));
                 let jacobian = SMatrix::<f64, 3, DOF>::from_fn(|row, k| jacp[row * nv + dofs[k]]);
-                points.push(CollisionPoint { normal, distance, jacobian });
+                points.push(CollisionPoint { normal, distance: distance + allowance, jacobian });
             }
         }
         points
