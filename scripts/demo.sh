@@ -30,8 +30,7 @@ if [ -f "$row" ]; then
   python3 -c '
 import json, sys
 entry = json.load(open(sys.argv[1]))["agents"].get("m4diffuser")
-if entry:
-    for seed, b in entry["blocks"].items():
-        print(f"m4diffuser on {b[\"episodes\"]} seeds from {seed}: success {b[\"success_percent\"]:.0f} % (+- {b[\"success_stderr\"]:.0f}), "
-              f"collisions {b[\"collision_percent\"]:.0f} % (Table III row, {sys.argv[1]})")' "$row"
+for seed, b in (entry or {}).get("blocks", {}).items():
+    n, s, e, c = b["episodes"], b["success_percent"], b["success_stderr"], b["collision_percent"]
+    print(f"m4diffuser on {n} seeds from {seed}: success {s:.0f} % (+- {e:.0f}), collisions {c:.0f} % (Table III row, {sys.argv[1]})")' "$row"
 fi
