@@ -13,12 +13,11 @@ change to the dynamics, the expert or the rendering collects anew; a sweep's key
 digest and the binary's policy inference version (`m4d info --json`), so a change to the
 simulator or to the networks' arithmetic sweeps the installed checkpoints again. The row names
 the demonstration sets each checkpoint was trained on: one trained on another simulator's is
-trained again. Each stage resumes where an
-interrupted one stopped. Finished checkpoints are installed under `checkpoints/<agent>/<task>/`
-and the row is written to `checkpoints/table3/<task>.json`, from which `--table` prints the
-README's table. Before it starts, the command prints what each stage will cost on this machine,
-from the throughput it measured last time (`<cache>/throughput.json`) or from the recipe's
-reference figures.
+trained again. Each stage resumes where an interrupted one stopped. Finished checkpoints are
+installed under `checkpoints/<agent>/<task>/` and the row is written to
+`checkpoints/table3/<task>.json`, from which `--table` prints the README's table. Before it
+starts, the command prints what each stage will cost on this machine, from the throughput it
+measured last time (`<cache>/throughput.json`) or from the recipe's reference figures.
 
 Standard library only, so any Python 3.10+ runs it.
 """
