@@ -599,7 +599,14 @@ class Row:
         return self.cache / "evals" / self.task / f"{agent}-{key}-{where}-{seed}x{trials}"
 
     def evaluate(self) -> None:
+        """Sweeps every agent's checkpoint on the recipe's seed blocks. An agent with no
+        checkpoint is named, and the others are swept before the stage fails."""
+        untrained = []
         for agent in self.agents:
+            if not (CHECKPOINTS / agent / self.task).is_dir():
+                say(f"{agent}: no checkpoint in {CHECKPOINTS / agent / self.task}; not swept")
+                untrained.append(agent)
+                continue
             if self.scored(agent):
                 say(f"{agent}: the committed row holds this checkpoint's sweeps; not swept again")
                 continue
@@ -635,6 +642,8 @@ class Row:
                 elapsed = time.time() - started
                 if elapsed > 60:
                     self.throughput.record("eval_s_per_episode", elapsed * self.jobs / self.recipe["eval"]["trials"])
+        if untrained:
+            raise Failure(f"{self.task}: no checkpoint for {', '.join(untrained)}; run the train stage for them first")
 
     # ---- the row --------------------------------------------------------------------------
 
@@ -660,7 +669,9 @@ class Row:
         """Writes the row file from the cached sweeps. An agent whose sweeps, curve or training
         log the cache no longer holds keeps what the committed row says of it, as long as its
         checkpoint is the one that row scored (`checkpoint_digest`): the cache saves work, the
-        committed row is what lasts."""
+        committed row is what lasts. An entry whose sweeps an earlier simulator made stays as it
+        was until they are made again, and a checkpoint not swept yet gets an entry with its
+        training and no rates, so that no run loses what an earlier one wrote."""
         path = ROWS / f"{self.task}.json"
         committed = read_json(path)["agents"] if path.is_file() else {}
         entries = {}
@@ -674,12 +685,17 @@ class Row:
             try:
                 blocks = {str(seed): rates(self.records(agent, seed)) for seed in self.recipe["eval"]["seed_blocks"]}
             except Failure as e:
-                if not previous or not self.swept_here(previous):
-                    stale = " (the committed sweeps predate this simulator or policy inference version)" if previous else ""
-                    say(f"{agent}: left out of the row ({e}){stale}")
+                if previous and not self.swept_here(previous):
+                    # kept whole, with the simulator its sweeps ran on, until they are made again
+                    say(f"{agent}: the committed sweeps, of an earlier simulator or inference, stand until swept again ({e})")
+                    entries[agent] = previous
                     continue
-                say(f"{agent}: the committed row's sweeps of this checkpoint stand ({e})")
-                blocks = previous["blocks"]
+                if previous:
+                    say(f"{agent}: the committed row's sweeps of this checkpoint stand ({e})")
+                    blocks = previous["blocks"]
+                else:
+                    say(f"{agent}: not swept yet; its training is written, its rates are not ({e})")
+                    blocks = {}
             _, config = self.agent_config(agent)
             run_dir = self.run_dir(agent)
             model = Path(network_part(agent), "model.safetensors")
@@ -732,6 +748,7 @@ class Row:
             path,
             {
                 "task": self.task,
+                "simulator": self.simulator,
                 "recipe": {k: v for k, v in self.recipe.items() if k != "demonstrations"},
                 "demonstrations": demos,
                 "agents": entries,
@@ -808,12 +825,17 @@ def rates(records: list[dict]) -> dict:
 
 def table() -> str:
     """Table III as it stands: each committed row beside the paper's. An agent trained on other
-    demonstrations than the row's (recorded by an earlier simulator) is marked."""
+    demonstrations than the row's (recorded by an earlier simulator) is marked †, one whose
+    sweeps an earlier simulator made ‡; one not swept yet shows no rates."""
     lines = [
         "| task | agent | success % (100000 / 200000) | collisions % | paper | budget (samples) |",
         "|---|---|---:|---:|---:|---:|",
     ]
-    marked = False
+    notes = {
+        "†": "trained on demonstrations that an earlier simulator recorded",
+        "‡": "swept by an earlier simulator, not yet on this one",
+    }
+    used = set()
     for path in sorted(ROWS.glob("*.json")):
         row = read_json(path)
         datasets = {d.get("dataset") for d in row["demonstrations"]}
@@ -821,18 +843,23 @@ def table() -> str:
             entry = row["agents"].get(agent)
             if not entry:
                 continue
-            earlier = not entry.get("data") or not set(entry["data"]) <= datasets
-            marked |= earlier
+            marks = ""
+            if not entry.get("data") or not set(entry["data"]) <= datasets:
+                marks += " †"
+            if row.get("simulator", entry.get("simulator")) != entry.get("simulator"):
+                marks += " ‡"
+            used.update(marks.split())
             blocks = list(entry["blocks"].values())
-            success = " / ".join(f"{b['success_percent']:.0f} ± {b['success_stderr']:.0f}" for b in blocks)
-            collision = " / ".join(f"{b['collision_percent']:.0f} ± {b['collision_stderr']:.0f}" for b in blocks)
+            success = " / ".join(f"{b['success_percent']:.0f} ± {b['success_stderr']:.0f}" for b in blocks) or "not swept"
+            collision = " / ".join(f"{b['collision_percent']:.0f} ± {b['collision_stderr']:.0f}" for b in blocks) or "–"
             paper = entry["paper"]
             lines.append(
-                f"| {row['task']} | {LABELS[agent]}{' †' if earlier else ''} | {success} | {collision} | "
+                f"| {row['task']} | {LABELS[agent]}{marks} | {success} | {collision} | "
                 f"{paper['success_percent']} / {paper['collision_percent']} | {entry['budget']['samples'] / 1e6:.1f} M |"
             )
-    if marked:
-        lines += ["", "† trained on demonstrations that an earlier simulator recorded; swept on this one."]
+    if used:
+        lines.append("")
+        lines += [f"{mark} {text}." for mark, text in notes.items() if mark in used]
     return "\n".join(lines)
 
 

@@ -138,10 +138,36 @@ def test_a_row_is_made_then_reused_stage_by_stage(row_env):
         r["agents"]["dp-single"].pop("training")  # the new run's seconds, not the first one's
     assert after == expected
 
-    # a checkpoint the row did not score is swept anew; the other agent's entry stands
-    model = tmp / "checkpoints" / "dp-single" / "reach-easy" / "model.safetensors"
+    # sweeps an earlier simulator made, no longer cached: the row keeps the entry as it was, and
+    # the table marks it
+    shutil.rmtree(tmp / "cache" / "evals")
+    moved = json.loads(row_file.read_text())
+    moved["agents"]["dp-single"]["simulator"] = "0" * 16
+    row_file.write_text(json.dumps(moved))
+    kept = run("reach-easy", "--stages", "row")
+    assert kept.returncode == 0, kept.stdout + kept.stderr
+    assert json.loads(row_file.read_text())["agents"]["dp-single"] == moved["agents"]["dp-single"]
+    marked = run("--table")
+    assert "DP single-view ‡" in marked.stdout and "earlier simulator, not yet on this one" in marked.stdout, marked.stdout
+
+    # an agent with no checkpoint is named by the eval stage, after it has seen to the others
+    checkpoint = tmp / "checkpoints" / "dp-single" / "reach-easy"
+    checkpoint.rename(checkpoint.with_name("away"))
+    missing = run("reach-easy", "--stages", "eval")
+    checkpoint.with_name("away").rename(checkpoint)
+    assert missing.returncode == 1 and "no checkpoint for dp-single" in missing.stderr, missing.stdout + missing.stderr
+    assert "m4diffuser: the committed row holds this checkpoint's sweeps" in missing.stdout, missing.stdout
+
+    # a checkpoint the row did not score: the row stage alone writes its training and no rates
+    # (the table says so), the eval stage then sweeps it; the other agent's entry stands
+    model = checkpoint / "model.safetensors"
     config_file = model.with_name("config.json")
     config_file.write_text(config_file.read_text().replace('"seed": 0', '"seed": 1'))
+    unswept = run("reach-easy", "--stages", "row")
+    assert unswept.returncode == 0, unswept.stdout + unswept.stderr
+    entry = json.loads(row_file.read_text())["agents"]["dp-single"]
+    assert entry["blocks"] == {} and entry["checkpoint_digest"] != row["agents"]["dp-single"]["checkpoint_digest"]
+    assert "| DP single-view | not swept |" in run("--table").stdout
     swept = run("reach-easy", "--stages", "eval,row")
     assert swept.returncode == 0, swept.stdout + swept.stderr
     assert "dp-single" in swept.stdout and swept.stdout.count("not swept again") == 1, swept.stdout
