@@ -779,13 +779,18 @@ class Row:
         stages.append((f"train {agent}", f"{samples / 1e6:.2f} M samples", seconds))
         return done
 
+    @property
+    def on_jobs(self) -> str:
+        """The worker count as the plan prints it ("1 job", "2 jobs")."""
+        return "1 job" if self.jobs == 1 else f"{self.jobs} jobs"
+
     def plan(self) -> float:
         """Prints what each stage will cost on this machine; work already done costs nothing."""
         t = self.throughput.values
         source = "measured on this machine" if self.throughput.measured else "the reference machine's figures"
         todo = [d for d, p in zip(self.recipe["demonstrations"], self.datasets, strict=True) if not self.dataset_complete(p)]
         episodes = sum(d["episodes"] for d in todo)
-        stages = [("data", f"{episodes} episodes on {self.jobs} jobs", episodes * t["collect_s_per_episode"] / self.jobs)]
+        stages = [("data", f"{episodes} episodes on {self.on_jobs}", episodes * t["collect_s_per_episode"] / self.jobs)]
         sweeps = 0
         for agent in self.agents:
             if self.scored(agent):
@@ -803,7 +808,7 @@ class Row:
                 except Failure:
                     finished = False
                 sweeps += 0 if finished else self.recipe["eval"]["trials"]
-        stages.append(("eval", f"{sweeps} episodes on {self.jobs} jobs", sweeps * t["eval_s_per_episode"] / self.jobs))
+        stages.append(("eval", f"{sweeps} episodes on {self.on_jobs}", sweeps * t["eval_s_per_episode"] / self.jobs))
         say(f"plan for {self.task} ({source}):")
         for name, what, seconds in stages:
             say(f"  {name:<22} {what:<28} about {seconds / 60:6.1f} min")
