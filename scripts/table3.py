@@ -497,7 +497,7 @@ class Row:
         simulator records: it needs no training again, whether or not the cache still holds its
         run."""
         path = ROWS / f"{self.task}.json"
-        target = CHECKPOINTS / agent / self.task
+        target = self.checkpoint_dir(agent)
         if not path.is_file() or not target.is_dir():
             return None
         entry = read_json(path)["agents"].get(agent)
@@ -569,7 +569,7 @@ class Row:
 
     def install(self, agent: str, run_dir: Path) -> None:
         """Copies the finished checkpoint to `checkpoints/<agent>/<task>/`."""
-        target = CHECKPOINTS / agent / self.task
+        target = self.checkpoint_dir(agent)
         parts = ["dense", "keypose"] if agent == "homer" else [""]
         tmp = target.with_name(f".{target.name}.installing")
         shutil.rmtree(tmp, ignore_errors=True)
@@ -585,8 +585,12 @@ class Row:
 
     # ---- evaluation -----------------------------------------------------------------------
 
+    def checkpoint_dir(self, agent: str) -> Path:
+        """Where `agent`'s checkpoint for this task is installed: `checkpoints/<agent>/<task>/`."""
+        return CHECKPOINTS / agent / self.task
+
     def checkpoint_files(self, agent: str) -> list[Path]:
-        target = CHECKPOINTS / agent / self.task
+        target = self.checkpoint_dir(agent)
         files = sorted(p for p in target.rglob("*") if p.is_file())
         if not files:
             raise Failure(f"{target}: no checkpoint; run the train stage first")
@@ -603,8 +607,8 @@ class Row:
         checkpoint is named, and the others are swept before the stage fails."""
         untrained = []
         for agent in self.agents:
-            if not (CHECKPOINTS / agent / self.task).is_dir():
-                say(f"{agent}: no checkpoint in {CHECKPOINTS / agent / self.task}; not swept")
+            if not self.checkpoint_dir(agent).is_dir():
+                say(f"{agent}: no checkpoint in {self.checkpoint_dir(agent)}; not swept")
                 untrained.append(agent)
                 continue
             if self.scored(agent):
@@ -676,7 +680,7 @@ class Row:
         committed = read_json(path)["agents"] if path.is_file() else {}
         entries = {}
         for agent in AGENTS:
-            if not (CHECKPOINTS / agent / self.task).is_dir():
+            if not self.checkpoint_dir(agent).is_dir():
                 continue
             checkpoint = file_digest(self.checkpoint_files(agent))
             previous = committed.get(agent)
@@ -700,7 +704,7 @@ class Row:
             run_dir = self.run_dir(agent)
             model = Path(network_part(agent), "model.safetensors")
             if (run_dir / model).is_file() and file_digest([run_dir / model]) == file_digest(
-                [CHECKPOINTS / agent / self.task / model]
+                [self.checkpoint_dir(agent) / model]
             ):
                 data = self.dataset_names(agent)  # installed from the run trained on this recipe's data
             else:
@@ -709,7 +713,7 @@ class Row:
             if not training["steps"]:
                 # the cache lost the training logs: the committed row's figures, else the steps
                 # the installed (hence finished) checkpoint was trained for, its time unknown
-                installed = read_json(CHECKPOINTS / agent / self.task / network_part(agent) / "config.json")
+                installed = read_json(self.checkpoint_dir(agent) / network_part(agent) / "config.json")
                 unknown = {"steps": installed["train_steps"], "training_seconds": None, "samples_per_s": None}
                 training = previous["training"] if previous and previous["training"]["steps"] else unknown
             curve_file = run_dir / network_part(agent) / "evals.jsonl"
