@@ -121,6 +121,27 @@ fn contacts_with_obstacles_are_collisions_and_the_grasp_is_not() {
 }
 
 #[test]
+fn every_object_rests_where_the_reset_put_it() {
+    // the eggplant, an ellipsoid of revolution, rolled along its side across the table (5 cm in
+    // six seconds) until its contacts resisted rolling: the expert then closed on where it had been
+    for task in [TaskId::PickPlaceEasy, TaskId::PickPlaceKitchen] {
+        for object in ObjectKind::ALL {
+            let mut env = Env::new(EnvConfig { task: Some(task), object, ..headless_config() }).unwrap();
+            env.reset(100_000).unwrap();
+            let joint = env.physics().id_of("joint", MjtObjBase::mjOBJ_JOINT, object.name()).unwrap();
+            let (start, started) = (env.physics().free_body_pose(joint).pos, env.physics().time());
+            for _ in 0..60 {
+                env.step(&hold(1.0)).unwrap();
+            }
+            let end = env.physics().free_body_pose(joint).pos;
+            let moved = (end[0] - start[0]).hypot(end[1] - start[1]);
+            let seconds = env.physics().time() - started;
+            assert!(moved < 0.005, "{} {}: moved {moved:.4} m in {seconds:.1} s", task.name(), object.name());
+        }
+    }
+}
+
+#[test]
 fn the_shifted_placement_moves_the_goal() {
     let position = |placement| {
         let mut env =
