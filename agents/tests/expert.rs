@@ -38,6 +38,9 @@ fn the_expert_handles_unseen_objects_and_shifted_placements() {
     let cases = [
         (TaskId::PickPlaceEasy, ObjectKind::Croissant, m4d_env::Placement::Shifted),
         (TaskId::ReachEasy, ObjectKind::Eggplant, m4d_env::Placement::Nominal),
+        // the eggplant rolled away from where the expert planned its grasp until its contacts
+        // resisted rolling (27 of 50 pick-place-easy episodes from this seed succeeded before)
+        (TaskId::PickPlaceEasy, ObjectKind::Eggplant, m4d_env::Placement::Nominal),
     ];
     for (task, object, placement) in cases {
         let config =
@@ -45,7 +48,8 @@ fn the_expert_handles_unseen_objects_and_shifted_placements() {
         let mut env = Env::new(config).unwrap();
         let mut expert = ScriptedExpert::new(task, object);
         // the first evaluation seed; the heavy eggplant stalls the expert's navigation in 2 of
-        // 20 reach-easy episodes (seeds 0-19, README), so this is one example, not a rate
+        // 20 reach-easy episodes (seeds 5 and 16 of 0-19, docs/paper.md), so this is one
+        // example, not a rate
         let outcome = run_episode(&mut env, &mut expert, 100_000, no_hook).unwrap();
         assert!(outcome.success, "{object:?} {placement:?}: {outcome:?}");
     }
