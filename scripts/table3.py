@@ -833,9 +833,10 @@ def rates(records: list[dict]) -> dict:
 
 
 def table() -> str:
-    """Table III as it stands: each committed row beside the paper's. An agent trained on other
-    demonstrations than the row's (recorded by an earlier simulator) is marked †, one whose
-    sweeps an earlier simulator made ‡; one not swept yet shows no rates."""
+    """Table III as it stands, in the paper's order of the tasks: each committed row beside the
+    paper's. An agent trained on other demonstrations than the row's (recorded by an earlier
+    simulator) is marked †, one whose sweeps an earlier simulator made ‡; one not swept yet
+    shows no rates."""
     lines = [
         "| task | agent | success % (100000 / 200000) | collisions % | paper | budget (samples) |",
         "|---|---|---:|---:|---:|---:|",
@@ -845,8 +846,9 @@ def table() -> str:
         "‡": "swept by an earlier simulator, not yet on this one",
     }
     used = set()
-    for path in sorted(ROWS.glob("*.json")):
-        row = read_json(path)
+    rows = [read_json(path) for path in ROWS.glob("*.json")]
+    order = list(PAPER)  # the paper's order of the tasks
+    for row in sorted(rows, key=lambda r: (order.index(r["task"]) if r["task"] in order else len(order), r["task"])):
         datasets = {d.get("dataset") for d in row["demonstrations"]}
         for agent in AGENTS:
             entry = row["agents"].get(agent)
