@@ -491,6 +491,10 @@ class Row:
             flags.append("--resume")
         run([self.m4d, command, *flags], self.logs / log)
 
+    def checkpoint_dir(self, agent: str) -> Path:
+        """Where `agent`'s checkpoint for this task is installed: `checkpoints/<agent>/<task>/`."""
+        return CHECKPOINTS / agent / self.task
+
     def trained(self, agent: str) -> dict | None:
         """The committed row's entry for `agent` when the installed checkpoint is the one it
         scored and was trained to this recipe (its config and budget) on the demonstrations this
@@ -584,10 +588,6 @@ class Row:
         say(f"{agent}: checkpoint installed in {target}")
 
     # ---- evaluation -----------------------------------------------------------------------
-
-    def checkpoint_dir(self, agent: str) -> Path:
-        """Where `agent`'s checkpoint for this task is installed: `checkpoints/<agent>/<task>/`."""
-        return CHECKPOINTS / agent / self.task
 
     def checkpoint_files(self, agent: str) -> list[Path]:
         target = self.checkpoint_dir(agent)

@@ -39,7 +39,8 @@ fn the_expert_handles_unseen_objects_and_shifted_placements() {
         (TaskId::PickPlaceEasy, ObjectKind::Croissant, m4d_env::Placement::Shifted),
         (TaskId::ReachEasy, ObjectKind::Eggplant, m4d_env::Placement::Nominal),
         // the eggplant rolled away from where the expert planned its grasp until its contacts
-        // resisted rolling (27 of 50 pick-place-easy episodes from this seed succeeded before)
+        // resisted rolling (this seed failed then, and 23 of the 50 pick-place-easy episodes
+        // from it)
         (TaskId::PickPlaceEasy, ObjectKind::Eggplant, m4d_env::Placement::Nominal),
     ];
     for (task, object, placement) in cases {
