@@ -9,8 +9,9 @@ budget of training samples). Datasets, runs and sweeps live in a cache outside t
 `M4D_CACHE` (default `~/.cache/m4diffuser`), under keys made of everything that determines them,
 so that nothing stale is reused; whatever is missing is rebuilt, deterministically. A dataset's
 key includes the digest of its first episode as the simulator and expert record it now, so a
-change to the dynamics, the expert or the rendering collects anew; a sweep's key includes that
-digest and the binary's policy inference version (`m4d info --json`), so a change to the
+change to the dynamics, the expert or the rendering collects anew (and a noise-injected set
+recorded before its joint-velocity labels were the expert's is collected again); a sweep's key
+includes that digest and the binary's policy inference version (`m4d info --json`), so a change to the
 simulator or to the networks' arithmetic sweeps the installed checkpoints again. The row names
 the demonstration sets each checkpoint was trained on: one trained on another simulator's is
 trained again. Each stage resumes where an interrupted one stopped. Finished checkpoints are
@@ -403,6 +404,15 @@ class Row:
             return False
         return info.get("episodes") == saved.get("episodes")
 
+    def executed_labels(self, out: Path) -> bool:
+        """Whether `out` is a noise-injected set collected before its joint-velocity labels were
+        the demonstrator's (they followed the noisy goals). Everything else in such a set is what
+        a collection records now, so its key stays; its files are collected again."""
+        if not (out / "index.json").is_file():
+            return False
+        spec = read_json(out / "index.json").get("spec", {})
+        return spec.get("goal_noise", 0) > 0 and not spec.get("joint_velocity_relabelled", False)
+
     def locate(self) -> None:
         """Finds the datasets' folders in the cache (a probe episode gives their key)."""
         self.simulator = self.probe()
@@ -411,6 +421,10 @@ class Row:
 
     def data(self) -> None:
         for demo, out in zip(self.recipe["demonstrations"], self.datasets, strict=True):
+            if self.executed_labels(out):
+                say(f"{demo['name']}: {out} holds the executed joint velocities as labels; collecting it again")
+                shutil.rmtree(out)
+                self.verified.pop(out, None)
             if self.dataset_complete(out):
                 say(f"{demo['name']}: cached and verified in {out}")
                 continue
@@ -436,9 +450,7 @@ class Row:
                 self.throughput.record("collect_s_per_episode", (time.time() - started) * self.jobs / demo["episodes"])
 
     def agent_datasets(self, agent: str) -> list[Path]:
-        """The demonstration sets `agent` trains on: the recipe's `data` names, else all. Joint
-        velocity agents take the clean ones only: a noise-injected episode's joint velocities
-        follow the perturbed goals, not the demonstrator's (`m4d train` refuses them)."""
+        """The demonstration sets `agent` trains on: the recipe's `data` names, else all."""
         names = self.recipe["agents"][agent].get("data")
         pairs = zip(self.recipe["demonstrations"], self.datasets, strict=True)
         chosen = [p for d, p in pairs if names is None or d["name"] in names]

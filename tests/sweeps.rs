@@ -170,6 +170,10 @@ fn noise_injected_demonstrations_execute_the_noise_and_record_the_experts_goals(
     // the same start state gives the expert's same first goal: the label is not the noisy one
     assert_eq!(clean.ee_goal[..9], noisy.ee_goal[..9]);
     assert_eq!(clean.proprio[..19], noisy.proprio[..19]);
+    // and so are the joint velocities: what the expert's own goal makes from the state, looked
+    // ahead, not what the noisy goal made
+    assert!(noisy_spec.joint_velocity_relabelled && !clean_spec.joint_velocity_relabelled);
+    assert_eq!(clean.joint_velocity[..12], noisy.joint_velocity[..12]);
     // the perturbed goals were executed: the robot went elsewhere
     let tcp_gap = (clean.proprio[10 * 19] - noisy.proprio[10 * 19]).abs()
         + (clean.proprio[10 * 19 + 1] - noisy.proprio[10 * 19 + 1]).abs();
@@ -202,6 +206,10 @@ fn driven_demonstrations_follow_the_driver_and_record_the_experts_goals() {
     // the policy's states, which are not the policy's own actions
     assert_eq!(driven.ee_goal[..9], expert.ee_goal[..9]);
     assert_ne!(driven.ee_goal, policy.ee_goal);
+    // the joint velocities too: the expert's goal's command from each state, not the driver's
+    assert!(spec.joint_velocity_relabelled);
+    assert_eq!(driven.joint_velocity[..12], expert.joint_velocity[..12]);
+    assert_ne!(driven.joint_velocity, policy.joint_velocity);
     // a driver that sends joint velocities is refused
     assert_collection_refused(dir.path(), &["--driver", "planner"], "must send ee_goal");
 }

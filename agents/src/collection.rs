@@ -139,6 +139,7 @@ impl CollectionSpec {
             env_dt: self.env_config().env_dt,
             goal_noise: self.goal_noise,
             driver: self.driver.clone(),
+            joint_velocity_relabelled: self.goal_noise > 0.0 || self.driver.is_some(),
             cloud_points: self.point_clouds,
         }
     }
@@ -181,7 +182,7 @@ impl Collector {
     }
 
     /// Records episode `seed`: the labelling agent's `ee_goal` labels, the joint velocities the
-    /// controller commanded, the camera images, proprioception and phases, and with
+    /// controller commanded for them (looked ahead where another action was executed), the camera images, proprioception and phases, and with
     /// `point_clouds` the point clouds of the keyframes ([`KeyframeClouds`]).
     pub fn record(&mut self, seed: u64) -> Result<RecordedEpisode> {
         let mut agent = match (&self.driver, self.spec.agent.as_str()) {
@@ -199,22 +200,30 @@ impl Collector {
         // a step's cloud is made before the step, with the cameras where the observation was
         // rendered; the hook keeps those of the keyframes
         let latest_cloud = std::cell::Cell::new(None);
+        // where another action than the label is executed, the label's own joint command,
+        // looked ahead from the state before the step
+        let labelled_command = std::cell::Cell::new(None);
         let mut keyframes = KeyframeClouds::default();
         let outcome = run_relabelled_episode(
             &mut self.env,
             agent.as_mut(),
             seed,
-            |label, obs, physics| -> Result<_> {
+            |label, obs, env| -> Result<_> {
                 if cloud_points > 0 {
-                    latest_cloud.set(Some(observed_cloud(obs, physics, cloud_points)?));
+                    latest_cloud.set(Some(observed_cloud(obs, env.physics(), cloud_points)?));
                 }
-                Ok(match driver.as_mut() {
-                    Some(driver) => driver.act(obs, physics)?,
+                let executed = match driver.as_mut() {
+                    Some(driver) => driver.act(obs, env.physics())?,
                     None => noise.perturb(label),
-                })
+                };
+                if let (true, Action::EeGoal(goal)) = (executed != *label, label) {
+                    labelled_command.set(Some(env.joint_command_towards(goal)?));
+                }
+                Ok(executed)
             },
             |t| -> Result<()> {
-                let joint = Action::JointVelocity(t.env.last_joint_command()).to_flat();
+                let command = labelled_command.take().unwrap_or_else(|| t.env.last_joint_command());
+                let joint = Action::JointVelocity(command).to_flat();
                 let rgb = camera_images(t.obs, cameras)?;
                 data.push(&rgb, &t.obs.proprio(), &t.action.to_flat(), &joint, t.phase)
                     .map_err(|e| AgentError::Recording(e.to_string()))?;

@@ -6,7 +6,7 @@ use crate::error::{AgentError, Result};
 use m4d_env::action::Action;
 use m4d_env::env::Env;
 use m4d_env::observation::{Observation, Step};
-use m4d_env::physics::{ContactPair, Physics};
+use m4d_env::physics::ContactPair;
 
 /// One transition: the observation the agent saw, its action, and the step that followed.
 pub struct Transition<'a> {
@@ -66,21 +66,21 @@ pub fn run_episode<E: From<AgentError>>(
     run_relabelled_episode(env, agent, seed, |action, _, _| Ok(*action), hook)
 }
 
-/// [`run_episode`], with the env executing `execute(action, observation, physics)` in place of
-/// each of the agent's actions, while the hook sees the agent's own: demonstrations whose
+/// [`run_episode`], with the env executing `execute(action, observation, env)` (the env before
+/// the step) in place of each of the agent's actions, while the hook sees the agent's own: demonstrations whose
 /// states stray from the agent's (noise injection) or are another agent's (DAgger), labelled
 /// by the agent.
 pub fn run_relabelled_episode<E: From<AgentError>>(
     env: &mut Env,
     agent: &mut dyn Agent,
     seed: u64,
-    mut execute: impl FnMut(&Action, &Observation, &Physics) -> Result<Action, E>,
+    mut execute: impl FnMut(&Action, &Observation, &mut Env) -> Result<Action, E>,
     mut hook: impl FnMut(&mut Transition) -> Result<(), E>,
 ) -> Result<EpisodeOutcome, E> {
     let mut episode = EpisodeInProgress::start(env, agent, seed)?;
     loop {
         let action = agent.act(episode.observation(), env.physics())?;
-        let executed = execute(&action, episode.observation(), env.physics())?;
+        let executed = execute(&action, episode.observation(), env)?;
         let step = env.step(&executed).map_err(AgentError::from)?;
         let (obs, phase) = (episode.observation(), episode.phase());
         hook(&mut Transition { env: &mut *env, obs, phase, action: &action, step: &step })?;

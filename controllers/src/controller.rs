@@ -422,6 +422,14 @@ impl ControllerStats {
     }
 }
 
+/// What a controller carries from one tick to the next (the last command, the solve counts):
+/// taken before a look-ahead and put back after it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerMemory {
+    previous: JointVector,
+    stats: ControllerStats,
+}
+
 /// The whole-body controller of DARKO.
 pub struct WholeBodyController {
     config: ControllerConfig,
@@ -503,6 +511,16 @@ impl WholeBodyController {
     /// Clears the solve counts.
     pub fn reset_stats(&mut self) {
         self.stats = ControllerStats::default();
+    }
+
+    /// Everything the next ticks depend on besides their inputs.
+    pub fn memory(&self) -> ControllerMemory {
+        ControllerMemory { previous: self.previous, stats: self.stats.clone() }
+    }
+
+    /// Puts back a [`WholeBodyController::memory`]: the ticks since it was taken are undone.
+    pub fn restore_memory(&mut self, memory: ControllerMemory) {
+        (self.previous, self.stats) = (memory.previous, memory.stats);
     }
 
     /// Velocities that drive the TCP towards `goal` from configuration `q`.

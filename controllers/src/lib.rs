@@ -38,7 +38,7 @@ pub(crate) mod qp;
 pub mod servo;
 pub mod solvers;
 
-pub use controller::{ControlOutput, ControllerConfig, PostureTask, Preset, WholeBodyController};
+pub use controller::{ControlOutput, ControllerConfig, ControllerMemory, PostureTask, Preset, WholeBodyController};
 pub use error::ControllerError;
 pub use kinematics::{DOF, DarkoKinematics, Jacobian, JointVector, Kinematics, Twist};
 pub use qp::{QpProblem, QpSolution, QpSolver, SolveStatus};

@@ -5,7 +5,7 @@ use rand_chacha::ChaCha8Rng;
 
 use m4d_controllers::{ControlOutput, JointVector, WholeBodyController, darko, panda};
 
-use crate::action::{Action, JointVelocityAction};
+use crate::action::{Action, EeGoalAction, JointVelocityAction};
 use crate::collision::CollisionRules;
 use crate::config::EnvConfig;
 use crate::error::{EnvError, Result};
@@ -191,14 +191,9 @@ impl Env {
                     *command
                 }
                 Action::EeGoal(goal) => {
-                    let q = self.physics.whole_body_q();
-                    let near = self.nearby_obstacles();
-                    let out = self.controller.tick_to_goal(&q, &goal.pose.to_isometry(), &near);
-                    let pan_rate = (CAM_PAN_GAIN * (goal.cam_pan - self.physics.cam_angle()))
-                        .clamp(-darko::CAM_PAN_VEL_MAX, darko::CAM_PAN_VEL_MAX);
-                    self.apply_whole_body(&out.qdot, goal.gripper, pan_rate);
+                    let (out, command) = self.goal_tick(goal);
                     record_tick(controller_info.get_or_insert_with(ControllerInfo::default), &out);
-                    self.as_joint_command(&out.qdot, goal.gripper, pan_rate)
+                    command
                 }
                 Action::EeTwist(command) => {
                     let q = self.physics.whole_body_q();
@@ -304,6 +299,53 @@ impl Env {
             Some(watch) => watch.points(&mut self.physics, influence),
             None => Vec::new(),
         }
+    }
+
+    /// The joint-level command that `goal` would make over the next step from the current
+    /// state, averaged over its control ticks as [`Env::last_joint_command`] reports a step's:
+    /// the step is simulated and then undone (physics and controller as they were), so the
+    /// episode goes on as if it had not been asked. It is what a demonstrator aiming at `goal`
+    /// would have done where another action is executed instead: the `joint_velocity` label of
+    /// noise-injected and DAgger episodes.
+    pub fn joint_command_towards(&mut self, goal: &EeGoalAction) -> Result<JointVelocityAction> {
+        match &self.episode {
+            None => return Err(EnvError::StepBeforeReset),
+            Some(e) if e.ended => return Err(EnvError::EpisodeEnded),
+            Some(_) => {}
+        }
+        let action = Action::EeGoal(*goal);
+        action.check()?;
+        let goal = match action.clipped() {
+            (Action::EeGoal(goal), _) => goal,
+            _ => unreachable!("clipping keeps the action's mode"),
+        };
+        let (physics, memory) = (self.physics.snapshot(), self.controller.memory());
+        let mut command_sum = JointVelocityAction::default();
+        let mut ticks = 0;
+        for _ in 0..self.ticks_per_step {
+            add_command(&mut command_sum, &self.goal_tick(&goal).1);
+            ticks += 1;
+            self.physics.step(self.physics_steps_per_tick);
+            if self.physics.divergence().is_some() {
+                break;
+            }
+        }
+        self.physics.restore(&physics)?;
+        self.controller.restore_memory(memory);
+        Ok(scale_command(&command_sum, 1.0 / ticks as f64))
+    }
+
+    /// One control tick towards `goal`: the controller's output, written into the actuators,
+    /// and the command in joint-level form.
+    fn goal_tick(&mut self, goal: &EeGoalAction) -> (ControlOutput, JointVelocityAction) {
+        let q = self.physics.whole_body_q();
+        let near = self.nearby_obstacles();
+        let out = self.controller.tick_to_goal(&q, &goal.pose.to_isometry(), &near);
+        let pan_rate = (CAM_PAN_GAIN * (goal.cam_pan - self.physics.cam_angle()))
+            .clamp(-darko::CAM_PAN_VEL_MAX, darko::CAM_PAN_VEL_MAX);
+        self.apply_whole_body(&out.qdot, goal.gripper, pan_rate);
+        let command = self.as_joint_command(&out.qdot, goal.gripper, pan_rate);
+        (out, command)
     }
 
     /// The joint-level command of the last step, averaged over its control ticks: the

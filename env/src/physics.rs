@@ -52,6 +52,9 @@ const ABSURD_BASE_DISTANCE: f64 = 30.0;
 #[derive(Debug, Clone, PartialEq)]
 pub struct PhysicsState {
     values: Box<[f64]>,
+    /// MuJoCo's warning counts (`lastinfo`, `number` per warning type), which
+    /// [`Physics::divergence`] reads: a restore takes them back too.
+    warnings: Box<[(i32, i32)]>,
 }
 
 impl PhysicsState {
@@ -436,9 +439,13 @@ impl Physics {
         Ok(bytes)
     }
 
-    /// Copies the full state (time, positions, velocities, activations, controls, mocap).
+    /// Copies the full state (time, positions, velocities, activations, controls, mocap,
+    /// solver warm start) and MuJoCo's warning counts.
     pub fn snapshot(&self) -> PhysicsState {
-        PhysicsState { values: self.data.state(MjtState::mjSTATE_INTEGRATION as u32) }
+        PhysicsState {
+            values: self.data.state(MjtState::mjSTATE_INTEGRATION as u32),
+            warnings: self.data.warning().iter().map(|w| (w.lastinfo, w.number)).collect(),
+        }
     }
 
     /// Restores a state taken with [`Physics::snapshot`] and recomputes derived quantities.
@@ -446,6 +453,12 @@ impl Physics {
         self.data
             .set_state(&state.values, MjtState::mjSTATE_INTEGRATION as u32)
             .map_err(|e| EnvError::Restore { reason: e.to_string() })?;
+        // SAFETY: plain integer fields of mjData's fixed-size warning array, written between
+        // MuJoCo calls; the snapshot holds one entry per warning type (mjNWARNING).
+        let warnings = unsafe { &mut self.data.ffi_mut().warning };
+        for (stat, &(lastinfo, number)) in warnings.iter_mut().zip(state.warnings.iter()) {
+            (stat.lastinfo, stat.number) = (lastinfo, number);
+        }
         // a restored state replaces whatever a MuJoCo error left behind
         self.fatal = None;
         self.forward();

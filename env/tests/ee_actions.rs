@@ -70,3 +70,36 @@ fn flat_ee_actions_round_trip_and_unnormalised_quaternions_are_normalised() {
     assert_eq!(clipped.to_flat()[3..7], [1.0, 0.0, 0.0, 0.0]);
     assert!(Action::from_flat(ActionMode::EeTwist, &[0.0; 9]).unwrap_err().to_string().contains("expected 8"));
 }
+
+#[test]
+fn a_look_ahead_reports_the_goals_command_and_leaves_the_episode_as_it_was() {
+    let mut looked = env(ActionMode::EeGoal);
+    let mut plain = env(ActionMode::EeGoal);
+    let start = looked.physics().ee_pose();
+    let goal = |dx: f64| {
+        let pose = Pose { pos: [start.pos[0] + dx, start.pos[1] - 0.2, start.pos[2]], quat: start.quat };
+        EeGoalAction { pose, gripper: 0.5, cam_pan: 0.3 }
+    };
+    for step in 0..15 {
+        let (label, executed) = (goal(0.8), goal(0.8 + 0.02 * (step % 3) as f64));
+        let before = looked.physics().snapshot();
+        let command = looked.joint_command_towards(&label).unwrap();
+        assert_eq!(looked.physics().snapshot(), before, "step {step}: the look-ahead was undone");
+        let a = looked.step(&Action::EeGoal(executed)).unwrap();
+        let b = plain.step(&Action::EeGoal(executed)).unwrap();
+        // the episode goes on bit for bit as without the look-ahead, solve counts included
+        assert_eq!(looked.physics().snapshot(), plain.physics().snapshot(), "step {step}");
+        assert_eq!(a.obs.proprio(), b.obs.proprio());
+        let solves = |s: &m4d_env::Step| s.info.controller.as_ref().map(|c| (c.solves.ticks, c.solves.failures));
+        assert_eq!(solves(&a), solves(&b));
+        assert_eq!(looked.controller().stats().ticks, plain.controller().stats().ticks);
+        if executed == label {
+            assert_eq!(command, looked.last_joint_command(), "step {step}: the label's own command");
+        } else {
+            assert_ne!(command, looked.last_joint_command(), "step {step}: another goal, another command");
+        }
+    }
+    let mut fresh = Env::new(EnvConfig { action_mode: ActionMode::EeGoal, ..common::headless_config() }).unwrap();
+    let error = fresh.joint_command_towards(&goal(0.8)).unwrap_err();
+    assert!(matches!(error, EnvError::StepBeforeReset), "{error}");
+}

@@ -17,6 +17,7 @@ fn spec() -> DatasetSpec {
         env_dt: 0.1,
         goal_noise: 0.0,
         driver: None,
+        joint_velocity_relabelled: false,
         cloud_points: 0,
     }
 }

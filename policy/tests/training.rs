@@ -21,6 +21,7 @@ fn spec() -> DatasetSpec {
         env_dt: 0.1,
         goal_noise: 0.0,
         driver: None,
+        joint_velocity_relabelled: false,
         cloud_points: 0,
     }
 }
@@ -89,7 +90,8 @@ fn a_dataset_that_does_not_fit_the_config_is_refused_before_training() {
     let bigger = DiffusionConfig { image_size: 32, crop_size: 28, ..config(Network::Unet) };
     let error = TrainingData::new(&bigger, &spec(), &episodes).unwrap_err().to_string();
     assert!(error.contains("image_size") && error.contains("24x24"), "{error}");
-    // noise-injected demonstrations teach ee_goal policies only
+    // noise-injected demonstrations whose joint velocities are the executed ones teach ee_goal
+    // policies only
     let noisy = DatasetSpec { goal_noise: 0.03, ..spec() };
     let error = TrainingData::new(&config(Network::Unet), &noisy, &episodes).unwrap_err().to_string();
     assert!(error.contains("action_space") && error.contains("goal noise 0.03"), "{error}");
@@ -100,6 +102,11 @@ fn a_dataset_that_does_not_fit_the_config_is_refused_before_training() {
     let error = TrainingData::new(&config(Network::Unet), &driven, &episodes).unwrap_err().to_string();
     assert!(error.contains("action_space") && error.contains("driven by 'runs/policy'"), "{error}");
     assert!(TrainingData::new(&ee_goal, &driven, &episodes).is_ok());
+    // relabelled with the demonstrator's own joint velocities, both teach joint_velocity ones
+    for spec in [noisy, driven] {
+        let relabelled = DatasetSpec { joint_velocity_relabelled: true, ..spec };
+        assert!(TrainingData::new(&config(Network::Unet), &relabelled, &episodes).is_ok());
+    }
 }
 
 #[test]

@@ -1,6 +1,7 @@
 """The row command of Table III (`scripts/table3.py`) on a tiny recipe: it collects, trains,
 evaluates and writes the row; run again it reuses every cached stage and writes the same row;
-a dataset whose verification fails is collected again; bad input names what is wrong."""
+a dataset whose verification fails, or a noise-injected one whose joint velocities are the
+executed ones, is collected again; bad input names what is wrong."""
 
 from __future__ import annotations
 
@@ -183,6 +184,17 @@ def test_a_row_is_made_then_reused_stage_by_stage(row_env):
     assert third.returncode == 0, third.stdout + third.stderr
     assert "does not verify" in third.stdout and "--resume" in third.stdout, third.stdout
     assert episode.stat().st_size > 100
+
+    # a noise-injected set recorded before its joint velocities were the expert's is collected
+    # again, into the same folder (nothing else in it differs)
+    noisy = next((tmp / "cache" / "datasets" / "reach-easy").glob("noise3-*"))
+    index = json.loads((noisy / "index.json").read_text())
+    assert index["spec"].pop("joint_velocity_relabelled") is True
+    (noisy / "index.json").write_text(json.dumps(index))
+    relabel = run("reach-easy", "--stages", "data")
+    assert relabel.returncode == 0, relabel.stdout + relabel.stderr
+    assert "holds the executed joint velocities" in relabel.stdout and "--resume" not in relabel.stdout, relabel.stdout
+    assert json.loads((noisy / "index.json").read_text())["spec"]["joint_velocity_relabelled"] is True
 
     table = run("--table")
     assert table.returncode == 0 and "DP single-view" in table.stdout and "| reach-easy |" in table.stdout

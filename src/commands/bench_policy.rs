@@ -55,6 +55,7 @@ fn synthetic_data(config: &DiffusionConfig) -> Result<TrainingData> {
         env_dt: 0.1,
         goal_noise: 0.0,
         driver: None,
+        joint_velocity_relabelled: false,
         cloud_points: 0,
     };
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);

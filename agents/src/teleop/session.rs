@@ -168,6 +168,7 @@ impl TeleopSession {
             env_dt: config.env_dt,
             goal_noise: 0.0,
             driver: None,
+            joint_velocity_relabelled: false,
             cloud_points: 0,
         };
         let env = Env::new(config)?;

@@ -44,14 +44,22 @@ pub struct DatasetSpec {
     pub env_dt: f64,
     /// Standard deviation (m) of the noise added to the demonstrator's TCP goal before it was
     /// executed (0: clean demonstrations). The `ee_goal` labels are the demonstrator's own
-    /// goals; the `joint_velocity` labels are what the controller did with the noisy ones.
+    /// goals; the `joint_velocity` labels are the demonstrator's too when
+    /// `joint_velocity_relabelled`, else what the controller did with the noisy goals.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub goal_noise: f64,
     /// The agent that drove the robot when it was not `agent` (DAgger): `agent` labelled the
     /// states the driver visited. The `ee_goal` labels are `agent`'s; the `joint_velocity`
-    /// labels are what the controller did with the driver's actions.
+    /// labels are `agent`'s too when `joint_velocity_relabelled`, else what the controller did
+    /// with the driver's actions.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub driver: Option<String>,
+    /// Whether the `joint_velocity` labels of a noise-injected or driven dataset are the
+    /// demonstrator's: the command its own goal would have made at each state, simulated and
+    /// undone before the executed action was stepped. Datasets collected before the
+    /// look-ahead existed hold the executed commands (false).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub joint_velocity_relabelled: bool,
     /// Points of each point cloud recorded with the episodes (0: none; HoMeR's keypose policy
     /// reads them).
     #[serde(default, skip_serializing_if = "is_zero_count")]
@@ -61,6 +69,11 @@ pub struct DatasetSpec {
 /// Whether a count is zero (datasets without point clouds leave it out of `index.json`).
 fn is_zero_count(value: &usize) -> bool {
     *value == 0
+}
+
+/// Whether a flag is off (datasets whose labels need no flag leave it out of `index.json`).
+fn is_false(value: &bool) -> bool {
+    !*value
 }
 
 /// Whether a noise level is zero (clean demonstrations leave it out of `index.json`).
@@ -84,6 +97,7 @@ impl DatasetSpec {
             env_dt: 0.1,
             goal_noise: 0.0,
             driver: None,
+            joint_velocity_relabelled: false,
             cloud_points,
         }
     }

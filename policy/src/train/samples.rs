@@ -138,7 +138,7 @@ impl TrainingData {
                 ),
             ));
         }
-        if config.action_space == ActionSpace::JointVelocity {
+        if config.action_space == ActionSpace::JointVelocity && !spec.joint_velocity_relabelled {
             let executed_other = match (&spec.driver, spec.goal_noise > 0.0) {
                 (Some(driver), _) => Some(format!("driven by '{driver}'")),
                 (None, true) => Some(format!("collected with goal noise {} m", spec.goal_noise)),
@@ -149,7 +149,8 @@ impl TrainingData {
                     "action_space",
                     format!(
                         "the {} dataset was {how}: its joint_velocity labels follow the executed actions, not \
-                         the demonstrator's; train joint_velocity policies on clean demonstrations",
+                         the demonstrator's (it was collected before they were relabelled); collect it \
+                         again, or train joint_velocity policies on clean demonstrations",
                         spec.task
                     ),
                 ));
