@@ -11,8 +11,8 @@ so that nothing stale is reused; whatever is missing is rebuilt, deterministical
 key includes the digest of its first episode as the simulator and expert record it now, so a
 change to the dynamics, the expert or the rendering collects anew (and a noise-injected set
 recorded before its joint-velocity labels were the expert's is collected again); a sweep's key
-includes that digest and the binary's policy inference version (`m4d info --json`), so a change to the
-simulator or to the networks' arithmetic sweeps the installed checkpoints again. The row names
+includes that digest and the binary's policy inference version (`m4d info --json`), so a change
+to the simulator or to the networks' arithmetic sweeps the installed checkpoints again. The row names
 the demonstration sets each checkpoint was trained on: one trained on another simulator's is
 trained again. Each stage resumes where an interrupted one stopped. Finished checkpoints are
 installed under `checkpoints/<agent>/<task>/` and the row is written to

@@ -182,8 +182,9 @@ impl Collector {
     }
 
     /// Records episode `seed`: the labelling agent's `ee_goal` labels, the joint velocities the
-    /// controller commanded for them (looked ahead where another action was executed), the camera images, proprioception and phases, and with
-    /// `point_clouds` the point clouds of the keyframes ([`KeyframeClouds`]).
+    /// controller commanded for them (looked ahead where another action was executed), the
+    /// camera images, proprioception and phases, and with `point_clouds` the point clouds of
+    /// the keyframes ([`KeyframeClouds`]).
     pub fn record(&mut self, seed: u64) -> Result<RecordedEpisode> {
         let mut agent = match (&self.driver, self.spec.agent.as_str()) {
             (Some(_), "expert") => Box::new(ScriptedExpert::labeller(self.spec.task, self.spec.object)),
