@@ -165,11 +165,7 @@ impl Env {
     /// Advances one env step. A malformed action is rejected before anything changes; an
     /// out-of-range one is clipped and reported in `info.action_clipped`.
     pub fn step(&mut self, action: &Action) -> Result<Step> {
-        match &self.episode {
-            None => return Err(EnvError::StepBeforeReset),
-            Some(e) if e.ended => return Err(EnvError::EpisodeEnded),
-            Some(_) => {}
-        }
+        self.check_episode_under_way()?;
         if action.mode() != self.config.action_mode {
             return Err(EnvError::ActionModeMismatch {
                 sent: action.mode().name(),
@@ -308,11 +304,7 @@ impl Env {
     /// would have done where another action is executed instead: the `joint_velocity` label of
     /// noise-injected and DAgger episodes.
     pub fn joint_command_towards(&mut self, goal: &EeGoalAction) -> Result<JointVelocityAction> {
-        match &self.episode {
-            None => return Err(EnvError::StepBeforeReset),
-            Some(e) if e.ended => return Err(EnvError::EpisodeEnded),
-            Some(_) => {}
-        }
+        self.check_episode_under_way()?;
         let action = Action::EeGoal(*goal);
         action.check()?;
         let goal = match action.clipped() {
@@ -333,6 +325,15 @@ impl Env {
         self.physics.restore(&physics)?;
         self.controller.restore_memory(memory);
         Ok(scale_command(&command_sum, 1.0 / ticks as f64))
+    }
+
+    /// An error unless an episode has been reset and has not ended.
+    fn check_episode_under_way(&self) -> Result<()> {
+        match &self.episode {
+            None => Err(EnvError::StepBeforeReset),
+            Some(e) if e.ended => Err(EnvError::EpisodeEnded),
+            Some(_) => Ok(()),
+        }
     }
 
     /// One control tick towards `goal`: the controller's output, written into the actuators,
