@@ -5,7 +5,8 @@
     scripts/table3.py --table          # the README's Table III from the committed row files
 
 The recipe is `configs/table3/recipe.json` (the same for every agent: one demonstration set, one
-budget of training samples). Datasets, runs and sweeps live in a cache outside the work tree,
+budget of training samples; an agent's `tasks` entry names the config it trains with on a task
+whose needs differ). Datasets, runs and sweeps live in a cache outside the work tree,
 `M4D_CACHE` (default `~/.cache/m4diffuser`), under keys made of everything that determines them,
 so that nothing stale is reused; whatever is missing is rebuilt, deterministically. A dataset's
 key includes the digest of its first episode as the simulator and expert record it now, so a
@@ -276,6 +277,15 @@ def check_recipe(recipe: object, path: Path) -> dict:
                 raise fail(f"{field}.{key}", spec.get(key), "the path of a config file (from the checkout)")
         if "config" not in spec:
             raise Failure(f"{path}: the field {field}.config is missing")
+        for task, override in mapping(f"{field}.tasks", spec.get("tasks", {})).items():
+            if task not in PAPER:
+                raise fail(f"{field}.tasks", task, f"a task of Table III: one of {', '.join(PAPER)}")
+            override = mapping(f"{field}.tasks.{task}", override)
+            if set(override) != {"config"}:
+                raise fail(f"{field}.tasks.{task}", override, 'an object with only "config"')
+            config = override["config"]
+            if not (isinstance(config, str) and (ROOT / config).is_file()):
+                raise fail(f"{field}.tasks.{task}.config", config, "the path of a config file (from the checkout)")
         if "data" in spec:
             data = spec["data"]
             if not isinstance(data, list) or not data or any(d not in names for d in data):
@@ -449,9 +459,16 @@ class Row:
             if fresh:
                 self.throughput.record("collect_s_per_episode", (time.time() - started) * self.jobs / demo["episodes"])
 
+    def agent_spec(self, agent: str) -> dict:
+        """`agent`'s part of the recipe for this task: its `tasks` entry for the task, if any,
+        in place of the agent's own fields."""
+        spec = dict(self.recipe["agents"][agent])
+        override = spec.pop("tasks", {}).get(self.task, {})
+        return {**spec, **override}
+
     def agent_datasets(self, agent: str) -> list[Path]:
         """The demonstration sets `agent` trains on: the recipe's `data` names, else all."""
-        names = self.recipe["agents"][agent].get("data")
+        names = self.agent_spec(agent).get("data")
         pairs = zip(self.recipe["demonstrations"], self.datasets, strict=True)
         chosen = [p for d, p in pairs if names is None or d["name"] in names]
         if not chosen:
@@ -468,7 +485,7 @@ class Row:
     # ---- training -------------------------------------------------------------------------
 
     def agent_config(self, agent: str) -> tuple[Path, dict]:
-        path = ROOT / self.recipe["agents"][agent]["config"]
+        path = ROOT / self.agent_spec(agent)["config"]
         return path, read_json(path)
 
     def train_steps(self, config: dict) -> int:
@@ -476,7 +493,7 @@ class Row:
 
     def run_dir(self, agent: str) -> Path:
         path, config = self.agent_config(agent)
-        spec = self.recipe["agents"][agent]
+        spec = self.agent_spec(agent)
         key = digest(
             {
                 "config": config,
@@ -549,7 +566,7 @@ class Row:
             if self.trained(agent):
                 say(f"{agent}: the installed checkpoint is the one the committed row scored; not trained again")
                 continue
-            spec = self.recipe["agents"][agent]
+            spec = self.agent_spec(agent)
             config_path, config = self.agent_config(agent)
             steps = self.train_steps(config)
             run_dir = self.run_dir(agent)
@@ -778,7 +795,7 @@ class Row:
         """Adds what training `agent` will cost to `stages`; whether its run is finished."""
         t = self.throughput.values
         _, config = self.agent_config(agent)
-        spec = self.recipe["agents"][agent]
+        spec = self.agent_spec(agent)
         steps = self.train_steps(config)
         run_dir = self.run_dir(agent)
         state = run_dir / network_part(agent) / "train_state.json"

@@ -11,6 +11,7 @@ import os
 import shutil
 import subprocess
 import sys
+import types
 from pathlib import Path
 
 import pytest
@@ -227,6 +228,18 @@ def test_bad_input_names_what_is_wrong(row_env):
         (lambda r: r["agents"]["dp-single"].update(data=["dirty"]), 'agents.dp-single.data = ["dirty"]'),
         (lambda r: r["agents"]["m4diffuser"].update(config="configs/nope.json"), 'config = "configs/nope.json"'),
         (lambda r: r["eval"].update(seed_blocks=[]), "eval.seed_blocks = []"),
+        (
+            lambda r: r["agents"]["m4diffuser"].update(tasks={"kitchen-sink": {"config": "configs/m4diffuser.json"}}),
+            'agents.m4diffuser.tasks = "kitchen-sink": expected a task of Table III',
+        ),
+        (
+            lambda r: r["agents"]["m4diffuser"].update(tasks={"reach-easy": {"config": "configs/nope.json"}}),
+            'agents.m4diffuser.tasks.reach-easy.config = "configs/nope.json"',
+        ),
+        (
+            lambda r: r["agents"]["m4diffuser"].update(tasks={"reach-easy": {"budget_samples": 5}}),
+            'agents.m4diffuser.tasks.reach-easy = {"budget_samples": 5}: expected an object with only "config"',
+        ),
     ],
 )
 def test_a_bad_recipe_names_the_field_before_anything_runs(row_env, change, message):
@@ -237,6 +250,20 @@ def test_a_bad_recipe_names_the_field_before_anything_runs(row_env, change, mess
     done = run("reach-easy", "--plan")
     assert done.returncode == 1 and message in done.stderr and "Traceback" not in done.stderr, done.stderr
     assert not (tmp_path / "cache").exists(), "nothing is made before the recipe is checked"
+
+
+def test_a_task_may_give_an_agent_a_config_of_its_own():
+    table3 = load_script()
+    recipe = json.loads(json.dumps(RECIPE))
+    recipe["agents"]["m4diffuser"]["tasks"] = {"pick-place-kitchen": {"config": "configs/m4diffuser.json"}}
+    table3.check_recipe(recipe, Path("recipe.json"))
+
+    def spec(task: str) -> dict:
+        return table3.Row.agent_spec(types.SimpleNamespace(recipe=recipe, task=task), "m4diffuser")
+
+    assert spec("pick-place-kitchen") == {"config": "configs/m4diffuser.json", "eval_points": 2}
+    # the other tasks see the agent's own fields, as without the entry (so their runs keep their keys)
+    assert spec("reach-easy") == RECIPE["agents"]["m4diffuser"]
 
 
 def test_a_cache_that_cannot_be_written_is_named(tmp_path):
