@@ -241,6 +241,10 @@ def check_recipe(recipe: object, path: Path) -> dict:
             raise fail(field, value, f"a whole number {span}")
         return value
 
+    def config_file(field: str, value: object) -> None:
+        if not (isinstance(value, str) and (ROOT / value).is_file()):
+            raise fail(field, value, "the path of a config file (from the checkout)")
+
     def mapping(field: str, value: object) -> dict:
         if not isinstance(value, dict):
             raise fail(field, value, "an object")
@@ -273,8 +277,8 @@ def check_recipe(recipe: object, path: Path) -> dict:
         field = f"agents.{agent}"
         spec = mapping(field, spec)
         for key in ("config", "keypose_config"):
-            if key in spec and not (isinstance(spec[key], str) and (ROOT / spec[key]).is_file()):
-                raise fail(f"{field}.{key}", spec.get(key), "the path of a config file (from the checkout)")
+            if key in spec:
+                config_file(f"{field}.{key}", spec[key])
         if "config" not in spec:
             raise Failure(f"{path}: the field {field}.config is missing")
         for task, override in mapping(f"{field}.tasks", spec.get("tasks", {})).items():
@@ -283,9 +287,7 @@ def check_recipe(recipe: object, path: Path) -> dict:
             override = mapping(f"{field}.tasks.{task}", override)
             if set(override) != {"config"}:
                 raise fail(f"{field}.tasks.{task}", override, 'an object with only "config"')
-            config = override["config"]
-            if not (isinstance(config, str) and (ROOT / config).is_file()):
-                raise fail(f"{field}.tasks.{task}.config", config, "the path of a config file (from the checkout)")
+            config_file(f"{field}.tasks.{task}.config", override["config"])
         if "data" in spec:
             data = spec["data"]
             if not isinstance(data, list) or not data or any(d not in names for d in data):
